@@ -1,0 +1,55 @@
+"""Entry point of the ``bslip`` console script.
+
+Each sub-command lives in its own module that exposes ``register(subparsers)``; the module
+adds its parser and sets ``func`` (a callable taking the parsed namespace and returning an
+exit status). Bad arguments exit with status 2 and one line on stderr, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+#: Modules that contribute sub-commands, in the order they appear in ``bslip --help``.
+SUBCOMMAND_MODULES = (
+    "bslip_ros.cli.core_commands",  # solve, stability, table1, bench
+)
+
+
+class UsageError(Exception):
+    """A bad command-line value; printed as one line and exit status 2."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="bslip",
+        description="3D bipedal SLIP walker (Maus & Seyfarth, 'Walking in circles').",
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for name in SUBCOMMAND_MODULES:
+        try:
+            module = importlib.import_module(name)
+        except ModuleNotFoundError as exc:  # a sub-command still being written
+            if exc.name != name:
+                raise
+            continue
+        module.register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except UsageError as exc:
+        print(f"bslip {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"bslip {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())
