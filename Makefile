@@ -1,0 +1,67 @@
+# Two-command entry: `make run` and `make test`. Both create the repo's .venv if missing
+# (reused if present) and install the pinned requirements plus this package into it.
+#
+# The package is installed with `pip install -e . --no-deps` (a PEP 660 editable wheel):
+# pip puts the console scripts (bslip, bslip-simulator, ...) into .venv/bin and ignores
+# setup.cfg's [develop]/[install] script dirs, which only matter for colcon builds
+# (`ros2 run bslip_ros <exe>` looks in <prefix>/lib/bslip_ros).
+
+SHELL := /bin/bash
+.SHELLFLAGS := -eu -o pipefail -c
+.DEFAULT_GOAL := help
+
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.bslip_ros-installed
+
+# Never prompt (CI has no stdin); quiet the root-user warning under CI.
+export PIP_NO_INPUT := 1
+export PIP_DISABLE_PIP_VERSION_CHECK := 1
+export PIP_ROOT_USER_ACTION := ignore
+export MPLBACKEND ?= Agg
+
+.PHONY: help venv run test lint bench clean distclean
+
+help:
+	@echo "make run    - set up .venv if needed, then run the project's main job"
+	@echo "make test   - set up .venv if needed, then ruff check + the whole pytest suite"
+	@echo "make bench  - set up .venv if needed, then run every bench/*.py"
+	@echo "make clean  - remove build/test caches (keeps .venv); make distclean also removes .venv"
+
+venv: $(STAMP)
+
+$(STAMP): requirements.txt setup.py setup.cfg package.xml
+	@test -x $(BIN)/python || { echo "creating $(VENV) with $$($(PYTHON) --version)"; \
+	    $(PYTHON) -m venv $(VENV); }
+	$(BIN)/python -m pip install -r requirements.txt
+	$(BIN)/python -m pip install --no-deps -e .
+	@touch $@
+
+run: $(STAMP)
+	@if $(BIN)/bslip solve --help >/dev/null 2>&1; then \
+	    $(BIN)/bslip solve --config A --beta0 0.05; \
+	else \
+	    echo "make run: 'bslip solve' does not exist yet (the periodic-gait report is being written);"; \
+	    echo "          nothing to run. 'make test' checks what exists."; \
+	    exit 1; \
+	fi
+
+lint: $(STAMP)
+	$(BIN)/ruff check .
+
+# pytest exits 5 when it collects no tests; make treats that (like any non-zero status) as failure.
+test: lint
+	$(BIN)/pytest
+
+bench: $(STAMP)
+	@shopt -s nullglob; files=(bench/*.py); \
+	if [ $${#files[@]} -eq 0 ]; then echo "make bench: no bench/*.py yet"; exit 0; fi; \
+	for f in "$${files[@]}"; do echo "== $$f"; $(BIN)/python "$$f"; done
+
+clean:
+	rm -rf build install log *.egg-info .pytest_cache .ruff_cache
+	find . -path ./$(VENV) -prune -o -type d -name __pycache__ -print0 | xargs -0 rm -rf
+
+distclean: clean
+	rm -rf $(VENV)

@@ -1,0 +1,48 @@
+"""setuptools build of the ament_python package ``bslip_ros``.
+
+Used both by colcon (``colcon build --packages-select bslip_ros``; setup.cfg then puts the
+executables into ``lib/bslip_ros`` so ``ros2 run bslip_ros <exe>`` finds them) and by
+``pip install -e .`` into the repo's ``.venv`` (the Makefile; the console scripts land in
+``.venv/bin``).
+"""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = "bslip_ros"
+
+#: (function, console-script names). Each node gets a ``bslip-*`` name for the venv's PATH
+#: and a short name for ``ros2 run bslip_ros <name>``.
+ENTRY_POINTS = {
+    "bslip_ros.cli.main:main": ["bslip"],
+    "bslip_ros.nodes.simulator:main": ["bslip-simulator", "simulator"],
+    "bslip_ros.nodes.controller:main": ["bslip-controller", "controller"],
+    "bslip_ros.nodes.analyzer:main": ["bslip-analyzer", "analyzer"],
+    "bslip_ros.nodes.bringup:main": ["bslip-bringup", "bringup"],
+    "bslip_ros.nodes.heartbeat:main": ["bslip-heartbeat", "heartbeat"],
+}
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test", "test.*"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/config", sorted(glob("config/*.yaml"))),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="bslip_ros team",
+    maintainer_email="team@bslip-ros.invalid",
+    description="3D bipedal SLIP walker (Maus & Seyfarth, 'Walking in circles') for ROS 2",
+    license="MIT",
+    python_requires=">=3.10",
+    tests_require=["pytest"],
+    entry_points={
+        "console_scripts": [
+            f"{name} = {target}" for target, names in ENTRY_POINTS.items() for name in names
+        ],
+    },
+)

@@ -1,0 +1,192 @@
+"""Helpers for tests that run real rclpy nodes over real DDS.
+
+- :func:`start_node` / :func:`stop`: run a package executable (a console script such as
+  ``bslip-simulator``, or ``[sys.executable, "-m", "bslip_ros.nodes.x"]``) in its own process
+  with the session's isolated environment (see conftest.py); its stdout/stderr go to files.
+  :func:`stop` always reaps the process (SIGKILL after ``timeout``).
+- :func:`node_output`: the child's stdout + stderr, for assertion messages.
+- :func:`ros_context`: an rclpy node + SingleThreadedExecutor in a private ``Context`` of the
+  test process, shut down in ``finally``.
+- :func:`spin_until`: spin an executor until a predicate holds or a timeout passes.
+- Fixtures ``ros_node`` (a :class:`RosTestNode`) and ``launch`` (``launch(argv, name)`` ->
+  Popen; every process stopped at teardown, outputs printed if the test failed).
+
+Typical use::
+
+    def test_x(launch, ros_node):
+        proc = launch(["bslip-heartbeat", "--ros-args", "-p", "rate:=20.0"], "hb")
+        got = []
+        ros_node.node.create_subscription(Header, "heartbeat", got.append, 10)
+        assert spin_until(ros_node.executor, lambda: got, timeout=10), node_output(proc)
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+
+#: Directory of this interpreter's scripts (the venv's bin/), searched first for executables.
+VENV_BIN = Path(sys.executable).parent
+
+
+def _resolve(executable: str) -> str:
+    """Path of ``executable``: as given if it contains a '/', else from VENV_BIN, else PATH."""
+    if "/" in executable:
+        return executable
+    candidate = VENV_BIN / executable
+    if candidate.exists():
+        return str(candidate)
+    found = shutil.which(executable)
+    if found is None:
+        raise FileNotFoundError(f"executable {executable!r} not in {VENV_BIN} nor on PATH")
+    return found
+
+
+def start_node(
+    argv: list[str],
+    name: str,
+    log_dir: Path,
+    env: dict[str, str] | None = None,
+) -> subprocess.Popen:
+    """Start ``argv`` as a separate process; stdout/stderr to ``log_dir/<name>.out|.err``.
+
+    The child inherits ``os.environ`` (the session's ROS_DOMAIN_ID etc.) updated with ``env``;
+    its stdin is closed. The returned Popen has ``.name``, ``.stdout_path``, ``.stderr_path``.
+    """
+    log_dir = Path(log_dir)
+    log_dir.mkdir(parents=True, exist_ok=True)
+    child_env = {**os.environ, "PYTHONUNBUFFERED": "1", **(env or {})}
+    stdout_path = log_dir / f"{name}.out"
+    stderr_path = log_dir / f"{name}.err"
+    with open(stdout_path, "wb") as out, open(stderr_path, "wb") as err:
+        proc = subprocess.Popen(
+            [_resolve(argv[0]), *argv[1:]],
+            stdin=subprocess.DEVNULL,
+            stdout=out,
+            stderr=err,
+            env=child_env,
+        )
+    proc.name = name
+    proc.stdout_path = stdout_path
+    proc.stderr_path = stderr_path
+    return proc
+
+
+def stop(proc: subprocess.Popen, sig: int = signal.SIGINT, timeout: float = 10.0) -> int:
+    """Send ``sig``, wait up to ``timeout`` s, then SIGKILL; always reaps. Returns the exit code.
+
+    A process killed by a signal returns ``-signum`` (subprocess convention); a process that
+    had to be SIGKILLed after the timeout returns ``-9``.
+    """
+    if proc.poll() is None:
+        with contextlib.suppress(ProcessLookupError):
+            proc.send_signal(sig)
+        try:
+            proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            with contextlib.suppress(ProcessLookupError):
+                proc.kill()
+            proc.wait()
+    return proc.returncode
+
+
+def node_output(proc: subprocess.Popen) -> str:
+    """The child's exit status, stdout and stderr as one string (for assertion messages)."""
+    parts = [f"--- {getattr(proc, 'name', proc.args)}: exit status {proc.poll()}"]
+    for label in ("stdout", "stderr"):
+        path = getattr(proc, f"{label}_path", None)
+        text = path.read_text(errors="replace") if path and path.exists() else "<none>"
+        parts.append(f"--- {label}:\n{text}")
+    return "\n".join(parts)
+
+
+@dataclass
+class RosTestNode:
+    """An rclpy node with its private context and executor, living in the test process."""
+
+    context: Context
+    node: Node
+    executor: SingleThreadedExecutor
+
+
+@contextlib.contextmanager
+def ros_context(name: str = "bslip_test_probe") -> Iterator[RosTestNode]:
+    """Yield a :class:`RosTestNode` in a fresh Context; everything is shut down in ``finally``.
+
+    rclpy's signal handlers are not installed, so Ctrl-C still reaches pytest.
+    """
+    context = Context()
+    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
+    node = executor = None
+    try:
+        node = rclpy.create_node(name, context=context)
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(node)
+        yield RosTestNode(context, node, executor)
+    finally:
+        if executor is not None:
+            executor.shutdown()
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def spin_until(
+    executor: SingleThreadedExecutor,
+    predicate: Callable[[], object],
+    timeout: float,
+    step: float = 0.05,
+) -> bool:
+    """Spin ``executor`` until ``predicate()`` is truthy or ``timeout`` s pass; returns it."""
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        remaining = deadline - time.monotonic()
+        if remaining <= 0:
+            return bool(predicate())
+        executor.spin_once(timeout_sec=min(step, remaining))
+    return True
+
+
+@pytest.fixture
+def ros_node() -> Iterator[RosTestNode]:
+    """An rclpy node + executor in the test process (private Context), for one test."""
+    with ros_context() as handle:
+        yield handle
+
+
+@pytest.fixture
+def launch(request: pytest.FixtureRequest, tmp_path: Path):
+    """``launch(argv, name, env=None) -> Popen``: start processes, stopped at teardown.
+
+    At teardown every still-running process gets SIGINT (SIGKILL after 10 s) and is reaped;
+    if the test failed, each process's output is printed (shown in pytest's report).
+    """
+    procs: list[subprocess.Popen] = []
+
+    def _launch(argv: list[str], name: str, env: dict[str, str] | None = None):
+        proc = start_node(argv, name, tmp_path / "nodes", env)
+        procs.append(proc)
+        return proc
+
+    yield _launch
+    for proc in procs:
+        stop(proc)
+    report = getattr(request.node, "rep_call", None)
+    if report is None or report.failed:
+        for proc in procs:
+            print(node_output(proc))
