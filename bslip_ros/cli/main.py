@@ -14,6 +14,7 @@ import sys
 #: Modules that contribute sub-commands, in the order they appear in ``bslip --help``.
 SUBCOMMAND_MODULES = (
     "bslip_ros.cli.core_commands",  # solve, stability, table1, bench
+    "bslip_ros.cli.figure_commands",  # map, gait, energy
 )
 
 

@@ -1,0 +1,109 @@
+"""Curvature and stability against system energy E (the paper's last result, §3).
+
+Continuation along E on the grid E_i = e_from + i * e_step (J): the start point is the grid
+energy nearest the walker's reference energy (816 J, clipped into the range), solved from the
+built-in reference gait; from there two independent chains (towards higher and lower E) each
+seed every solve from the previous energy's solution and stop at the first energy without a
+periodic solution (recorded as NaN). Unstable solutions are recorded and the chain goes on.
+The two chains run as two tasks of the sweep engine, so parallel == serial.
+
+Data columns: see :data:`COLUMNS` (x_c in m, m/s, m/s, m, rad; curvature in 1/m, ROS sign:
+counter-clockwise positive; radius in m).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from bslip_ros.figures.radius_map import row_xc, solution_row
+
+COLUMNS: list[tuple[str, type]] = [
+    ("i", int), ("energy", float),
+    ("z", float), ("zdot", float), ("v", float), ("l1", float), ("zeta", float),
+    ("max_abs_eig", float), ("stable", bool), ("curvature", float), ("radius", float),
+    ("residual", float), ("status", str),
+]
+
+
+@dataclass(frozen=True)
+class EnergySpec:
+    """An energy scan: walker (config, β0 in rad, difference parameters: Δk N/m, Δα and Δβ
+    in deg, Δl0 in m) and the energy grid e_from..e_to (inclusive) in steps of e_step (J)."""
+
+    config: str = "A"
+    beta0: float = 0.05
+    dk: float = 0.0
+    dalpha_deg: float = 0.0
+    dbeta_deg: float = 0.0
+    dl0: float = 0.0
+    e_from: float = 790.0
+    e_to: float = 850.0
+    e_step: float = 2.0
+    e_ref: float = 816.0
+
+    def energies(self) -> np.ndarray:
+        n = int(math.floor((self.e_to - self.e_from) / self.e_step * (1 + 1e-12) + 1e-9)) + 1
+        return self.e_from + self.e_step * np.arange(n)
+
+    def start_index(self) -> int:
+        return int(np.argmin(np.abs(self.energies() - self.e_ref)))
+
+    def params(self, energy: float):
+        from bslip_ros.model import reference_walker
+
+        return reference_walker(
+            self.config, beta0=self.beta0, dk=self.dk, dalpha=math.radians(self.dalpha_deg),
+            dbeta=math.radians(self.dbeta_deg), dl0=self.dl0, energy=float(energy))
+
+    def meta(self) -> dict[str, Any]:
+        return {"kind": "energy", **asdict(self)}
+
+
+def solve_energy(spec: EnergySpec, i: int, seed_xc: np.ndarray | None) -> dict[str, Any]:
+    """Periodic solution at energy grid point i from ``seed_xc`` (None: from the reference)."""
+    from bslip_ros.model import NoSolutionError, ParameterError, find_periodic
+
+    energy = float(spec.energies()[i])
+    try:
+        sol = find_periodic(spec.params(energy),
+                            guess=None if seed_xc is None else np.asarray(seed_xc))
+    except (NoSolutionError, ParameterError) as exc:
+        row = {name: math.nan for name, _ in COLUMNS}
+        row.update(i=i, energy=energy, stable=False,
+                   status="invalid" if isinstance(exc, ParameterError) else "no_solution")
+        return row
+    return solution_row(sol, i=i, energy=energy)
+
+
+def energy_chain(spec: EnergySpec, direction: int) -> list[dict[str, Any]]:
+    """One continuation chain from the start energy (included only for direction +1)."""
+    i0 = spec.start_index()
+    start = solve_energy(spec, i0, None)
+    out = [start] if direction > 0 else []
+    prev = start
+    n = len(spec.energies())
+    i = i0 + direction
+    while 0 <= i < n and prev["status"] in ("stable", "unstable"):
+        prev = solve_energy(spec, i, row_xc(prev))
+        out.append(prev)
+        i += direction
+    return out
+
+
+def _chain_task(args: tuple[EnergySpec, int]) -> list[dict[str, Any]]:
+    return energy_chain(*args)
+
+
+def compute_energy_scan(spec: EnergySpec, workers: int | None = None,
+                        scheduler: str | None = None, progress: bool = True
+                        ) -> list[dict[str, Any]]:
+    """Both chains on the sweep engine; every computed point sorted by energy."""
+    from bslip_ros.sweep import run_tasks
+
+    chains = run_tasks(_chain_task, [(spec, +1), (spec, -1)], workers=workers,
+                       scheduler=scheduler, progress=progress, desc="energy")
+    return sorted((p for chain in chains for p in chain), key=lambda p: p["i"])

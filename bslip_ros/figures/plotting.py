@@ -1,0 +1,175 @@
+"""Matplotlib (Agg, no display) PNGs of the Figure 3 maps, Figure 4 gaits and energy scans.
+
+Every figure has a fixed size in pixels (:data:`FIGSIZE` inches at :data:`DPI`), so a PNG's
+pixel size is known in advance: 1500 x 1050 px for maps and energy scans, 1800 x 900 px for
+gaits.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+
+DPI = 150
+FIGSIZE = (10.0, 7.0)  # map and energy: 1500 x 1050 px
+GAIT_FIGSIZE = (12.0, 6.0)  # gait: 1800 x 900 px
+
+#: Walking radii (m) drawn as contour lines, both turning directions.
+RADIUS_LEVELS = (10.0, 20.0, 50.0, 100.0, 200.0)
+
+
+def _save(fig: Figure, path: str | os.PathLike) -> str:
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+    return str(path)
+
+
+def _radius_label(curvature: float) -> str:
+    if curvature == 0:
+        return "straight"
+    return f"{1.0 / curvature:+.0f} m"
+
+
+def plot_map(grid: dict[str, np.ndarray], path: str | os.PathLike, title: str) -> str:
+    """Figure 3 panel: colour = largest |eigenvalue| of the stable points, contour lines =
+    walking radius (signed, ROS sign: + = counter-clockwise / turning left), thick line =
+    straight walking (curvature 0). Points without a stable solution stay blank."""
+    dk = grid["dk"]
+    da = grid["dalpha_deg"]
+    stable = grid["stable"]
+    eig = np.ma.masked_where(~stable | ~np.isfinite(grid["max_abs_eig"]), grid["max_abs_eig"])
+    kappa = np.ma.masked_where(~stable | ~np.isfinite(grid["curvature"]), grid["curvature"])
+
+    fig, ax = plt.subplots(figsize=FIGSIZE)
+    if eig.count():
+        vmin = float(eig.min())
+        mesh = ax.pcolormesh(dk, da, eig, shading="nearest", cmap="viridis",
+                             vmin=min(vmin, 0.999), vmax=1.0)
+        fig.colorbar(mesh, ax=ax, label="largest eigenvalue magnitude |λ|max")
+    if kappa.count() >= 4 and min(kappa.shape) >= 2:
+        levels = sorted([-1.0 / r for r in RADIUS_LEVELS] + [1.0 / r for r in RADIUS_LEVELS])
+        lines = ax.contour(dk, da, kappa, levels=levels, colors="k", linewidths=0.8)
+        if lines.levels.size:
+            ax.clabel(lines, fmt=_radius_label, fontsize=8, inline=True)
+        kmin, kmax = float(kappa.min()), float(kappa.max())
+        if kmin < 0 < kmax:
+            straight = ax.contour(dk, da, kappa, levels=[0.0], colors="red", linewidths=2.0)
+            ax.clabel(straight, fmt=_radius_label, fontsize=9, inline=True)
+    ax.plot([], [], color="red", lw=2, label="straight walking (curvature 0)")
+    ax.plot([], [], color="k", lw=0.8,
+            label="walking radius [m], + = turning left (CCW), - = right")
+    ax.legend(loc="upper left", fontsize=8, framealpha=0.8)
+    ax.set_xlabel("Δk = k1 - k2 [N/m]")
+    ax.set_ylabel("Δα = α1 - α2 [deg]")
+    ax.set_title(title)
+    ax.grid(alpha=0.2)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_energy(points: list[dict[str, Any]], path: str | os.PathLike, title: str) -> str:
+    """Curvature (1/km, ROS sign) and largest |eigenvalue| against energy (J)."""
+    e = np.array([p["energy"] for p in points])
+    kappa = np.array([p["curvature"] for p in points]) * 1000.0
+    eig = np.array([p["max_abs_eig"] for p in points])
+    stable = np.array([bool(p["stable"]) for p in points])
+
+    fig, (ax1, ax2) = plt.subplots(2, 1, sharex=True, figsize=FIGSIZE)
+    ax1.plot(e, kappa, "-", color="C0")
+    ax1.plot(e[stable], kappa[stable], "o", color="C0", ms=4, label="stable")
+    ax1.plot(e[~stable], kappa[~stable], "x", color="C3", ms=5, label="unstable")
+    ax1.axhline(0.0, color="0.5", lw=0.8)
+    ax1.set_ylabel("curvature [1/km]\n(+ = turning left, CCW)")
+    ax1.legend(fontsize=8)
+    ax1.set_title(title)
+    ax1.grid(alpha=0.3)
+    ax2.plot(e, eig, "o-", color="C2", ms=4)
+    ax2.axhline(1.0, color="C3", lw=0.8, ls="--", label="|λ| = 1 (stability limit)")
+    ax2.set_ylabel("largest eigenvalue |λ|max")
+    ax2.set_xlabel("system energy E [J]")
+    ax2.legend(fontsize=8)
+    ax2.grid(alpha=0.3)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_gait(run, path: str | os.PathLike, title: str) -> str:
+    """Figure 4 panel: top view of the CoM path and footholds (with the circle through the
+    stride-start CoM positions and a scale bar in m) and the vertical / lateral GRF of both
+    legs over the first stride, single/double support shaded."""
+    from mpl_toolkits.axes_grid1.anchored_artists import AnchoredSizeBar
+
+    from bslip_ros.figures.gait_panels import fit_circle, heading_frame_forces
+
+    fig = plt.figure(figsize=GAIT_FIGSIZE)
+    gs = fig.add_gridspec(2, 2, width_ratios=(1.25, 1.0))
+    top = fig.add_subplot(gs[:, 0])
+    fz_ax = fig.add_subplot(gs[0, 1])
+    fl_ax = fig.add_subplot(gs[1, 1], sharex=fz_ax)
+
+    colours = {1: "C0", 2: "C3"}
+    top.plot(run.y[:, 0], run.y[:, 1], color="k", lw=1.0, label="CoM path")
+    for leg in (1, 2):
+        pts = np.array([p for lg, p in run.footholds if lg == leg])
+        if len(pts):
+            top.plot(pts[:, 0], pts[:, 1], "o", ms=4, color=colours[leg],
+                     label=f"foothold leg {leg} ({'left' if leg == 1 else 'right'})")
+    sections = np.array(run.section_xy)
+    top.plot(sections[:, 0], sections[:, 1], "k+", ms=6, label="stride start (section)")
+    kappa = float(run.solution.metrics.curvature)
+    circle = fit_circle(sections) if abs(kappa) > 1e-5 else None
+    if circle is not None:
+        centre, radius = circle
+        phi = np.linspace(0, 2 * math.pi, 721)
+        top.plot(centre[0] + radius * np.cos(phi), centre[1] + radius * np.sin(phi), "--",
+                 color="C2", lw=1.0, label=f"circle r = {radius:.1f} m")
+    xmin, xmax = run.y[:, 0].min(), run.y[:, 0].max()
+    ymin, ymax = run.y[:, 1].min(), run.y[:, 1].max()
+    pad = 0.08 * max(xmax - xmin, ymax - ymin, 1.0)
+    top.set_xlim(xmin - pad, xmax + pad)
+    top.set_ylim(ymin - pad, ymax + pad)
+    top.set_aspect("equal", adjustable="datalim")
+    span = max(xmax - xmin, ymax - ymin)
+    bar = 10 ** math.floor(math.log10(max(span / 4, 1e-3)))
+    top.add_artist(AnchoredSizeBar(top.transData, bar, f"{bar:g} m", "lower right",
+                                   pad=0.6, frameon=False, size_vertical=bar / 30))
+    top.set_xlabel("x [m] (world)")
+    top.set_ylabel("y [m] (world, left)")
+    radius_text = "straight" if not math.isfinite(run.solution.metrics.radius) else \
+        f"r = {run.solution.metrics.radius:+.1f} m (+ = left)"
+    top.set_title(f"top view, {len(run.section_xy) - 1} strides, {radius_text}", fontsize=10)
+    top.legend(fontsize=7, loc="upper left")
+
+    t0, t1 = run.section_times[0], run.section_times[1]
+    sel = (run.t >= t0) & (run.t <= t1)
+    vertical, lateral = heading_frame_forces(run)
+    for ax in (fz_ax, fl_ax):
+        for a, b, label in run.phases:
+            if b <= t0 or a >= t1:
+                continue
+            if label == "DS":
+                ax.axvspan(a - t0, b - t0, color="0.85", lw=0)
+        ax.grid(alpha=0.3)
+    for leg in (1, 2):
+        fz_ax.plot(run.t[sel] - t0, vertical[sel, leg - 1], color=colours[leg],
+                   label=f"leg {leg}")
+        fl_ax.plot(run.t[sel] - t0, lateral[sel, leg - 1], color=colours[leg],
+                   label=f"leg {leg}")
+    fz_ax.set_ylabel("vertical GRF [N]")
+    fz_ax.set_title("leg forces over one stride (grey: double support)", fontsize=10)
+    fz_ax.legend(fontsize=8)
+    fl_ax.set_ylabel("lateral GRF [N]\n(+ = to the left)")
+    fl_ax.set_xlabel("time since stride start [s]")
+    fl_ax.axhline(0.0, color="0.5", lw=0.6)
+    fig.suptitle(title)
+    fig.tight_layout()
+    return _save(fig, path)

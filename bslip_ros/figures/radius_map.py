@@ -1,0 +1,240 @@
+"""Figure 3: walking radius and stability over (Δα, Δk), by the paper's continuation (§2.5).
+
+Grid: Δα = ia * dalpha_step (deg), Δk = ik * dk_step (N/m), integers ia, ik; the other
+difference parameters (Δβ, Δl0) and the energy are fixed. Each grid point is the periodic
+solution of the BO-model found by Newton from a seed (the nearest solution found so far).
+
+Deterministic scheme (identical results serially, on processes or on Dask):
+
+1. Origin (0, 0): the straight gait, :func:`find_periodic` without a guess (the built-in
+   symmetric solution continued to the parameters).
+2. A *row* ia is walked from its start point ik_s outwards, one half-row per sign of Δk:
+   ik_s±1, ik_s±2, ..., each point seeded from its neighbour towards ik_s, until the first point
+   that is not stable (no solution, or max|λ| >= 1; that point is recorded) or |Δk| > dk_max.
+   The two half-rows are independent tasks (each solves the start point from the same seed).
+3. Row ia+s (s = +1 for Δα > 0, -1 for Δα < 0; row 0 feeds both) starts at
+   ik_s' = floor((lo + hi) / 2), the middle of row ia's stable run [lo, hi], seeded from the
+   solution at (ia, ik_s'). A half (sign of Δα) ends at the first row whose start point is not
+   stable, or beyond dalpha_max.
+
+A task's inputs depend only on finished rows, so the two Δα halves and the two Δk
+half-rows of every row run in parallel (up to four chains), and the output never depends on
+timing. Results go to a :class:`~bslip_ros.sweep.store.ResultsFile` as each half-row returns;
+``resume`` reuses every point already in the file (exact, floats round-trip) and computes
+the rest. Data columns: see :data:`COLUMNS`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from bslip_ros.sweep import progress_bar
+from bslip_ros.sweep.store import ResultsFile
+
+#: Columns of the map data file (units): grid indices; Δα [deg]; Δk [N/m]; x_c = z [m],
+#: zdot [m/s], v = |v| [m/s], l1 [m], zeta [rad] at the Poincaré section; max_abs_eig =
+#: largest |eigenvalue| of the 4D reduced return map; stable (0/1); curvature [1/m, ROS sign,
+#: counter-clockwise/left turn positive; the paper's sign is the opposite]; radius [m] = 1 /
+#: curvature (signed, inf when straight); residual = Newton max-norm |S(x) - x|; status =
+#: "stable" | "unstable" | "no_solution" | "invalid" (parameters out of range). Points
+#: without a solution have NaN in every numeric column after dk.
+COLUMNS: list[tuple[str, type]] = [
+    ("ia", int), ("ik", int), ("dalpha_deg", float), ("dk", float),
+    ("z", float), ("zdot", float), ("v", float), ("l1", float), ("zeta", float),
+    ("max_abs_eig", float), ("stable", bool), ("curvature", float), ("radius", float),
+    ("residual", float), ("status", str),
+]
+
+
+@dataclass(frozen=True)
+class MapSpec:
+    """What a map sweeps. Angles in degrees here (the CLI's units), Δk in N/m, Δl0 in m."""
+
+    config: str = "A"
+    beta0: float = 0.05  # rad
+    energy: float = 816.0  # J
+    dalpha_step_deg: float = 0.1
+    dk_step: float = 50.0
+    dalpha_max_deg: float = 10.0
+    dk_max: float = 20000.0
+    dbeta_deg: float = 0.0
+    dl0: float = 0.0
+
+    def params(self, ia: int, ik: int):
+        """WalkerParams of grid point (ia, ik) (raises ParameterError if out of range)."""
+        from bslip_ros.model import reference_walker
+
+        return reference_walker(
+            self.config, beta0=self.beta0, dk=ik * self.dk_step,
+            dalpha=math.radians(ia * self.dalpha_step_deg),
+            dbeta=math.radians(self.dbeta_deg), dl0=self.dl0, energy=self.energy)
+
+    def meta(self) -> dict[str, Any]:
+        return {"kind": "map", **asdict(self)}
+
+
+def _nan_point(spec: MapSpec, ia: int, ik: int, status: str) -> dict[str, Any]:
+    row = {name: math.nan for name, _ in COLUMNS}
+    row.update(ia=ia, ik=ik, dalpha_deg=ia * spec.dalpha_step_deg, dk=ik * spec.dk_step,
+               stable=False, status=status)
+    return row
+
+
+def solve_point(spec: MapSpec, ia: int, ik: int, seed_xc: np.ndarray | None) -> dict[str, Any]:
+    """Periodic solution at grid point (ia, ik) from ``seed_xc`` (None: from the reference)."""
+    from bslip_ros.model import NoSolutionError, ParameterError, find_periodic
+
+    try:
+        params = spec.params(ia, ik)
+    except ParameterError:
+        return _nan_point(spec, ia, ik, "invalid")
+    try:
+        sol = find_periodic(params, guess=None if seed_xc is None else np.asarray(seed_xc))
+    except NoSolutionError:
+        return _nan_point(spec, ia, ik, "no_solution")
+    return solution_row(sol, ia=ia, ik=ik, dalpha_deg=ia * spec.dalpha_step_deg,
+                        dk=ik * spec.dk_step)
+
+
+def solution_row(sol, **keys: Any) -> dict[str, Any]:
+    """The data columns of a PeriodicSolution (x_c, eigenvalue, curvature, radius, residual)."""
+    xc = [float(v) for v in sol.xc]
+    stable = bool(sol.stable)
+    return {
+        **keys,
+        "z": xc[0], "zdot": xc[1], "v": xc[2], "l1": xc[3], "zeta": xc[4],
+        "max_abs_eig": float(sol.max_abs_eigenvalue), "stable": stable,
+        "curvature": float(sol.metrics.curvature), "radius": float(sol.metrics.radius),
+        "residual": float(sol.residual), "status": "stable" if stable else "unstable",
+    }
+
+
+def row_xc(row: dict[str, Any]) -> np.ndarray:
+    return np.array([row["z"], row["zdot"], row["v"], row["l1"], row["zeta"]])
+
+
+def half_row_task(spec: MapSpec, ia: int, ik_start: int, direction: int,
+                  start: dict[str, Any] | None, seed_xc: np.ndarray | None,
+                  known: dict[int, dict[str, Any]]) -> list[dict[str, Any]]:
+    """Walk row ``ia`` from ``ik_start`` in Δk direction ``direction`` (+1/-1).
+
+    ``start``: the already-solved start point, or None to solve it from ``seed_xc``.
+    ``known``: points of this row already computed (resume), used instead of re-solving.
+    Returns the points in walking order; the start point is included only for direction +1.
+    """
+    if start is None:
+        start = known.get(ik_start) or solve_point(spec, ia, ik_start, seed_xc)
+    out = [start] if direction > 0 else []
+    prev = start
+    ik = ik_start + direction
+    while prev["stable"] and abs(ik * spec.dk_step) <= spec.dk_max * (1 + 1e-12):
+        point = known.get(ik) or solve_point(spec, ia, ik, row_xc(prev))
+        out.append(point)
+        prev = point
+        ik += direction
+    return out
+
+
+def compute_map(spec: MapSpec, engine, store: ResultsFile | None = None,
+                known: list[dict[str, Any]] | None = None,
+                progress: bool = True) -> list[dict[str, Any]]:
+    """Run the scheme of the module docstring on ``engine``; return every point (sorted).
+
+    ``store`` (opened) receives each new point as its half-row finishes; ``known`` are points
+    from a previous run of the same spec (resume).
+    """
+    cache: dict[tuple[int, int], dict[str, Any]] = {(r["ia"], r["ik"]): r for r in known or []}
+    written = set(cache)
+    rows: dict[int, dict[int, dict[str, Any]]] = {}
+    done_halves: dict[int, int] = {}
+    pending: dict[Any, int] = {}
+
+    def keep(points: list[dict[str, Any]]) -> int:
+        new = [p for p in points if (p["ia"], p["ik"]) not in written]
+        for p in points:
+            rows.setdefault(p["ia"], {})[p["ik"]] = p
+        written.update((p["ia"], p["ik"]) for p in new)
+        if store is not None and new:
+            store.append(new)
+        return len(new)
+
+    def known_row(ia: int) -> dict[int, dict[str, Any]]:
+        return {ik: r for (a, ik), r in cache.items() if a == ia}
+
+    def submit_row(ia: int, ik_start: int, start, seed_xc) -> None:
+        kr = known_row(ia)
+        for direction in (+1, -1):
+            future = engine.submit(half_row_task, spec, ia, ik_start, direction, start,
+                                   seed_xc, kr)
+            pending[future] = ia
+
+    def next_rows(ia: int) -> None:
+        row = rows.get(ia, {})
+        stable = sorted(ik for ik, p in row.items() if p["stable"])
+        if not stable:
+            return
+        lo, hi = stable[0], stable[-1]
+        mid = (lo + hi) // 2
+        seed = row_xc(row[mid])
+        for s in ((+1, -1) if ia == 0 else ((1 if ia > 0 else -1),)):
+            ia_next = ia + s
+            if abs(ia_next * spec.dalpha_step_deg) <= spec.dalpha_max_deg * (1 + 1e-12):
+                submit_row(ia_next, mid, None, seed)
+
+    with progress_bar(None, f"map {spec.config}({spec.beta0:g})", progress, unit="pt") as bar:
+        origin = cache.get((0, 0)) or solve_point(spec, 0, 0, None)
+        bar.update(keep([origin]))
+        if not origin["stable"]:
+            return sorted(rows.get(0, {}).values(), key=lambda p: (p["ia"], p["ik"]))
+        submit_row(0, 0, origin, None)
+        while pending:
+            for future in engine.as_completed(list(pending)):
+                ia = pending.pop(future)
+                bar.update(keep(future.result()))
+                done_halves[ia] = done_halves.get(ia, 0) + 1
+                if done_halves[ia] == 2:
+                    next_rows(ia)
+                break  # re-enter as_completed with the newly submitted futures
+    return sorted((p for r in rows.values() for p in r.values()),
+                  key=lambda p: (p["ia"], p["ik"]))
+
+
+def map_grid(points: list[dict[str, Any]]) -> dict[str, np.ndarray]:
+    """Points -> 2D arrays on the full (Δα, Δk) grid, NaN where nothing was computed.
+
+    Returns ``dalpha_deg`` (na,), ``dk`` (nk,) and (na, nk) arrays ``max_abs_eig``,
+    ``curvature``, ``radius``, ``stable`` (bool), ``residual``.
+    """
+    ias = [p["ia"] for p in points]
+    iks = [p["ik"] for p in points]
+    ia0, ik0 = min(ias), min(iks)
+    na, nk = max(ias) - ia0 + 1, max(iks) - ik0 + 1
+    out = {name: np.full((na, nk), np.nan) for name in
+           ("max_abs_eig", "curvature", "radius", "residual")}
+    out["stable"] = np.zeros((na, nk), dtype=bool)
+    da = np.full(na, np.nan)
+    dk = np.full(nk, np.nan)
+    for p in points:
+        i, j = p["ia"] - ia0, p["ik"] - ik0
+        da[i], dk[j] = p["dalpha_deg"], p["dk"]
+        for name in ("max_abs_eig", "curvature", "radius", "residual"):
+            out[name][i, j] = p[name]
+        out["stable"][i, j] = p["stable"]
+    # fill axis values of rows/columns that only hold gaps (cannot happen for the scheme,
+    # but keep the axes monotonic anyway)
+    step_a = _step(points, "dalpha_deg", "ia")
+    step_k = _step(points, "dk", "ik")
+    out["dalpha_deg"] = np.where(np.isnan(da), (np.arange(na) + ia0) * step_a, da)
+    out["dk"] = np.where(np.isnan(dk), (np.arange(nk) + ik0) * step_k, dk)
+    return out
+
+
+def _step(points: list[dict[str, Any]], value: str, index: str) -> float:
+    for p in points:
+        if p[index] != 0:
+            return p[value] / p[index]
+    return 1.0
