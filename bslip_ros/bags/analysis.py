@@ -1,0 +1,241 @@
+"""Gait analysis of recorded walker data (pure NumPy; used offline and by the analyzer node).
+
+Walking radius (MODEL.md): between consecutive stride poses (CoM at the Poincare section and
+its velocity heading), gamma = heading change (wrapped to (-pi, pi]), d = horizontal distance,
+r = d / (2 sin(gamma / 2)), curvature kappa = 2 sin(gamma / 2) / d (ROS sign: a
+counter-clockwise turn is positive). A stride with gamma = 0 is straight: kappa = 0, r = inf,
+reported as ``None`` in JSON (never a division error).
+
+Step width (MODEL.md: lateral distance between successive footholds in the frame aligned with
+the walking direction): for each touchdown point p_i (legs alternate), the distance of p_i
+from the line through the neighbouring footholds p_{i-1}, p_{i+1} of the other leg.
+
+Energy (MODEL.md): E = 1/2 m |v|^2 + m g z + sum_legs F^2 / (2 k) with F = |leg force|
+(= k (l0 - l) for a compressed spring), evaluated at the odom samples; the leg forces come
+from the wrench samples with the same stamp (zero when a leg has no sample there = swing).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from bslip_ros.bags.reader import WalkerBag
+
+
+def yaw_from_quaternion(x: float, y: float, z: float, w: float) -> float:
+    """Rotation about world z [rad] of a unit quaternion."""
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def wrap_angle(a: np.ndarray | float) -> np.ndarray | float:
+    """Wrap to (-pi, pi]."""
+    return np.pi - np.mod(np.pi - np.asarray(a), 2.0 * np.pi)
+
+
+def stride_radii(xs: Sequence[float], ys: Sequence[float],
+                 yaws: Sequence[float]) -> list[tuple[float, float]]:
+    """Per stride between consecutive poses: (signed curvature [1/m], signed radius [m])."""
+    xs, ys, yaws = (np.asarray(v, dtype=float) for v in (xs, ys, yaws))
+    out = []
+    for i in range(len(xs) - 1):
+        gamma = float(wrap_angle(yaws[i + 1] - yaws[i]))
+        d = math.hypot(xs[i + 1] - xs[i], ys[i + 1] - ys[i])
+        s = 2.0 * math.sin(gamma / 2.0)
+        kappa = s / d if d > 0 else math.nan
+        radius = d / s if s != 0.0 else math.inf
+        out.append((kappa, radius))
+    return out
+
+
+def _num(x: float) -> float | None:
+    """JSON-safe number: None for inf / NaN."""
+    return float(x) if math.isfinite(x) else None
+
+
+def summarize_radii(per_stride: list[tuple[float, float]]) -> dict:
+    """Mean and std of per-stride curvature and radius (JSON-ready; inf -> None).
+
+    ``radius_mean``/``radius_std`` are over the per-stride radii (None if any is infinite);
+    ``radius_of_mean_curvature`` = 1 / mean curvature (None when straight).
+    """
+    kappa = np.array([p[0] for p in per_stride], dtype=float)
+    radius = np.array([p[1] for p in per_stride], dtype=float)
+    all_finite = bool(len(radius)) and bool(np.all(np.isfinite(radius)))
+    k_mean = float(np.mean(kappa)) if len(kappa) else math.nan
+    return {
+        "n_strides": len(per_stride),
+        "curvature_per_stride": [_num(k) for k in kappa],
+        "radius_per_stride": [_num(r) for r in radius],
+        "curvature_mean": _num(k_mean),
+        "curvature_std": _num(float(np.std(kappa))) if len(kappa) else None,
+        "radius_mean": _num(float(np.mean(radius))) if all_finite else None,
+        "radius_std": _num(float(np.std(radius))) if all_finite else None,
+        "radius_of_mean_curvature": _num(1.0 / k_mean) if k_mean not in (0.0,) and
+        math.isfinite(k_mean) else None,
+        "straight": bool(len(kappa)) and bool(np.all(kappa == 0.0)),
+    }
+
+
+def step_widths(points: np.ndarray) -> np.ndarray:
+    """Step width [m] of each interior foothold of an alternating foothold sequence (n, 2|3)."""
+    p = np.asarray(points, dtype=float)[:, :2]
+    if len(p) < 3:
+        return np.zeros(0)
+    a, b, c = p[:-2], p[1:-1], p[2:]
+    ac = c - a
+    norm = np.hypot(ac[:, 0], ac[:, 1])
+    cross = ac[:, 0] * (b - a)[:, 1] - ac[:, 1] * (b - a)[:, 0]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.abs(cross) / norm
+
+
+def _stats(x: np.ndarray) -> dict:
+    x = np.asarray(x, dtype=float)
+    if not len(x):
+        return {"n": 0, "mean": None, "std": None, "min": None, "max": None}
+    return {"n": int(len(x)), "mean": float(np.mean(x)), "std": float(np.std(x)),
+            "min": float(np.min(x)), "max": float(np.max(x))}
+
+
+def footholds(bag: WalkerBag) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """All touchdown events in time order: (t (n,), leg (n,), point (n, 3))."""
+    ts, legs, pts = [], [], []
+    for leg, s in bag.touchdown.items():
+        if len(s):
+            ts.append(s.t)
+            legs.append(np.full(len(s), leg))
+            pts.append(s.values["point"])
+    if not ts:
+        return np.zeros(0), np.zeros(0, dtype=int), np.zeros((0, 3))
+    t = np.concatenate(ts)
+    order = np.argsort(t, kind="stable")
+    return t[order], np.concatenate(legs)[order], np.concatenate(pts)[order]
+
+
+def walker_constants(bag: WalkerBag) -> dict | None:
+    """m, g, k1, k2 of the recorded walker (from /bslip/walker), or None if not recorded."""
+    w = (bag.walker or {}).get("walker")
+    if not isinstance(w, dict):
+        return None
+    try:
+        return {"m": float(w.get("m", 80.0)), "g": float(w.get("g", 9.81)),
+                "k1": float(w["k1"]), "k2": float(w["k2"]),
+                "energy": float(w["energy"]) if "energy" in w else None}
+    except (KeyError, TypeError, ValueError):
+        return None
+
+
+def energy_series(bag: WalkerBag) -> tuple[np.ndarray, np.ndarray] | None:
+    """(t, E(t)) [s, J] at the odom samples, or None without odom or walker constants."""
+    c = walker_constants(bag)
+    if bag.odom is None or not len(bag.odom) or c is None:
+        return None
+    t = bag.odom.t
+    pos, vel = bag.odom.values["pos"], bag.odom.values["vel"]
+    e = 0.5 * c["m"] * np.sum(vel * vel, axis=1) + c["m"] * c["g"] * pos[:, 2]
+    for leg, k in ((1, c["k1"]), (2, c["k2"])):
+        s = bag.wrench.get(leg)
+        if s is None or not len(s):
+            continue
+        f2 = np.sum(s.values["force"] ** 2, axis=1)
+        # match wrench samples to odom samples by stamp (same model instant)
+        t_ns = np.round(t * 1e9).astype(np.int64)
+        w_ns = np.round(s.t * 1e9).astype(np.int64)
+        idx = np.searchsorted(w_ns, t_ns)
+        idx = np.clip(idx, 0, len(w_ns) - 1)
+        hit = w_ns[idx] == t_ns
+        e = e + np.where(hit, f2[idx] / (2.0 * k), 0.0)
+    return t, e
+
+
+def analyze(bag: WalkerBag) -> dict:
+    """The offline gait report of a bag (JSON-ready dict; see README 'Analyzer and bags')."""
+    report: dict = {"bag": str(bag.path),
+                    "topics": {t: {"type": bag.topics[t], "count": bag.counts.get(t, 0)}
+                               for t in sorted(bag.topics)}}
+    s = bag.stride
+    if s is not None and len(s) >= 2:
+        radii = stride_radii(s.values["pos"][:, 0], s.values["pos"][:, 1], s.values["yaw"])
+        report["strides"] = {"n": len(s) - 1, "durations": np.diff(s.t).tolist(),
+                             "duration": _stats(np.diff(s.t))}
+        report["radius"] = summarize_radii(radii)
+    else:
+        report["strides"] = {"n": 0, "durations": [], "duration": _stats(np.zeros(0))}
+        report["radius"] = None
+    _, legs, pts = footholds(bag)
+    widths = step_widths(pts)
+    report["step_width"] = _stats(widths)
+    report["peak_force"] = {}
+    for leg in (1, 2):
+        w = bag.wrench.get(leg)
+        if w is not None and len(w):
+            mag = np.linalg.norm(w.values["force"], axis=1)
+            report["peak_force"][f"leg{leg}"] = float(np.max(mag))
+        else:
+            report["peak_force"][f"leg{leg}"] = None
+    es = energy_series(bag)
+    if es is None:
+        report["energy"] = None
+    else:
+        _, e = es
+        report["energy"] = {"initial": float(e[0]), "final": float(e[-1]),
+                            "drift": float(e[-1] - e[0]),
+                            "max_abs_deviation": float(np.max(np.abs(e - e[0]))),
+                            "relative_max_abs_deviation": float(np.max(np.abs(e - e[0])) /
+                                                                abs(e[0]))}
+    report["walker"] = bag.walker
+    return report
+
+
+def plot(bag: WalkerBag, out_dir: str) -> list[str]:
+    """Write ``path_top_view.png`` and ``leg_forces.png`` into ``out_dir``; returns the paths."""
+    import os
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    os.makedirs(out_dir, exist_ok=True)
+    files = []
+    fig, ax = plt.subplots(figsize=(7, 7))
+    if bag.odom is not None and len(bag.odom):
+        p = bag.odom.values["pos"]
+        ax.plot(p[:, 0], p[:, 1], "k-", lw=0.8, label="CoM")
+    for leg, color in ((1, "tab:blue"), (2, "tab:red")):
+        s = bag.touchdown.get(leg)
+        if s is not None and len(s):
+            q = s.values["point"]
+            ax.plot(q[:, 0], q[:, 1], "o", ms=3, color=color,
+                    label=f"leg {leg} footholds ({'left' if leg == 1 else 'right'})")
+    if bag.stride is not None and len(bag.stride):
+        q = bag.stride.values["pos"]
+        ax.plot(q[:, 0], q[:, 1], "x", color="tab:green", label="stride starts")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x [m] (world)")
+    ax.set_ylabel("y [m] (world)")
+    ax.set_title("Top view")
+    ax.legend(loc="best", fontsize=8)
+    path = os.path.join(out_dir, "path_top_view.png")
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    files.append(path)
+
+    fig, ax = plt.subplots(figsize=(9, 4))
+    for leg, color in ((1, "tab:blue"), (2, "tab:red")):
+        w = bag.wrench.get(leg)
+        if w is not None and len(w):
+            ax.plot(w.t, np.linalg.norm(w.values["force"], axis=1), color=color, lw=0.8,
+                    label=f"leg {leg}")
+    ax.set_xlabel("sim time [s]")
+    ax.set_ylabel("|F| [N]")
+    ax.set_title("Leg forces")
+    ax.legend(loc="best")
+    path = os.path.join(out_dir, "leg_forces.png")
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    files.append(path)
+    return files
