@@ -1,0 +1,34 @@
+"""The numerical core of bslip_ros: the 3D BSLIP walker of Maus & Seyfarth.
+
+Pure Python + NumPy/SciPy/Numba, never rclpy. SI units, angles in radians, REP 103 world
+frame (x forward, y left, z up); leg 1 = left, leg 2 = right. See docs/core_api.md.
+"""
+
+from .coords import energy, heading, reduced, state_to_xc, wrap_angle, xc_from_reduced, xc_to_state
+from .gait import GaitMetrics, curvature_from_sections, gait_metrics, radius_from_curvature
+from .params import CONFIGS, ParameterError, WalkerParams, reference_walker
+from .periodic import (
+    NoSolutionError,
+    PeriodicSolution,
+    ReducedMap,
+    continue_to,
+    find_periodic,
+    newton,
+    reference_solution,
+    solve_from,
+)
+from .policies import BO, WO, Policy, foot_on_ground, leg_direction, policy_from_name
+from .stability import FullStability, WOTransfer, full_state_eigenvalues, stability_6d, wo_transfer
+from .stride import Event, StrideFailure, StrideResult, stride
+from .walker import Phase, Walker, leg_forces
+
+__all__ = [
+    "BO", "CONFIGS", "WO", "Event", "FullStability", "GaitMetrics", "NoSolutionError",
+    "ParameterError", "PeriodicSolution", "Phase", "Policy", "ReducedMap", "StrideFailure",
+    "StrideResult", "WOTransfer", "Walker", "WalkerParams", "continue_to",
+    "curvature_from_sections", "energy", "find_periodic", "foot_on_ground",
+    "full_state_eigenvalues", "gait_metrics", "heading", "leg_direction", "leg_forces",
+    "newton", "policy_from_name", "radius_from_curvature", "reduced", "reference_solution",
+    "reference_walker", "solve_from", "stability_6d", "state_to_xc", "stride",
+    "wo_transfer", "wrap_angle", "xc_from_reduced", "xc_to_state",
+]
