@@ -50,3 +50,46 @@ def test_session_environment_is_isolated():
     assert os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
     assert os.path.isdir(os.environ["ROS_LOG_DIR"])
     assert os.environ["MPLBACKEND"] == "Agg"
+
+
+def test_session_domain_id_is_locked_for_this_session():
+    """Another session trying the same id cannot take its lock (conftest's exclusive flock)."""
+    import fcntl
+
+    path = f"/tmp/bslip_ros_domain_{os.environ['ROS_DOMAIN_ID']}.lock"
+    with open(path, "a+") as other, pytest.raises(BlockingIOError):
+        fcntl.flock(other, fcntl.LOCK_EX | fcntl.LOCK_NB)
+
+
+def test_heartbeat_rejects_out_of_range_rate_and_keeps_running(launch, ros_node):
+    """A bad parameter update over the real parameter service is refused; the node survives."""
+    from rcl_interfaces.msg import Parameter as ParameterMsg
+    from rcl_interfaces.msg import ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+
+    proc = launch(["bslip-heartbeat", "--ros-args", "-p", "rate:=50.0"], "heartbeat")
+    client = ros_node.node.create_client(SetParameters, "/bslip_heartbeat/set_parameters")
+    assert spin_until(ros_node.executor, client.service_is_ready, timeout=20.0), node_output(proc)
+
+    def set_rate(value: float):
+        request = SetParameters.Request(
+            parameters=[
+                ParameterMsg(
+                    name="rate",
+                    value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value),
+                )
+            ]
+        )
+        future = client.call_async(request)
+        assert spin_until(ros_node.executor, future.done, timeout=10.0), node_output(proc)
+        return future.result().results[0]
+
+    refused = set_rate(0.0)
+    assert not refused.successful and "rate" in refused.reason
+    assert set_rate(5.0).successful
+
+    received: list[Header] = []
+    ros_node.node.create_subscription(Header, "heartbeat", received.append, 10)
+    assert spin_until(ros_node.executor, lambda: len(received) >= 2, timeout=10.0)
+    assert proc.poll() is None, node_output(proc)
+    assert stop(proc) == 0, node_output(proc)
