@@ -57,7 +57,9 @@ def plot_map(grid: dict[str, np.ndarray], path: str | os.PathLike, title: str) -
         fig.colorbar(mesh, ax=ax, label="largest eigenvalue magnitude |λ|max")
     if kappa.count() >= 4 and min(kappa.shape) >= 2:
         levels = sorted([-1.0 / r for r in RADIUS_LEVELS] + [1.0 / r for r in RADIUS_LEVELS])
-        lines = ax.contour(dk, da, kappa, levels=levels, colors="k", linewidths=0.8)
+        styles = ["--" if level < 0 else "-" for level in levels]
+        lines = ax.contour(dk, da, kappa, levels=levels, colors="k", linewidths=0.8,
+                           linestyles=styles)
         if lines.levels.size:
             ax.clabel(lines, fmt=_radius_label, fontsize=8, inline=True)
         kmin, kmax = float(kappa.min()), float(kappa.max())
@@ -65,8 +67,8 @@ def plot_map(grid: dict[str, np.ndarray], path: str | os.PathLike, title: str) -
             straight = ax.contour(dk, da, kappa, levels=[0.0], colors="red", linewidths=2.0)
             ax.clabel(straight, fmt=_radius_label, fontsize=9, inline=True)
     ax.plot([], [], color="red", lw=2, label="straight walking (curvature 0)")
-    ax.plot([], [], color="k", lw=0.8,
-            label="walking radius [m], + = turning left (CCW), - = right")
+    ax.plot([], [], color="k", lw=0.8, label="walking radius [m], + turning left (CCW)")
+    ax.plot([], [], color="k", lw=0.8, ls="--", label="walking radius [m], - turning right (CW)")
     ax.legend(loc="upper left", fontsize=8, framealpha=0.8)
     ax.set_xlabel("Δk = k1 - k2 [N/m]")
     ax.set_ylabel("Δα = α1 - α2 [deg]")
