@@ -34,18 +34,21 @@ venv: $(STAMP)
 $(STAMP): requirements.txt setup.py setup.cfg package.xml
 	@test -x $(BIN)/python || { echo "creating $(VENV) with $$($(PYTHON) --version)"; \
 	    $(PYTHON) -m venv $(VENV); }
-	$(BIN)/python -m pip install -r requirements.txt
-	$(BIN)/python -m pip install --no-deps -e .
+	@echo "installing requirements.txt + bslip_ros (editable) into $(VENV) (about 1 min when new)"
+	$(BIN)/python -m pip install -qq -r requirements.txt
+	$(BIN)/python -m pip install -qq --no-deps -e .
 	@touch $@
 
+# Until `bslip solve` exists (argparse: "invalid choice") say so; any other failure of the
+# probe (e.g. an import error) falls through to the real command so its error is shown.
 run: $(STAMP)
-	@if $(BIN)/bslip solve --help >/dev/null 2>&1; then \
-	    $(BIN)/bslip solve --config A --beta0 0.05; \
-	else \
+	@probe=$$($(BIN)/bslip solve --help 2>&1 >/dev/null || true); \
+	case "$$probe" in *"invalid choice"*) \
 	    echo "make run: 'bslip solve' does not exist yet (the periodic-gait report is being written);"; \
 	    echo "          nothing to run. 'make test' checks what exists."; \
-	    exit 1; \
-	fi
+	    exit 1;; \
+	esac
+	$(BIN)/bslip solve --config A --beta0 0.05
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
