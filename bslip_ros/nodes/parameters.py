@@ -28,7 +28,7 @@ from rcl_interfaces.msg import (
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-Value = bool | int | float | str
+Value = bool | int | float | str | tuple[float, ...]
 
 
 class NodeParameterError(ValueError):
@@ -43,9 +43,10 @@ class NodeParameterError(ValueError):
 class ParamSpec:
     """One declared parameter.
 
-    ``default`` fixes the type (bool, int, float or str). ``low``/``high`` bound numbers
-    (inclusive, as in ``FloatingPointRange``); ``choices`` lists the allowed strings;
-    ``nan_ok`` allows NaN for a float (used for "not set, derive it").
+    ``default`` fixes the type (bool, int, float, str, or a tuple of floats = a double array
+    of ``length`` elements). ``low``/``high`` bound numbers (inclusive, as in
+    ``FloatingPointRange``); ``choices`` lists the allowed strings; ``nan_ok`` allows NaN for
+    a float (used for "not set, derive it").
     """
 
     name: str
@@ -56,6 +57,7 @@ class ParamSpec:
     choices: tuple[str, ...] = ()
     nan_ok: bool = False
     read_only: bool = False
+    length: int | None = None
 
     @property
     def kind(self) -> type:
@@ -67,6 +69,9 @@ class ParamSpec:
             return "true or false"
         if self.kind is str:
             return "one of " + ", ".join(self.choices) if self.choices else "a string"
+        if self.kind is tuple:
+            n = "" if self.length is None else f"{self.length} "
+            return f"a list of {n}finite numbers"
         what = "an integer" if self.kind is int else "a finite number"
         if self.nan_ok:
             what += " (or NaN = derived)"
@@ -110,6 +115,18 @@ class ParamSpec:
             if not isinstance(value, str) or (self.choices and value not in self.choices):
                 raise bad
             return value
+        if self.kind is tuple:
+            if isinstance(value, (str, bytes)) or not hasattr(value, "__iter__"):
+                raise bad
+            items = list(value)
+            if any(isinstance(x, bool) or not isinstance(x, (int, float)) for x in items):
+                raise bad
+            numbers = tuple(float(x) for x in items)
+            if not all(math.isfinite(x) for x in numbers) or (
+                self.length is not None and len(numbers) != self.length
+            ):
+                raise bad
+            return numbers
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise bad
         if self.kind is int:
@@ -148,7 +165,8 @@ def declare(node: Node, specs: Iterable[ParamSpec]) -> dict[str, Value]:
     for spec in specs:
         given = _override(node, spec.name)
         value = spec.coerce(spec.default if given is None else given)
-        node.declare_parameter(spec.name, value, spec.descriptor(), ignore_override=True)
+        ros_value = list(value) if isinstance(value, tuple) else value
+        node.declare_parameter(spec.name, ros_value, spec.descriptor(), ignore_override=True)
         values[spec.name] = value
     return values
 

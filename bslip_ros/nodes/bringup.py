@@ -1,0 +1,140 @@
+"""``bslip-bringup``: simulator + controller + analyzer in one process, from one parameter file.
+
+Usage::
+
+    bslip-bringup [--strides N] [--no-controller] [--no-analyzer] \\
+        --ros-args --params-file config/walker.yaml [-p name:=value ...]
+
+The three nodes (``bslip_simulator``, ``bslip_controller``, ``bslip_analyzer``) share one
+``SingleThreadedExecutor`` in this process and read the same parameter file (the ``/**:``
+walker block plus their own blocks). If the analyzer module is not installed, it is skipped
+with a warning. SIGINT / SIGTERM stop all of them cleanly (the analyzer's bag is closed).
+
+``--strides N`` sets the simulator's ``max_strides = N`` and ``shutdown_on_done``: the
+process then exits by itself after N strides and prints the result: the walker, the core's
+periodic solution and walking radius, and the radius and x_c measured from what the
+simulator published (stride poses, odometry, touchdown points).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import math
+import sys
+from collections.abc import Callable
+
+import numpy as np
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.utilities import remove_ros_args
+
+from bslip_ros.model import curvature_from_sections, radius_from_curvature
+from bslip_ros.nodes import messages as m
+from bslip_ros.nodes.controller import ControllerNode
+from bslip_ros.nodes.runner import run_nodes
+from bslip_ros.nodes.simulator import SimulatorNode
+
+PROG = "bslip-bringup"
+
+
+def _analyzer_factory() -> Callable[[], Node] | None:
+    try:
+        module = importlib.import_module("bslip_ros.nodes.analyzer")
+    except ModuleNotFoundError as exc:
+        if exc.name != "bslip_ros.nodes.analyzer":
+            raise
+        print(f"{PROG}: warning: bslip_ros.nodes.analyzer not found; running without the "
+              "analyzer", file=sys.stderr)
+        return None
+    return module.AnalyzerNode
+
+
+def measured_radius(poses: list) -> tuple[float, int]:
+    """Walking radius (m, ROS sign: CCW positive; inf when straight) from stride poses
+    (geometry_msgs/PoseStamped at successive sections): r = 1 / mean curvature over the
+    strides, curvature 2 sin(gamma/2) / d per stride. Returns (radius, strides used)."""
+    kappas = []
+    for a, b in zip(poses[:-1], poses[1:], strict=True):
+        pa, pb = m.xyz(a.pose.position), m.xyz(b.pose.position)
+        ya, yb = m.quaternion_yaw(a.pose.orientation), m.quaternion_yaw(b.pose.orientation)
+        _gamma, _d, kappa = curvature_from_sections(
+            pa, np.array([math.cos(ya), math.sin(ya), 0.0]),
+            pb, np.array([math.cos(yb), math.sin(yb), 0.0]))
+        kappas.append(kappa)
+    if not kappas:
+        return math.nan, 0
+    return radius_from_curvature(float(np.mean(kappas))), len(kappas)
+
+
+def report(nodes: list[Node]) -> None:
+    """Print the run's result (see module docstring) on stdout."""
+    sim = next((n for n in nodes if isinstance(n, SimulatorNode)), None)
+    if sim is None:
+        return
+    p = sim.walker_params
+    print(f"walker: k = {p.k1:g}, {p.k2:g} N/m, l0 = {p.l01:g}, {p.l02:g} m, alpha = "
+          f"{math.degrees(p.alpha1):.4f}, {math.degrees(p.alpha2):.4f} deg, beta = "
+          f"{math.degrees(p.beta1):.4f}, {math.degrees(p.beta2):.4f} deg, E = {p.energy:g} J; "
+          f"leg placement {sim.cfg['leg_placement']}"
+          f"{' (lockstep)' if sim.cfg['lockstep'] else ''}")
+    sol = sim.periodic
+    if sol is not None:
+        print(f"periodic solution (core): x_c = [z, zdot, |v|, l1, zeta] = "
+              f"{np.array2string(sol.xc, precision=10)}, max |eigenvalue| "
+              f"{sol.max_abs_eigenvalue:.4f} ({'stable' if sol.stable else 'unstable'})")
+        print(f"walking radius (core): {sol.metrics.radius:.6g} m")
+    r, n = measured_radius(list(sim.stride_poses))
+    print(f"walking radius measured from {n} stride poses: {r:.6g} m")
+    if sim.section_xc:
+        xc = sim.section_xc[-1]
+        line = f"x_c after stride {len(sim.section_xc)} (from odom + touchdown points): " \
+               f"{np.array2string(xc, precision=10)}"
+        if sol is not None:
+            line += f"; max |x_c - periodic| = {np.max(np.abs(xc - sol.xc)):.2e}"
+        print(line)
+    print(f"simulator: {sim.state}{': ' + sim.reason if sim.reason else ''}")
+    for node in nodes:
+        bag = getattr(node, "last_bag", None)
+        if bag is not None:
+            print(f"bag: {bag}")
+    sys.stdout.flush()
+
+
+def close(nodes: list[Node]) -> None:
+    """Close what must be closed before the nodes go (the analyzer's bag)."""
+    for node in nodes:
+        if getattr(node, "recorder", None) is not None and hasattr(node, "stop_recording"):
+            ok, msg = node.stop_recording()
+            print(f"{PROG}: bag closed: {msg}", file=sys.stderr)
+
+
+def main(args: list[str] | None = None) -> int:
+    """``bslip-bringup`` / ``ros2 run bslip_ros bringup``; returns the exit status."""
+    argv = list(sys.argv if args is None else args)
+    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0],
+                                     epilog="ROS arguments follow --ros-args")
+    parser.add_argument("--strides", type=int, default=0, metavar="N",
+                        help="walk N strides (N > 0), print the result and exit")
+    parser.add_argument("--no-controller", action="store_true",
+                        help="do not start the controller (simulator leg_placement bo|wo)")
+    parser.add_argument("--no-analyzer", action="store_true", help="do not start the analyzer")
+    opts = parser.parse_args(remove_ros_args(args=argv)[1:])
+    if opts.strides < 0:
+        parser.error(f"--strides {opts.strides}: must be an integer >= 0")
+    overrides = []
+    if opts.strides:
+        overrides = [Parameter("max_strides", value=opts.strides),
+                     Parameter("shutdown_on_done", value=True)]
+    factories: list[Callable[[], Node]] = [lambda: SimulatorNode(parameter_overrides=overrides)]
+    if not opts.no_controller:
+        factories.append(ControllerNode)
+    if not opts.no_analyzer:
+        analyzer = _analyzer_factory()
+        if analyzer is not None:
+            factories.append(analyzer)
+    return run_nodes(factories, PROG, argv, on_finished=report, on_exit=close)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

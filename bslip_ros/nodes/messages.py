@@ -1,0 +1,192 @@
+"""Conversions between the numerical core's arrays and standard ROS 2 messages.
+
+Frames: every message is in ``world`` (REP 103: x forward, y left, z up); odometry's child
+frame ``com`` has identity orientation, so its twist is world-aligned. Units SI.
+
+Time: the simulator stamps every message with *model* time ``t`` (s) plus a fixed offset
+(parameter ``time_offset``, default 0), converted to integer nanoseconds by
+:func:`stamp_ns`. The same integer is used wherever two messages must be matched (lockstep
+touchdown odometry <-> leg command), so matching is exact.
+
+Nothing here publishes; every builder returns a message object.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+
+import numpy as np
+from builtin_interfaces.msg import Duration, Time
+from geometry_msgs.msg import (
+    Point,
+    PointStamped,
+    PoseStamped,
+    Quaternion,
+    Vector3,
+    Vector3Stamped,
+    WrenchStamped,
+)
+from nav_msgs.msg import Odometry
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import ColorRGBA, Header
+from visualization_msgs.msg import Marker, MarkerArray
+
+WORLD = "world"
+COM = "com"
+
+
+# --- time ----------------------------------------------------------------------------------
+def stamp_ns(t: float, offset: float = 0.0) -> int:
+    """Model time ``t`` (s) + ``offset`` (s) as integer nanoseconds (rounded)."""
+    return int(round((offset + t) * 1e9))
+
+
+def time_msg(ns: int) -> Time:
+    """``builtin_interfaces/Time`` from integer nanoseconds (>= 0)."""
+    sec, nanosec = divmod(int(ns), 1_000_000_000)
+    return Time(sec=sec, nanosec=nanosec)
+
+
+def ns_of(stamp: Time) -> int:
+    """Integer nanoseconds of a ``builtin_interfaces/Time``."""
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def seconds_of(stamp: Time) -> float:
+    """Seconds (float) of a ``builtin_interfaces/Time``."""
+    return stamp.sec + 1e-9 * stamp.nanosec
+
+
+def header(ns: int, frame_id: str = WORLD) -> Header:
+    return Header(stamp=time_msg(ns), frame_id=frame_id)
+
+
+def clock_msg(ns: int) -> Clock:
+    return Clock(clock=time_msg(ns))
+
+
+# --- geometry ------------------------------------------------------------------------------
+def yaw_quaternion(yaw: float) -> Quaternion:
+    """Rotation about world z by ``yaw`` (rad)."""
+    return Quaternion(x=0.0, y=0.0, z=math.sin(0.5 * yaw), w=math.cos(0.5 * yaw))
+
+
+def quaternion_yaw(q: Quaternion) -> float:
+    """Yaw (rad) of a rotation about z (x = y = 0)."""
+    return 2.0 * math.atan2(q.z, q.w)
+
+
+def velocity_heading(v: Sequence[float]) -> float:
+    """Heading of the horizontal velocity, atan2(v_y, v_x) (rad, counter-clockwise)."""
+    return math.atan2(float(v[1]), float(v[0]))
+
+
+def point(p: Sequence[float]) -> Point:
+    return Point(x=float(p[0]), y=float(p[1]), z=float(p[2]))
+
+
+def vector3(v: Sequence[float]) -> Vector3:
+    return Vector3(x=float(v[0]), y=float(v[1]), z=float(v[2]))
+
+
+def xyz(v: Point | Vector3) -> np.ndarray:
+    """(3,) array of a Point / Vector3."""
+    return np.array([v.x, v.y, v.z], dtype=float)
+
+
+# --- state messages ------------------------------------------------------------------------
+def odometry(ns: int, y: Sequence[float], frame_id: str = WORLD) -> Odometry:
+    """CoM position and velocity ``y = [x, y, z, vx, vy, vz]`` as nav_msgs/Odometry.
+
+    Orientation identity (child frame ``com`` is world-aligned), so ``twist.twist.linear`` is
+    the world-frame CoM velocity; angular velocity and covariances are zero (exact model)."""
+    msg = Odometry(header=header(ns, frame_id), child_frame_id=COM)
+    msg.pose.pose.position = point(y[:3])
+    msg.pose.pose.orientation.w = 1.0
+    msg.twist.twist.linear = vector3(y[3:6])
+    return msg
+
+
+def state_of_odometry(msg: Odometry) -> np.ndarray:
+    """``[x, y, z, vx, vy, vz]`` (6,) of an Odometry (world frame)."""
+    p, v = msg.pose.pose.position, msg.twist.twist.linear
+    return np.array([p.x, p.y, p.z, v.x, v.y, v.z], dtype=float)
+
+
+def com_pose(ns: int, y: Sequence[float], frame_id: str = WORLD) -> PoseStamped:
+    """CoM pose; orientation = heading of the horizontal velocity (yaw only)."""
+    msg = PoseStamped(header=header(ns, frame_id))
+    msg.pose.position = point(y[:3])
+    msg.pose.orientation = yaw_quaternion(velocity_heading(y[3:6]))
+    return msg
+
+
+def wrench(ns: int, force: Sequence[float], frame_id: str = WORLD) -> WrenchStamped:
+    """Force of a leg on the CoM (N, world) as WrenchStamped (torque zero: point mass)."""
+    msg = WrenchStamped(header=header(ns, frame_id))
+    msg.wrench.force = vector3(force)
+    return msg
+
+
+def point_stamped(ns: int, p: Sequence[float], frame_id: str = WORLD) -> PointStamped:
+    return PointStamped(header=header(ns, frame_id), point=point(p))
+
+
+def leg_command(ns: int, u: Sequence[float], frame_id: str = WORLD) -> Vector3Stamped:
+    """Leg command: unit direction CoM -> foot (world), stamped with the state it answers."""
+    return Vector3Stamped(header=header(ns, frame_id), vector=vector3(u))
+
+
+# --- markers -------------------------------------------------------------------------------
+def _color(r: float, g: float, b: float, a: float = 1.0) -> ColorRGBA:
+    return ColorRGBA(r=r, g=g, b=b, a=a)
+
+
+LEG_COLORS = {1: _color(0.1, 0.5, 1.0), 2: _color(1.0, 0.35, 0.1)}
+
+
+def walker_markers(
+    ns: int,
+    y: Sequence[float],
+    feet: dict[int, Sequence[float]],
+    footholds: Iterable[tuple[int, Sequence[float]]],
+    trail: Iterable[Sequence[float]],
+    frame_id: str = WORLD,
+    namespace: str = "walker",
+) -> MarkerArray:
+    """The walker for RViz / Foxglove: CoM sphere (id 0), legs in stance as lines (id 1),
+    recent footholds colored by leg (id 2: leg 1 blue, leg 2 orange), CoM trail (id 3)."""
+    hdr = header(ns, frame_id)
+    forever = Duration(sec=0, nanosec=0)
+    com = Marker(header=hdr, ns=namespace, id=0, type=Marker.SPHERE, action=Marker.ADD,
+                 lifetime=forever, color=_color(0.9, 0.9, 0.9))
+    com.pose.position = point(y[:3])
+    com.pose.orientation.w = 1.0
+    com.scale = Vector3(x=0.15, y=0.15, z=0.15)
+
+    legs = Marker(header=hdr, ns=namespace, id=1, type=Marker.LINE_LIST, action=Marker.ADD,
+                  lifetime=forever)
+    legs.pose.orientation.w = 1.0
+    legs.scale.x = 0.03
+    for leg, p in sorted(feet.items()):
+        legs.points += [point(y[:3]), point(p)]
+        legs.colors += [LEG_COLORS[leg], LEG_COLORS[leg]]
+
+    holds = Marker(header=hdr, ns=namespace, id=2, type=Marker.SPHERE_LIST, action=Marker.ADD,
+                   lifetime=forever)
+    holds.pose.orientation.w = 1.0
+    holds.scale = Vector3(x=0.06, y=0.06, z=0.02)
+    for leg, p in footholds:
+        holds.points.append(point(p))
+        holds.colors.append(LEG_COLORS[leg])
+
+    path = Marker(header=hdr, ns=namespace, id=3, type=Marker.LINE_STRIP, action=Marker.ADD,
+                  lifetime=forever, color=_color(0.6, 0.6, 0.6, 0.8))
+    path.pose.orientation.w = 1.0
+    path.scale.x = 0.01
+    path.points = [point(p) for p in trail]
+    markers = [com, legs, holds]
+    if len(path.points) >= 2:  # a LINE_STRIP needs two points
+        markers.append(path)
+    return MarkerArray(markers=markers)

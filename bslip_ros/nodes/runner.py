@@ -1,0 +1,105 @@
+"""Process entry for the bslip nodes: init, build, spin, clean shutdown, clear errors.
+
+:func:`run_nodes` is what every ``main()`` here calls (simulator, controller, bringup): it
+initialises rclpy with the command line (``--ros-args --params-file FILE -p name:=value``),
+builds the nodes, spins them in one ``SingleThreadedExecutor`` until SIGINT / SIGTERM /
+external shutdown or until a node says it is finished (``node.finished`` true), and destroys
+everything in ``finally``. Exit status: 0 on a normal stop, 2 with one line on stderr for a
+bad command line, parameter file or parameter value (never a traceback).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Callable, Sequence
+
+import rclpy
+from rclpy.exceptions import (
+    InvalidParameterTypeException,
+    InvalidParameterValueException,
+    ParameterException,
+)
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+
+from bslip_ros.nodes.parameters import NodeParameterError
+
+NodeFactory = Callable[[], Node]
+
+#: Errors that mean "bad configuration": exit status 2 with one line on stderr.
+CONFIG_ERRORS = (
+    NodeParameterError,
+    ParameterException,
+    InvalidParameterTypeException,
+    InvalidParameterValueException,
+)
+
+
+class StartupError(Exception):
+    """A node cannot start with its configuration (e.g. no periodic gait); exit status 2."""
+
+
+def run_nodes(
+    factories: Sequence[NodeFactory],
+    prog: str,
+    args: list[str] | None = None,
+    on_finished: Callable[[list[Node]], None] | None = None,
+    on_exit: Callable[[list[Node]], None] | None = None,
+) -> int:
+    """Build the nodes from ``factories`` and spin them until shutdown (see module docstring).
+
+    When any node has a true ``finished`` attribute (e.g. the simulator after ``max_strides``
+    with ``shutdown_on_done``), the loop ends and ``on_finished(nodes)`` is called before the
+    nodes are destroyed. ``on_exit(nodes)`` runs in ``finally`` on every exit (close files).
+    """
+    argv = sys.argv if args is None else args
+    try:
+        rclpy.init(args=argv)
+    except RuntimeError as exc:  # RCLError: unreadable --params-file, bad --ros-args
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return 2
+    nodes: list[Node] = []
+    executor = SingleThreadedExecutor()
+    status = 0
+    try:
+        for factory in factories:
+            try:
+                node = factory()
+            except CONFIG_ERRORS + (StartupError, ValueError) as exc:
+                # bad parameters, no periodic gait, ... (ValueError: the core's ParameterError)
+                print(f"{prog}: error: {exc}", file=sys.stderr)
+                return 2
+            nodes.append(node)
+            executor.add_node(node)
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+            if any(getattr(node, "finished", False) for node in nodes):
+                # let the last messages leave (reliable QoS) before tearing down
+                end = time.monotonic() + 0.3
+                while time.monotonic() < end and rclpy.ok():
+                    executor.spin_once(timeout_sec=0.05)
+                if on_finished is not None:
+                    on_finished(nodes)
+                break
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except CONFIG_ERRORS + (StartupError,) as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        status = 2
+    except RuntimeError:
+        # A signal shuts the context down; if that lands while the executor builds its wait
+        # set, rclpy raises RCLError ("context is not valid"): a normal shutdown.
+        if rclpy.ok():
+            raise
+    finally:
+        if on_exit is not None:
+            try:
+                on_exit(nodes)
+            except Exception as exc:  # noqa: BLE001 - never lose the shutdown below
+                print(f"{prog}: error while closing: {exc}", file=sys.stderr)
+        executor.shutdown(timeout_sec=1.0)
+        for node in nodes:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return status
