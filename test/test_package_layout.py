@@ -146,3 +146,24 @@ def test_entry_point_target_is_callable(target):
         pytest.xfail(f"{module_name} does not exist yet (entry point {target})")
     module = importlib.import_module(module_name)
     assert callable(getattr(module, func_name, None)), f"{target}: no callable {func_name}"
+
+
+def test_colcon_style_install_puts_executables_where_ros2_run_looks(setup_kwargs, tmp_path):
+    """The setup.py steps colcon's ament_python build runs give the ``ros2 run`` layout."""
+    build, prefix = tmp_path / "build", tmp_path / "install"
+    build.mkdir()
+    result = subprocess.run(
+        [sys.executable, "setup.py", "-q",
+         "egg_info", "--egg-base", str(build),
+         "build", "--build-base", str(build),
+         "install", "--prefix", str(prefix), "--record", str(tmp_path / "record.txt"),
+         "--single-version-externally-managed"],
+        cwd=REPO, capture_output=True, text=True, timeout=120, stdin=subprocess.DEVNULL,
+    )
+    assert result.returncode == 0, result.stderr
+    for name in console_scripts(setup_kwargs):
+        assert (prefix / "lib" / "bslip_ros" / name).is_file(), f"lib/bslip_ros/{name} missing"
+    assert (prefix / "share/ament_index/resource_index/packages/bslip_ros").is_file()
+    assert (prefix / "share/bslip_ros/package.xml").is_file()
+    for config in (REPO / "config").glob("*.yaml"):
+        assert (prefix / "share/bslip_ros/config" / config.name).is_file()
