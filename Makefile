@@ -37,6 +37,7 @@ $(STAMP): requirements.txt setup.py setup.cfg package.xml
 	@echo "installing requirements.txt + bslip_ros (editable) into $(VENV) (about 1 min when new)"
 	$(BIN)/python -m pip install -qq -r requirements.txt
 	$(BIN)/python -m pip install -qq --no-deps -e .
+	@test -x $(BIN)/bslip || { echo "error: 'pip install -e .' put no console scripts into $(BIN)"; exit 1; }
 	@touch $@
 
 # Until `bslip solve` exists (argparse: "invalid choice") say so; any other failure of the
