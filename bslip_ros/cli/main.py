@@ -18,12 +18,18 @@ SUBCOMMAND_MODULES = (
 )
 
 
-class UsageError(Exception):
-    """A bad command-line value; printed as one line and exit status 2."""
+from bslip_ros.cli.errors import UsageError  # noqa: E402  (re-exported for sub-commands)
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """An ArgumentParser whose errors are one line on stderr (no usage dump) and status 2."""
+
+    def error(self, message: str):  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="bslip",
         description="3D bipedal SLIP walker (Maus & Seyfarth, 'Walking in circles').",
     )

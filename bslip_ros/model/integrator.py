@@ -19,9 +19,25 @@ Forces are never clipped inside the right-hand side: "legs only push" is enforce
 
 from __future__ import annotations
 
+import importlib.util
+from pathlib import Path
+
 import numpy as np
+import scipy
 from numba import njit
-from scipy.integrate._ivp import dop853_coefficients as _dop
+
+
+def _load_dop853_coefficients():
+    """SciPy's DOP853 tableau module, loaded by path: it needs only NumPy, and importing it
+    as ``scipy.integrate._ivp...`` would first import all of scipy.integrate (~0.3 s)."""
+    path = Path(scipy.__file__).parent / "integrate" / "_ivp" / "dop853_coefficients.py"
+    spec = importlib.util.spec_from_file_location("_bslip_dop853_coefficients", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+_dop = _load_dop853_coefficients()
 
 # --- DOP853 tableau (12 stages + 1 FSAL + 3 extra stages for the dense output) -------------
 N_STAGES = 12

@@ -1,0 +1,289 @@
+"""``bslip solve``, ``bslip stability``, ``bslip table1`` and ``bslip bench``.
+
+Angles are in degrees on the command line (radians in the core); stiffness in N/m, lengths
+in m, energy in J. ``--json`` prints one JSON object on stdout; a radius is JSON null when
+the gait walks straight. Curvatures and radii use the ROS sign (counter-clockwise seen from
+above = to the left = positive), except in Table 1, which is printed in the paper's sign.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from typing import Any
+
+import numpy as np
+
+from bslip_ros.cli.main import UsageError
+from bslip_ros.model import (
+    NoSolutionError,
+    ParameterError,
+    PeriodicSolution,
+    WalkerParams,
+    find_periodic,
+    reference_walker,
+    stability_6d,
+)
+
+CLI_NAMES = {  # core parameter -> the option that sets it
+    "k1": "--k1", "k2": "--k2", "l01": "--l01", "l02": "--l02", "alpha1": "--alpha1",
+    "alpha2": "--alpha2", "beta1": "--beta1", "beta2": "--beta2", "energy": "--energy",
+    "beta0": "--beta0", "dk": "--dk", "dalpha": "--dalpha", "dbeta": "--dbeta", "dl0": "--dl0",
+    "config": "--config",
+}
+
+
+def finite_float(text: str) -> float:
+    """argparse type: a finite float ("nan", "inf" and words are refused)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+    return value
+
+
+def add_walker_arguments(parser: argparse.ArgumentParser) -> None:
+    """The walker options shared by every sub-command that takes a walker."""
+    g = parser.add_argument_group("walker (reference configuration + difference parameters)")
+    g.add_argument("--config", default="A", help="reference configuration A, B or C "
+                   "(default A)")
+    g.add_argument("--beta0", type=finite_float, default=0.05,
+                   help="antisymmetric leg azimuth beta0 (rad, default 0.05)")
+    g.add_argument("--dk", type=finite_float, default=0.0, help="stiffness difference k1-k2 "
+                   "(N/m)")
+    g.add_argument("--dalpha", type=finite_float, default=0.0,
+                   help="angle-of-attack difference alpha1-alpha2 (deg)")
+    g.add_argument("--dbeta", type=finite_float, default=0.0,
+                   help="azimuth offset beta1+beta2 (deg)")
+    g.add_argument("--dl0", type=finite_float, default=0.0,
+                   help="rest-length difference l01-l02 (m)")
+    g.add_argument("--energy", type=finite_float, default=816.0, help="system energy E (J)")
+    c = parser.add_argument_group("custom legs (override the values derived above)")
+    for name, unit in (("k1", "N/m"), ("k2", "N/m"), ("alpha1", "deg"), ("alpha2", "deg"),
+                       ("beta1", "deg"), ("beta2", "deg"), ("l01", "m"), ("l02", "m")):
+        c.add_argument(f"--{name}", type=finite_float, default=None, help=f"{name} ({unit})")
+
+
+def walker_from_args(args: argparse.Namespace) -> WalkerParams:
+    """Build the walker; a ParameterError becomes a UsageError naming the option."""
+    try:
+        params = reference_walker(args.config, args.beta0, args.dk, math.radians(args.dalpha),
+                                  math.radians(args.dbeta), args.dl0, args.energy)
+        overrides: dict[str, float] = {}
+        for name in ("k1", "k2", "l01", "l02"):
+            if getattr(args, name) is not None:
+                overrides[name] = getattr(args, name)
+        for name in ("alpha1", "alpha2", "beta1", "beta2"):
+            if getattr(args, name) is not None:
+                overrides[name] = math.radians(getattr(args, name))
+        return params.replace(**overrides) if overrides else params
+    except ParameterError as exc:
+        option = CLI_NAMES.get(exc.parameter, exc.parameter)
+        raise UsageError(f"{option}: {exc}") from None
+
+
+def solve_walker(params: WalkerParams) -> PeriodicSolution:
+    """find_periodic with a one-line error for 'no solution'."""
+    try:
+        return find_periodic(params)
+    except NoSolutionError as exc:
+        print(f"bslip: {exc}", file=sys.stderr)
+        raise SystemExit(1) from None
+    except ParameterError as exc:
+        option = CLI_NAMES.get(exc.parameter, exc.parameter)
+        raise UsageError(f"{option}: {exc}") from None
+
+
+def _eig_pairs(eig: np.ndarray) -> list[list[float]]:
+    return [[float(e.real), float(e.imag)] for e in eig]
+
+
+def _fmt_eig(eig: np.ndarray) -> str:
+    parts = []
+    for e in eig:
+        if abs(e.imag) < 1e-12:
+            parts.append(f"{e.real:+.6f}")
+        else:
+            parts.append(f"{e.real:+.6f}{e.imag:+.6f}j")
+    return "  ".join(parts)
+
+
+def format_solution(sol: PeriodicSolution) -> str:
+    """Human-readable report of a periodic gait."""
+    m = sol.metrics
+    xc = sol.xc
+    p = sol.params
+    if m.is_straight:
+        radius = "straight (infinite radius)"
+    else:
+        side = "left (counter-clockwise)" if m.curvature > 0 else "right (clockwise)"
+        radius = f"{abs(m.radius):.3f} m, turning {side}"
+    lines = [
+        f"walker: k = {p.k1:.1f}/{p.k2:.1f} N/m, alpha = {math.degrees(p.alpha1):.3f}/"
+        f"{math.degrees(p.alpha2):.3f} deg, beta = {math.degrees(p.beta1):.3f}/"
+        f"{math.degrees(p.beta2):.3f} deg, l0 = {p.l01:.4f}/{p.l02:.4f} m, "
+        f"E = {p.energy:.1f} J",
+        f"x_c = [z, zdot, |v|, l1, zeta] = [{xc[0]:.6f} m, {xc[1]:.6f} m/s, {xc[2]:.6f} m/s, "
+        f"{xc[3]:.6f} m, {xc[4]:.6f} rad]",
+        f"residual |S(x)-x| = {sol.residual:.2e}",
+        f"eigenvalues (4D reduced map): {_fmt_eig(sol.eigenvalues)}",
+        f"max |eigenvalue| = {sol.max_abs_eigenvalue:.6f} -> "
+        f"{'stable' if sol.stable else 'UNSTABLE'}",
+        f"curvature = {m.curvature:.6e} 1/m (ROS sign), radius = {radius}",
+        f"step width = {100 * m.step_width:.3f} cm, stride length = {m.stride_length:.4f} m, "
+        f"stride duration = {m.stride_duration:.4f} s",
+    ]
+    return "\n".join(lines)
+
+
+# --- solve ----------------------------------------------------------------------------------
+def cmd_solve(args: argparse.Namespace) -> int:
+    sol = solve_walker(walker_from_args(args))
+    if args.json:
+        print(json.dumps(sol.as_dict()))
+    else:
+        print(format_solution(sol))
+    return 0
+
+
+# --- stability --------------------------------------------------------------------------
+def stability_report(sol: PeriodicSolution) -> dict[str, Any]:
+    full = stability_6d(sol)
+    return {
+        "eigenvalues_4d": _eig_pairs(sol.eigenvalues),
+        "eigenvalues_6d_bo": _eig_pairs(full.eigenvalues_bo),
+        "eigenvalues_6d_wo": _eig_pairs(full.eigenvalues_wo),
+        "wo_beta": [float(b) for b in full.transfer.beta],
+        "stable_bo": bool(sol.stable and full.stable_bo),
+        "stable_wo": bool(full.stable_wo),
+        "straight": sol.metrics.is_straight,
+    }
+
+
+def cmd_stability(args: argparse.Namespace) -> int:
+    sol = solve_walker(walker_from_args(args))
+    rep = stability_report(sol)
+    if args.json:
+        print(json.dumps(rep))
+        return 0
+    full = stability_6d(sol)
+    print(format_solution(sol))
+    print(f"6D full-state map, BO: {_fmt_eig(full.eigenvalues_bo)} -> "
+          f"{'stable' if rep['stable_bo'] else 'UNSTABLE'}")
+    print(f"6D full-state map, WO: {_fmt_eig(full.eigenvalues_wo)} -> "
+          f"{'stable' if rep['stable_wo'] else 'UNSTABLE'}")
+    b = full.transfer.beta
+    print(f"WO azimuths (world frame, psi0 = 0): beta1 = {b[0]:.6f} rad "
+          f"({math.degrees(b[0]):.4f} deg), beta2 = {b[1]:.6f} rad ({math.degrees(b[1]):.4f} deg)")
+    if not sol.metrics.is_straight:
+        print("note: this gait turns; the 6D map has no fixed point and the BO->WO transfer "
+              "is defined for straight gaits only (MODEL.md)")
+    return 0
+
+
+# --- table1 -----------------------------------------------------------------------------
+def _table1_task(task: tuple[str, float, str]) -> float:
+    from bslip_ros.model.table1 import curvature_derivative
+
+    return curvature_derivative(*task)
+
+
+def cmd_table1(args: argparse.Namespace) -> int:
+    from bslip_ros.model.table1 import PAPER_TABLE1, PARAMETERS, case_name, parse_case
+    from bslip_ros.sweep import run_tasks
+
+    try:
+        cases = [parse_case(c) for c in args.case] if args.case else [
+            parse_case(c) for c in PAPER_TABLE1]
+    except ValueError as exc:
+        raise UsageError(f"--{exc}") from None
+    tasks = [(cfg, b0, par) for cfg, b0 in cases for par in PARAMETERS]
+    t0 = time.perf_counter()
+    values = run_tasks(_table1_task, tasks, workers=args.workers, progress=not args.quiet,
+                       desc="table1")
+    elapsed = time.perf_counter() - t0
+    table: dict[str, dict[str, float]] = {}
+    for (cfg, b0, par), v in zip(tasks, values, strict=True):
+        table.setdefault(case_name(cfg, b0), {})[par] = float(v)
+    if args.json:
+        print(json.dumps(table))
+        return 0
+    units = {"dk": "1/km per kN/m", "dalpha": "1/km per deg", "dbeta": "1/km per deg",
+             "dl0": "1/km per mm"}
+    print("Table 1: d(curvature)/d(difference parameter) at the symmetric gaits, paper's sign "
+          "(turn to the right positive)")
+    print(f"{'case':8s} {'param':7s} {'ours':>10s} {'paper':>10s} {'rel. error':>11s}  unit")
+    worst = 0.0
+    for name, row in table.items():
+        for i, par in enumerate(PARAMETERS):
+            paper = PAPER_TABLE1[name][i]
+            err = abs(row[par] - paper) / abs(paper)
+            worst = max(worst, err)
+            print(f"{name:8s} {par:7s} {row[par]:10.3f} {paper:10.3f} {err:11.2e}  {units[par]}")
+    print(f"largest relative error {worst:.2e}; {len(tasks)} entries in {elapsed:.2f} s")
+    return 0
+
+
+# --- bench ------------------------------------------------------------------------------
+def cmd_bench(args: argparse.Namespace) -> int:
+    from bslip_ros.benchmark import compare_with_baseline
+
+    try:
+        rep = compare_with_baseline(seconds=args.seconds)
+    except FileNotFoundError as exc:
+        print(f"bslip bench: {exc}", file=sys.stderr)
+        return 1
+    if args.json:
+        print(json.dumps(rep))
+        return 0
+    print(f"engine (Numba DOP853, rtol={rep['engine_rtol']:g}): "
+          f"{rep['engine_strides_per_s']:.0f} strides/s "
+          f"({1e6 / rep['engine_strides_per_s']:.1f} us/stride), x_c error "
+          f"{rep['engine_error']:.1e} vs the rtol=1e-12 reference")
+    print(f"baseline (scipy solve_ivp DOP853, rtol={rep['baseline_rtol']:g}): "
+          f"{rep['baseline_strides_per_s']:.1f} strides/s, x_c error "
+          f"{rep['baseline_error']:.1e}")
+    print(f"speed-up: {rep['speedup']:.0f}x at equal accuracy (both within "
+          f"{rep['accuracy']:.0e} in x_c)")
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("solve", help="periodic gait, eigenvalues and walking radius",
+                       description="Find the relative periodic gait of a walker (Newton + "
+                       "continuation from the built-in symmetric gait) and report x_c, "
+                       "eigenvalues of the 4D reduced map, curvature and radius.")
+    add_walker_arguments(p)
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=cmd_solve)
+
+    p = sub.add_parser("stability", help="4D and 6D (BO and WO) eigenvalues",
+                       description="Eigenvalues of the 4D reduced map and of the 6D full-state"
+                       " map under BO and, after the BO->WO transfer, WO.")
+    add_walker_arguments(p)
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=cmd_stability)
+
+    p = sub.add_parser("table1", help="the paper's Table 1 (curvature derivatives)",
+                       description="Table 1 of the paper: ours beside the paper's values.")
+    p.add_argument("--case", action="append", metavar="CASE",
+                   help="A0.05, A0.10, B0.05, B0.10, C0.05 or C0.10 (repeatable; default all)")
+    p.add_argument("--workers", type=int, default=None,
+                   help="processes (default: all cores; 1 = serial)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=cmd_table1)
+
+    p = sub.add_parser("bench", help="engine speed against a scipy solve_ivp baseline",
+                       description="Strides per second of the compiled engine and of a plain "
+                       "scipy.integrate.solve_ivp stride (bench/baseline_solve_ivp.py), at "
+                       "equal accuracy in x_c, measured in the same run.")
+    p.add_argument("--seconds", type=finite_float, default=2.0,
+                   help="time budget per measurement (s, default 2)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=cmd_bench)

@@ -1,0 +1,118 @@
+"""``bslip solve / stability / table1 / bench`` as a user runs them (separate processes)."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+
+import pytest
+
+from bslip_ros.cli.main import main
+from bslip_ros.model.table1 import PAPER_TABLE1
+
+
+def bslip(*args: str, check: bool = True) -> subprocess.CompletedProcess:
+    proc = subprocess.run([sys.executable, "-m", "bslip_ros.cli.main", *args],
+                          capture_output=True, text=True, timeout=120, env=os.environ.copy(),
+                          stdin=subprocess.DEVNULL)
+    if check:
+        assert proc.returncode == 0, proc.stderr
+    return proc
+
+
+def test_solve_json_schema_and_values():
+    out = json.loads(bslip("solve", "--config", "A", "--beta0", "0.05", "--dk", "400",
+                           "--dalpha", "0.3", "--energy", "816", "--json").stdout)
+    assert set(out) >= {"xc", "residual", "eigenvalues", "max_abs_eigenvalue", "stable",
+                        "curvature", "radius", "step_width", "stride_length", "stride_duration"}
+    assert len(out["xc"]) == 5 and out["residual"] < 1e-10
+    assert all(len(e) == 2 for e in out["eigenvalues"]) and len(out["eigenvalues"]) == 4
+    mags = [math.hypot(*e) for e in out["eigenvalues"]]
+    assert out["max_abs_eigenvalue"] == pytest.approx(max(mags))
+    assert out["stable"] is (max(mags) < 1)
+    assert out["radius"] == pytest.approx(1.0 / out["curvature"])
+    # Table 1 slopes (paper sign = -ROS): kappa ~ -(7.554*0.4 - 7.953*0.3) 1/km
+    assert out["curvature"] * 1000 == pytest.approx(-(7.554 * 0.4 - 7.953 * 0.3), rel=0.05)
+
+
+def test_solve_symmetric_is_straight_with_null_radius():
+    out = json.loads(bslip("solve", "--json").stdout)
+    assert out["radius"] is None and out["curvature"] == 0.0
+
+
+def test_solve_custom_legs():
+    out = json.loads(bslip("solve", "--k1", "14200", "--k2", "13800", "--json").stdout)
+    ref = json.loads(bslip("solve", "--dk", "400", "--json").stdout)
+    assert out["xc"] == pytest.approx(ref["xc"], abs=1e-12)
+
+
+def test_stability_json():
+    out = json.loads(bslip("stability", "--config", "C", "--beta0", "0.1", "--json").stdout)
+    assert len(out["eigenvalues_4d"]) == 4 and len(out["eigenvalues_6d_bo"]) == 6
+    assert len(out["eigenvalues_6d_wo"]) == 6 and len(out["wo_beta"]) == 2
+    assert out["stable_bo"] is True and out["stable_wo"] is False
+    assert out["wo_beta"][0] == pytest.approx(-out["wo_beta"][1])  # symmetric gait
+    assert out["wo_beta"][0] > 0.1  # beta0 plus the touchdown heading
+
+
+def test_table1_json_all_cases():
+    out = json.loads(bslip("table1", "--json", "--quiet").stdout)
+    assert set(out) == set(PAPER_TABLE1)
+    for case, paper in PAPER_TABLE1.items():
+        for i, par in enumerate(("dk", "dalpha", "dbeta", "dl0")):
+            assert out[case][par] == pytest.approx(paper[i], rel=2e-3), (case, par)
+
+
+def test_table1_human_output_and_case_selection():
+    proc = bslip("table1", "--case", "B0.10", "--case", "C(0.05)", "--workers", "1")
+    lines = [ln for ln in proc.stdout.splitlines() if ln.startswith(("B(0.10)", "C(0.05)"))]
+    assert len(lines) == 8
+    assert "largest relative error" in proc.stdout
+
+
+def test_bench_reports_a_ratio():
+    out = json.loads(bslip("bench", "--seconds", "0.2", "--json").stdout)
+    assert out["engine_error"] < 1e-9 and out["baseline_error"] < 1e-9
+    assert out["speedup"] == pytest.approx(
+        out["engine_strides_per_s"] / out["baseline_strides_per_s"])
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["solve", "--dk", "abc"], "--dk"),
+        (["solve", "--k1", "-5"], "--k1"),
+        (["solve", "--l02", "0"], "--l02"),
+        (["solve", "--alpha1", "90"], "--alpha1"),
+        (["solve", "--alpha2", "0"], "--alpha2"),
+        (["solve", "--energy", "nan"], "--energy"),
+        (["solve", "--energy", "500"], "--energy"),
+        (["solve", "--config", "Z"], "--config"),
+        (["stability", "--beta0", "inf"], "--beta0"),
+        (["table1", "--case", "D0.05"], "case"),
+    ],
+)
+def test_bad_arguments_exit_2_with_one_line(args, needle, capsys):
+    try:
+        status = main(args)
+    except SystemExit as exc:  # argparse's own errors
+        status = exc.code
+    assert status == 2
+    err = capsys.readouterr().err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0], err
+    assert "Traceback" not in err
+
+
+def test_bad_argument_in_a_real_process():
+    proc = bslip("solve", "--k1", "-5", check=False)
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1 and "--k1" in proc.stderr
+
+
+def test_no_solution_is_a_clear_message_not_a_traceback():
+    proc = bslip("solve", "--dk", "9000", check=False)
+    assert proc.returncode == 1
+    assert "no periodic solution found" in proc.stderr and "Traceback" not in proc.stderr
