@@ -47,7 +47,7 @@ def stride_solve_ivp(y0: np.ndarray, foot1: np.ndarray, params, rtol: float = 1e
         w = 1 - s
         td_height = l0[w] * math.sin(alpha[w])
         rhs = _rhs_factory([stance[s]], [k[s]], [l0[s]], params.m, params.g)
-        td = _event(lambda _t, yy: yy[2] - td_height, -1)
+        td = _event(lambda _t, yy, h=td_height: yy[2] - h, -1)
         fly = _event(lambda _t, yy, p=stance[s], L=l0[s]: math.dist(yy[:3], p) - L, 1)
         sol = solve_ivp(rhs, (t, t + 5.0), y, method="DOP853", events=(td, fly), rtol=rtol,
                         atol=atol)
