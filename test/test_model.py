@@ -255,3 +255,20 @@ def test_bad_parameters_raise_clear_errors(changes, parameter, text):
 def test_unknown_config_is_refused():
     with pytest.raises(ParameterError, match="config = 'D' is unknown: must be one of A, B, C"):
         reference_walker("D")
+
+
+def test_simulate_dense_trajectory_is_periodic_and_consistent():
+    from bslip_ros.model import simulate
+
+    params = reference_walker("A", 0.05, dk=400.0, dalpha=math.radians(0.3))
+    sol = find_periodic(params)
+    traj = simulate(params, sol.xc, n_strides=3, dt_out=0.002)
+    assert traj.failure is None and traj.n_strides == 3
+    assert np.all(np.diff(traj.t) > 0)
+    assert len(traj.events) == 12 and len(traj.footholds) == 7
+    # relative periodicity: x_c at every section equals the periodic x_c
+    feet1 = [e.point for e in traj.events if e.kind == "touchdown" and e.leg == 1]
+    for y, foot in zip(traj.sections[1:], feet1, strict=True):
+        np.testing.assert_allclose(state_to_xc(y, foot), sol.xc, atol=1e-9)
+    # forces are zero exactly where a leg is not in contact
+    assert np.all(traj.forces[~traj.contact] == 0.0)

@@ -20,15 +20,16 @@ from .periodic import (
 from .policies import BO, WO, Policy, foot_on_ground, leg_direction, policy_from_name
 from .stability import FullStability, WOTransfer, full_state_eigenvalues, stability_6d, wo_transfer
 from .stride import Event, StrideFailure, StrideResult, stride
+from .trajectory import Trajectory, simulate
 from .walker import Phase, Walker, leg_forces
 
 __all__ = [
     "BO", "CONFIGS", "WO", "Event", "FullStability", "GaitMetrics", "NoSolutionError",
     "ParameterError", "PeriodicSolution", "Phase", "Policy", "ReducedMap", "StrideFailure",
-    "StrideResult", "WOTransfer", "Walker", "WalkerParams", "continue_to",
+    "StrideResult", "Trajectory", "WOTransfer", "Walker", "WalkerParams", "continue_to",
     "curvature_from_sections", "energy", "find_periodic", "foot_on_ground",
     "full_state_eigenvalues", "gait_metrics", "heading", "leg_direction", "leg_forces",
     "newton", "policy_from_name", "radius_from_curvature", "reduced", "reference_solution",
-    "reference_walker", "solve_from", "stability_6d", "state_to_xc", "stride",
+    "reference_walker", "simulate", "solve_from", "stability_6d", "state_to_xc", "stride",
     "wo_transfer", "wrap_angle", "xc_from_reduced", "xc_to_state",
 ]
