@@ -86,6 +86,19 @@ def pytest_report_header(config: pytest.Config) -> str:
     )
 
 
+def pytest_sessionstart(session: pytest.Session) -> None:
+    """Compile the core's Numba functions once, into their on-disk cache, before any test
+    starts a node process: a fresh checkout would otherwise compile in each child at once
+    (~10 s on 2 cores), racing the tests' discovery timeouts."""
+    from bslip_ros.model import BO, Walker, find_periodic, reference_walker
+
+    sol = find_periodic(reference_walker())
+    walker = Walker.from_xc(sol.params, sol.xc)
+    walker.run_phase(0.01)
+    walker.touchdown_with(BO())
+    walker.run_phase(0.01)
+
+
 def pytest_unconfigure(config: pytest.Config) -> None:
     global _domain_lock
     if _tmp_ros_home is not None:
