@@ -81,6 +81,23 @@ def test_coarse_map_straight_line_where_table1_predicts(coarse_serial):
     assert crossings >= 4  # Δα = ±0.5°, ±1.0° all have a straight gait inside the map
 
 
+def test_coarse_map_has_the_leg_swap_symmetry(coarse_serial):
+    """Swapping the legs mirrors the walker: (Δα, Δk) -> (-Δα, -Δk) turns the other way with
+    the same Floquet multipliers. The radius is measured at the other leg's section then, so
+    it agrees only to ~1e-4 (the paper: the radius depends on the section)."""
+    pts = {(p["ia"], p["ik"]): p for p in coarse_serial}
+    assert all((-a, -k) in pts for a, k in pts)  # the scheme itself is mirror-symmetric
+    checked = 0
+    for (a, k), p in pts.items():
+        q = pts[(-a, -k)]
+        assert p["status"] == q["status"]
+        if p["stable"]:
+            assert p["max_abs_eig"] == pytest.approx(q["max_abs_eig"], abs=1e-6)
+            assert p["curvature"] == pytest.approx(-q["curvature"], rel=1e-3, abs=1e-9)
+            checked += 1
+    assert checked >= 30
+
+
 def test_coarse_map_parallel_equals_serial(coarse_serial):
     with engine_context(workers=2) as engine:
         parallel = compute_map(COARSE, engine, progress=False)

@@ -3,7 +3,8 @@
 Continuation along E on the grid E_i = e_from + i * e_step (J): the start point is the grid
 energy nearest the walker's reference energy (816 J, clipped into the range), solved from the
 built-in reference gait; from there two independent chains (towards higher and lower E) each
-seed every solve from the previous energy's solution and stop at the first energy without a
+seed every Newton solve from the previous two energies' solutions (secant prediction, then
+the previous solution alone) and stop at the first energy without a
 periodic solution (recorded as NaN). Unstable solutions are recorded and the chain goes on.
 The two chains run as two tasks of the sweep engine, so parallel == serial.
 
@@ -19,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from bslip_ros.figures.radius_map import row_xc, solution_row
+from bslip_ros.figures.radius_map import predictor_seeds, row_xc, solution_row
 
 COLUMNS: list[tuple[str, type]] = [
     ("i", int), ("energy", float),
@@ -63,33 +64,49 @@ class EnergySpec:
         return {"kind": "energy", **asdict(self)}
 
 
-def solve_energy(spec: EnergySpec, i: int, seed_xc: np.ndarray | None) -> dict[str, Any]:
-    """Periodic solution at energy grid point i from ``seed_xc`` (None: from the reference)."""
-    from bslip_ros.model import NoSolutionError, ParameterError, find_periodic
+def solve_energy(spec: EnergySpec, i: int, seeds: list[np.ndarray] | None) -> dict[str, Any]:
+    """Periodic solution at energy grid point i: Newton from each of ``seeds`` in turn, or
+    (None) continuation from the built-in reference gait."""
+    from bslip_ros.model import NoSolutionError, ParameterError, find_periodic, solve_from
 
     energy = float(spec.energies()[i])
+    sol, status = None, "no_solution"
     try:
-        sol = find_periodic(spec.params(energy),
-                            guess=None if seed_xc is None else np.asarray(seed_xc))
-    except (NoSolutionError, ParameterError) as exc:
+        params = spec.params(energy)
+        if seeds is None:
+            sol = find_periodic(params)
+        else:
+            for seed in seeds:
+                try:
+                    sol = solve_from(params, np.asarray(seed))
+                    break
+                except NoSolutionError:
+                    continue
+    except NoSolutionError:
+        sol = None
+    except ParameterError:
+        status = "invalid"
+    if sol is None:
         row = {name: math.nan for name, _ in COLUMNS}
-        row.update(i=i, energy=energy, stable=False,
-                   status="invalid" if isinstance(exc, ParameterError) else "no_solution")
+        row.update(i=i, energy=energy, stable=False, status=status)
         return row
     return solution_row(sol, i=i, energy=energy)
 
 
 def energy_chain(spec: EnergySpec, direction: int) -> list[dict[str, Any]]:
-    """One continuation chain from the start energy (included only for direction +1)."""
+    """One continuation chain from the start energy (included only for direction +1),
+    each energy seeded by the secant prediction from the two previous ones."""
     i0 = spec.start_index()
     start = solve_energy(spec, i0, None)
     out = [start] if direction > 0 else []
-    prev = start
+    prev, before = start, None
     n = len(spec.energies())
     i = i0 + direction
     while 0 <= i < n and prev["status"] in ("stable", "unstable"):
-        prev = solve_energy(spec, i, row_xc(prev))
-        out.append(prev)
+        point = solve_energy(spec, i, predictor_seeds(
+            row_xc(prev), None if before is None else row_xc(before)))
+        out.append(point)
+        prev, before = point, prev
         i += direction
     return out
 

@@ -12,10 +12,15 @@ Deterministic scheme (identical results serially, on processes or on Dask):
    ik_s±1, ik_s±2, ..., each point seeded from its neighbour towards ik_s, until the first point
    that is not stable (no solution, or max|λ| >= 1; that point is recorded) or |Δk| > dk_max.
    The two half-rows are independent tasks (each solves the start point from the same seed).
+   Seeds: the secant prediction 2 x(ik∓1) - x(ik∓2) from the two previous points of the
+   half-row, then x(ik∓1) itself if Newton fails from the prediction; Newton alone
+   (:func:`~bslip_ros.model.solve_from`), no continuation from the reference, so a point
+   without a periodic solution near its neighbour's is "no_solution" (and costs ~10 ms).
 3. Row ia+s (s = +1 for Δα > 0, -1 for Δα < 0; row 0 feeds both) starts at
-   ik_s' = floor((lo + hi) / 2), the middle of row ia's stable run [lo, hi], seeded from the
-   solution at (ia, ik_s'). A half (sign of Δα) ends at the first row whose start point is not
-   stable, or beyond dalpha_max.
+   ik_s' = trunc((lo + hi) / 2) (towards 0, so the scheme is symmetric under the leg swap
+   (Δα, Δk) -> (-Δα, -Δk)), the middle of row ia's stable run [lo, hi], seeded from the
+   solutions at (ia, ik_s') and (ia - s, ik_s') (secant, then the nearest alone). A half
+   (sign of Δα) ends at the first row whose start point is not stable, or beyond dalpha_max.
 
 A task's inputs depend only on finished rows, so the two Δα halves and the two Δk
 half-rows of every row run in parallel (up to four chains), and the output never depends on
@@ -84,20 +89,45 @@ def _nan_point(spec: MapSpec, ia: int, ik: int, status: str) -> dict[str, Any]:
     return row
 
 
-def solve_point(spec: MapSpec, ia: int, ik: int, seed_xc: np.ndarray | None) -> dict[str, Any]:
-    """Periodic solution at grid point (ia, ik) from ``seed_xc`` (None: from the reference)."""
-    from bslip_ros.model import NoSolutionError, ParameterError, find_periodic
+def solve_point(spec: MapSpec, ia: int, ik: int, seeds: list[np.ndarray] | None
+                ) -> dict[str, Any]:
+    """Periodic solution at grid point (ia, ik).
+
+    ``seeds``: starting guesses (x_c) tried in order, each by Newton alone
+    (:func:`~bslip_ros.model.solve_from`); None: :func:`~bslip_ros.model.find_periodic`
+    without a guess (continuation from the built-in reference gait, used for the origin).
+    """
+    from bslip_ros.model import NoSolutionError, ParameterError, find_periodic, solve_from
 
     try:
         params = spec.params(ia, ik)
     except ParameterError:
         return _nan_point(spec, ia, ik, "invalid")
+    sol = None
     try:
-        sol = find_periodic(params, guess=None if seed_xc is None else np.asarray(seed_xc))
+        if seeds is None:
+            sol = find_periodic(params)
+        else:
+            for seed in seeds:
+                try:
+                    sol = solve_from(params, np.asarray(seed))
+                    break
+                except NoSolutionError:
+                    continue
     except NoSolutionError:
+        sol = None
+    if sol is None:
         return _nan_point(spec, ia, ik, "no_solution")
     return solution_row(sol, ia=ia, ik=ik, dalpha_deg=ia * spec.dalpha_step_deg,
                         dk=ik * spec.dk_step)
+
+
+def predictor_seeds(last: np.ndarray, before: np.ndarray | None) -> list[np.ndarray]:
+    """Guesses for the next point of a continuation: the secant extrapolation
+    2 last - before (when two points are known), then the last solution itself."""
+    if before is None:
+        return [last]
+    return [2.0 * last - before, last]
 
 
 def solution_row(sol, **keys: Any) -> dict[str, Any]:
@@ -118,23 +148,27 @@ def row_xc(row: dict[str, Any]) -> np.ndarray:
 
 
 def half_row_task(spec: MapSpec, ia: int, ik_start: int, direction: int,
-                  start: dict[str, Any] | None, seed_xc: np.ndarray | None,
+                  start: dict[str, Any] | None, seeds: list[np.ndarray] | None,
                   known: dict[int, dict[str, Any]]) -> list[dict[str, Any]]:
     """Walk row ``ia`` from ``ik_start`` in Δk direction ``direction`` (+1/-1).
 
-    ``start``: the already-solved start point, or None to solve it from ``seed_xc``.
+    ``start``: the already-solved start point, or None to solve it from ``seeds``.
     ``known``: points of this row already computed (resume), used instead of re-solving.
-    Returns the points in walking order; the start point is included only for direction +1.
+    Each further point is seeded by :func:`predictor_seeds` from the previous two points of
+    the half-row. Returns the points in walking order; the start point is included only for
+    direction +1.
     """
     if start is None:
-        start = known.get(ik_start) or solve_point(spec, ia, ik_start, seed_xc)
+        start = known.get(ik_start) or solve_point(spec, ia, ik_start, seeds)
     out = [start] if direction > 0 else []
-    prev = start
+    prev, before = start, None
     ik = ik_start + direction
     while prev["stable"] and abs(ik * spec.dk_step) <= spec.dk_max * (1 + 1e-12):
-        point = known.get(ik) or solve_point(spec, ia, ik, row_xc(prev))
+        point = known.get(ik) or solve_point(
+            spec, ia, ik, predictor_seeds(row_xc(prev),
+                                          None if before is None else row_xc(before)))
         out.append(point)
-        prev = point
+        prev, before = point, prev
         ik += direction
     return out
 
@@ -165,11 +199,11 @@ def compute_map(spec: MapSpec, engine, store: ResultsFile | None = None,
     def known_row(ia: int) -> dict[int, dict[str, Any]]:
         return {ik: r for (a, ik), r in cache.items() if a == ia}
 
-    def submit_row(ia: int, ik_start: int, start, seed_xc) -> None:
+    def submit_row(ia: int, ik_start: int, start, seeds) -> None:
         kr = known_row(ia)
         for direction in (+1, -1):
             future = engine.submit(half_row_task, spec, ia, ik_start, direction, start,
-                                   seed_xc, kr)
+                                   seeds, kr)
             pending[future] = ia
 
     def next_rows(ia: int) -> None:
@@ -178,12 +212,15 @@ def compute_map(spec: MapSpec, engine, store: ResultsFile | None = None,
         if not stable:
             return
         lo, hi = stable[0], stable[-1]
-        mid = (lo + hi) // 2
-        seed = row_xc(row[mid])
+        mid = int((lo + hi) / 2)  # rounded towards 0: mirror-symmetric in (Δα, Δk)
         for s in ((+1, -1) if ia == 0 else ((1 if ia > 0 else -1),)):
             ia_next = ia + s
-            if abs(ia_next * spec.dalpha_step_deg) <= spec.dalpha_max_deg * (1 + 1e-12):
-                submit_row(ia_next, mid, None, seed)
+            if abs(ia_next * spec.dalpha_step_deg) > spec.dalpha_max_deg * (1 + 1e-12):
+                continue
+            before = rows.get(ia - s, {}).get(mid)
+            seeds = predictor_seeds(
+                row_xc(row[mid]), row_xc(before) if before and before["stable"] else None)
+            submit_row(ia_next, mid, None, seeds)
 
     with progress_bar(None, f"map {spec.config}({spec.beta0:g})", progress, unit="pt") as bar:
         origin = cache.get((0, 0)) or solve_point(spec, 0, 0, None)
