@@ -51,7 +51,9 @@ touchdown; ``publish_rate`` at the next phase; ``real_time_factor`` at once; ``s
 
 from __future__ import annotations
 
+import json
 import math
+import sys
 import time
 from collections import OrderedDict, deque
 from collections.abc import Mapping
@@ -120,6 +122,11 @@ SIMULATOR_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("trail_length", 400, "CoM trail points in the markers", low=0, high=100000),
     ParamSpec("qos_depth", 1000, "KEEP_LAST depth of the streaming topics (reliable)",
               low=1, high=100000, read_only=True),
+    ParamSpec("wait_for_subscribers", 0, "before the first sample (and after ~/reset), wait "
+              "until odom has this many subscribers (0 = start at once)", low=0, high=1000),
+    ParamSpec("free_run_batch", 1, "real_time_factor 0: samples published per executor turn "
+              "(1 lets subscribers in the same process keep up: an executor takes one "
+              "message per subscription per turn)", low=1, high=100000),
     ParamSpec("diagnostics_period", 1.0, "wall seconds between periodic diagnostics",
               low=0.05, high=3600.0),
 )
@@ -209,6 +216,10 @@ class SimulatorNode(Node):
             self.create_subscription(Vector3Stamped, f"leg{leg}/command",
                                      lambda msg, leg=leg: self._on_command(leg, msg), cmd_qos)
         self.create_service(Trigger, "~/reset", self._on_reset)
+        #: messages published per topic (absolute name): the reference for "published =
+        #: recorded" checks; in every diagnostics message and printed at exit
+        self.published: dict[str, int] = {}
+        self._count_publications()
 
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._timer = None
@@ -261,6 +272,7 @@ class SimulatorNode(Node):
         self.reason = ""
         self._anchor = None
         self._last_ns = 0
+        self._hold_for_subscribers = int(self.cfg["wait_for_subscribers"]) > 0
         self._feet_now = {leg: p.copy() for leg, p in walker.feet.items()}
         forces = walker.forces()
         self._queue.append(_Item(walker.t, "sample", (walker.y.copy(), forces, True)))
@@ -338,9 +350,15 @@ class SimulatorNode(Node):
     def _tick(self) -> None:
         if self.state != "running":
             return
+        if self._hold_for_subscribers:
+            wanted = int(self.cfg["wait_for_subscribers"])
+            if self.pub_odom.get_subscription_count() < wanted:
+                return
+            self._hold_for_subscribers = False
         rtf = float(self.cfg["real_time_factor"])
         now = time.monotonic()
         budget_end = now + FREE_RUN_SLICE
+        batch = int(self.cfg["free_run_batch"])
         while self.state == "running":
             if self._wait is not None:
                 if not self._try_external_touchdown():
@@ -360,10 +378,12 @@ class SimulatorNode(Node):
                     target = item.t
                 if item.t > target:
                     return
-            elif time.monotonic() > budget_end:
+            elif batch <= 0 or time.monotonic() > budget_end:
                 return
             self._queue.popleft()
             self._publish_item(item)
+            if item.kind == "sample":
+                batch -= 1
 
     def _run_phase(self) -> None:
         walker = self._walker
@@ -513,6 +533,26 @@ class SimulatorNode(Node):
         self._queue.clear()
         self._publish_diagnostics()
 
+    def _count_publications(self) -> None:
+        """Wrap each of this node's publishers so that ``self.published`` counts its messages."""
+        for pub in self.publishers:
+            name = pub.topic_name
+            if name in ("/rosout", "/parameter_events"):
+                continue
+            self.published[name] = 0
+
+            def counted(msg, _publish=pub.publish, _name=name) -> None:
+                _publish(msg)
+                self.published[_name] += 1
+
+            pub.publish = counted
+
+    def destroy_node(self) -> None:
+        """Print the publication counts (one JSON line on stderr), then destroy the node."""
+        print(f"[{self.get_name()}] published per topic: "
+              f"{json.dumps(self.published, sort_keys=True)}", file=sys.stderr, flush=True)
+        super().destroy_node()
+
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response):
         t = self._walker.t if self._walker is not None else 0.0
         cfg = current(self, SIMULATOR_SPECS)
@@ -539,8 +579,13 @@ class SimulatorNode(Node):
                 KeyValue(key="strides", value=str(self.strides)),
                 KeyValue(key="leg_placement", value=str(self.cfg["leg_placement"])),
                 KeyValue(key="reason", value=self.reason),
+            ] + [
+                # "published <topic>": messages so far, this diagnostics message included
+                KeyValue(key=f"published {name}",
+                         value=str(n + (name == self.pub_diag.topic_name)))
+                for name, n in sorted(self.published.items())
             ])
-        msg = DiagnosticArray(statuses=[status])
+        msg = DiagnosticArray(status=[status])
         msg.header.stamp = m.time_msg(self._ns(t))
         self.pub_diag.publish(msg)
 

@@ -1,0 +1,283 @@
+"""The simulator node (and the controller with it) as real processes over DDS.
+
+Each test starts ``bslip-simulator`` (and ``bslip-controller``) in separate processes on this
+session's ROS_DOMAIN_ID and checks what a test node receives on the standard topics against
+physics (energy conservation, push-only legs, event order) and the core's periodic solution
+(``find_periodic``, the same numbers as ``bslip solve``). Free-running tests use
+``real_time_factor: 0`` (sim time) so they are fast.
+"""
+
+from __future__ import annotations
+
+import math
+import signal
+import time
+
+import numpy as np
+import pytest
+from ros_helpers import node_output, stop
+from walker_probe import (
+    CTRL,
+    SIM,
+    WalkerProbe,
+    get_parameters,
+    node_args,
+    ns,
+    set_parameters,
+    xyz,
+    yaw,
+)
+
+from bslip_ros.model import find_periodic, reference_walker
+
+pytestmark = pytest.mark.ros
+
+M, G = 80.0, 9.81
+DT_NS = 2_000_000  # publish_rate 500 Hz
+FREE = dict(real_time_factor=0.0, publish_clock=False, free_run_batch=50)
+
+
+def _sim(config: str, **params: object) -> list[str]:
+    return node_args("bslip-simulator", SIM, config, **params)
+
+
+def _ctrl(config: str, **params: object) -> list[str]:
+    return node_args("bslip-controller", CTRL, config, **params)
+
+
+def _wait_exit(proc, probe: WalkerProbe, timeout: float) -> None:
+    probe.spin_until(lambda: proc.poll() is not None, timeout)
+    assert proc.poll() == 0, node_output(proc)
+    probe.drain(0.5)
+
+
+def test_free_run_events_forces_energy_and_bo_stays_periodic(launch, ros_node):
+    """BO in-process, 4 strides: event order, push-only legs, energy, sampling grid."""
+    probe = WalkerProbe(ros_node)
+    strides = 4
+    proc = launch(_sim("walker.yaml", leg_placement="bo", max_strides=strides,
+                       shutdown_on_done=True, wait_for_subscribers=1, **FREE), "sim")
+    _wait_exit(proc, probe, 60.0)
+    params = reference_walker("A", 0.05)
+
+    # events alternate TD2, TO1, TD1, TO2, stride after stride
+    events = probe.event_sequence()
+    kinds = [(kind, leg) for _s, kind, leg, _p in events]
+    pattern = [("touchdown", 2), ("takeoff", 1), ("touchdown", 1), ("takeoff", 2)]
+    assert kinds == pattern * strides
+    assert len(probe.strides) == strides + 1  # the start section and every stride
+
+    # odom: stamps start at 0, grid of 1/publish_rate plus the event instants, nothing lost
+    stamps = [ns(o.header.stamp) for o in probe.odom]
+    event_stamps = {s for s, *_ in events}
+    assert stamps[0] == 0 and stamps == sorted(set(stamps))
+    grid = [s for s in stamps if s % DT_NS == 0]
+    assert set(stamps) - set(grid) <= event_stamps
+    assert event_stamps <= set(stamps)  # the exact event states are published
+    assert np.all(np.diff(grid) == DT_NS)
+    assert len(grid) == stamps[-1] // DT_NS + 1
+
+    # legs: zero force in swing; in stance along the leg, pushing (foot -> CoM)
+    wrench = {leg: {ns(w.header.stamp): xyz(w.wrench.force) for w in probe.wrench[leg]}
+              for leg in (1, 2)}
+    # leg 1 stands at the start (foot known from its first touchdown on), leg 2 swings
+    foot: dict[int, object] = {1: None, 2: "swing"}
+    states = probe.odom_by_stamp()
+    pending = list(events)
+    energies, checked = [], 0
+    for s in stamps:
+        y = states[s]
+        while pending and pending[0][0] < s:
+            _s, kind, leg, p = pending.pop(0)
+            foot[leg] = p if kind == "touchdown" else "swing"
+        e = 0.5 * M * float(y[3:] @ y[3:]) + M * G * y[2]
+        for leg in (1, 2):
+            f = wrench[leg][s]
+            e += float(f @ f) / (2.0 * params.k[leg - 1])  # spring energy F^2 / (2 k)
+            if isinstance(foot[leg], str):
+                assert np.all(f == 0.0), f"leg {leg} pushes in swing at {s} ns"
+            elif foot[leg] is not None and np.linalg.norm(f) > 1e-6:
+                d = y[:3] - foot[leg]
+                cos = float(f @ d) / (np.linalg.norm(f) * np.linalg.norm(d))
+                assert cos > 1.0 - 1e-12, f"leg {leg} force not along the leg, pushing"
+                checked += 1
+        energies.append(e)
+    assert checked > len(stamps) // 2
+    rel = np.abs(np.array(energies) - params.energy) / params.energy
+    assert rel.max() < 1e-6, f"energy drift {rel.max():.2e}"
+
+    # BO keeps the straight gait on its periodic solution: heading constant, x_c fixed
+    solution = find_periodic(params)
+    xcs = probe.section_xcs()
+    assert len(xcs) == strides
+    assert max(np.abs(xc - solution.xc).max() for xc in xcs) < 1e-8
+    yaws = [yaw(p.pose.orientation) for p in probe.strides]
+    assert max(yaws) - min(yaws) < 1e-9
+
+
+def _radius_from_strides(poses) -> float:
+    """1 / mean curvature from stride poses (MODEL.md: kappa = 2 sin(gamma/2) / d)."""
+    kappas = []
+    for a, b in zip(poses[:-1], poses[1:], strict=True):
+        gamma = math.remainder(yaw(b.pose.orientation) - yaw(a.pose.orientation), 2 * math.pi)
+        d = float(np.linalg.norm((xyz(b.pose.position) - xyz(a.pose.position))[:2]))
+        kappas.append(2.0 * math.sin(0.5 * gamma) / d)
+    kappa = float(np.mean(kappas))
+    return math.inf if kappa == 0.0 else 1.0 / kappa
+
+
+@pytest.mark.parametrize(
+    ("config", "params"),
+    [("circle.yaml", dict(dbeta=math.radians(2.0))), ("walker.yaml", {})],
+    ids=["asymmetric-circle", "symmetric-straight"],
+)
+def test_lockstep_with_controller_reproduces_the_stride_map(launch, ros_node, config, params):
+    probe = WalkerProbe(ros_node)
+    strides = 6
+    sim = launch(_sim(config, max_strides=strides, shutdown_on_done=True,
+                      wait_for_subscribers=2, command_timeout=1.0, **FREE), "sim")
+    ctrl = launch(_ctrl(config), "controller")
+    _wait_exit(sim, probe, 90.0)
+    assert ctrl.poll() is None, node_output(ctrl)
+    solution = find_periodic(reference_walker("A", 0.05, **params))
+
+    xcs = probe.section_xcs()
+    assert len(xcs) == strides
+    assert np.abs(xcs[4] - solution.xc).max() < 1e-8  # after 5 strides
+    assert max(np.abs(xc - solution.xc).max() for xc in xcs) < 1e-8
+    radius = _radius_from_strides(probe.strides)
+    if math.isinf(solution.metrics.radius):
+        yaws = [yaw(p.pose.orientation) for p in probe.strides]
+        assert max(yaws) - min(yaws) < 1e-9  # walks straight
+        assert abs(1.0 / radius) < 1e-9
+    else:
+        assert 2.0 < abs(solution.metrics.radius) < 50.0  # a visible circle
+        assert radius == pytest.approx(solution.metrics.radius, rel=1e-6)
+    assert stop(ctrl, signal.SIGINT) == 0, node_output(ctrl)
+
+
+def test_wo_drifts_away_and_the_fall_is_reported(launch, ros_node):
+    """WO on the straight gait carried over from BO (config/wo.yaml): x_c leaves the
+    periodic solution (BO keeps it, see the first test) until the walker fails; the failure
+    is reported with reason and model time, and the node stays up."""
+    probe = WalkerProbe(ros_node)
+    sim = launch(_sim("wo.yaml", leg_placement="wo", wait_for_subscribers=1, **FREE), "sim")
+
+    def failed() -> bool:
+        return any(s.level == s.ERROR and "walker failed" in s.message
+                   for s in probe.diagnostic_statuses())
+
+    assert probe.spin_until(failed, 90.0), node_output(sim)
+    probe.drain_until_quiet()
+    solution = find_periodic(reference_walker("A", 0.05))
+    dev = [float(np.abs(xc - solution.xc).max()) for xc in probe.section_xcs()]
+    yaws = np.array([yaw(p.pose.orientation) for p in probe.strides])
+    drift = np.abs(yaws - yaws[0])
+    assert dev[0] < 1e-9 and drift[1] < 1e-9  # the transfer starts on the BO gait ...
+    assert dev[-1] > 1e4 * dev[0] and drift.max() > 1e-3, (dev, drift)  # ... WO drifts off
+    status = next(s for s in probe.diagnostic_statuses() if "walker failed" in s.message)
+    values = {kv.key: kv.value for kv in status.values}
+    assert values["state"] == "failed"
+    assert "at t = " in status.message and float(values["model_time"]) > 1.0
+    probe.drain_until_quiet()
+    t_fail = int(round(float(values["model_time"]) * 1e9))
+    assert max(ns(o.header.stamp) for o in probe.odom) <= t_fail  # stepping stopped ...
+    assert all(np.all(np.isfinite(xyz(o.pose.pose.position))) for o in probe.odom)
+    assert sim.poll() is None, node_output(sim)  # ... the node lives on
+    assert get_parameters(ros_node, SIM, "leg_placement")[0].string_value == "wo"
+    assert stop(sim) == 0
+    assert "walker failed: " in sim.stderr_path.read_text()  # and the log says it
+
+
+def test_real_time_rate_and_bad_parameter_updates(launch, ros_node):
+    probe = WalkerProbe(ros_node)
+    sim = launch(_sim("walker.yaml", leg_placement="bo", real_time_factor=1.0,
+                      publish_rate=500.0), "sim")
+    assert probe.spin_until(lambda: len(probe.odom) > 50, 30.0), node_output(sim)
+
+    # odom at the configured rate, in wall time and in model time
+    n0, t0 = len(probe.odom), time.monotonic()
+    probe.spin_until(lambda: False, 2.0)
+    wall = time.monotonic() - t0
+    got = probe.odom[n0:]
+    model = (ns(got[-1].header.stamp) - ns(got[0].header.stamp)) * 1e-9
+    assert model / wall == pytest.approx(1.0, abs=0.15)
+    grid = [ns(o.header.stamp) for o in got if ns(o.header.stamp) % DT_NS == 0]
+    assert len(grid) / wall == pytest.approx(500.0, rel=0.15)
+    assert np.all(np.diff(grid) == DT_NS)
+
+    # bad updates are refused with a reason naming the parameter; the node keeps its values
+    bad = {
+        "dk": 1.0e6, "k1": -5.0, "config": "D", "dbeta_deg": "abc", "energy": 100.0,
+        "alpha1_deg": 95.0, "beta0": math.nan, "publish_rate": 0.0,
+        "leg_placement": "xyz", "max_strides": -1, "start_xc": [1.0, 2.0],
+        "real_time_factor": math.inf,
+    }
+    for name, value in bad.items():
+        (result,) = set_parameters(ros_node, SIM, **{name: value})
+        assert not result.successful, f"{name} = {value!r} was accepted"
+        assert name in result.reason, result.reason
+    values = get_parameters(ros_node, SIM, "dk", "k1", "config", "energy", "publish_rate",
+                            "leg_placement")
+    assert values[0].double_value == 0.0 and math.isnan(values[1].double_value)
+    assert values[2].string_value == "A" and values[3].double_value == 816.0
+    assert values[4].double_value == 500.0 and values[5].string_value == "bo"
+    # ... and keeps walking; a valid update is taken (publish_rate from the next phase on)
+    (result,) = set_parameters(ros_node, SIM, publish_rate=250.0)
+    assert result.successful, result.reason
+    n1 = len(probe.odom)
+    assert probe.spin_until(lambda: len(probe.odom) > n1 + 400, 10.0), node_output(sim)
+    late = [ns(o.header.stamp) for o in probe.odom[-200:]]
+    assert np.any(np.diff(late) == 2 * DT_NS)
+    assert sim.poll() is None
+    assert stop(sim, signal.SIGTERM) == 0, node_output(sim)
+
+
+def test_controller_death_in_lockstep_holds_and_recovers(launch, ros_node):
+    probe = WalkerProbe(ros_node)
+    timeout = 0.5
+    sim = launch(_sim("walker.yaml", command_timeout=timeout, wait_for_subscribers=2, **FREE),
+                 "sim")
+    ctrl = launch(_ctrl("walker.yaml"), "controller")
+    assert probe.spin_until(lambda: len(probe.strides) >= 3, 60.0), node_output(sim)
+    assert stop(ctrl, signal.SIGKILL) == -signal.SIGKILL
+    killed = time.monotonic()
+
+    def holding() -> bool:
+        return any(s.level == s.ERROR and "no command for leg" in s.message
+                   for s in probe.diagnostic_statuses())
+
+    assert probe.spin_until(holding, 10.0), node_output(sim)
+    reported_after = time.monotonic() - killed
+    assert reported_after < timeout + 2.0
+    held = max(ns(o.header.stamp) for o in probe.odom)
+    n_strides = len(probe.strides)
+    probe.drain(1.0)
+    assert max(ns(o.header.stamp) for o in probe.odom) == held  # holds at the touchdown
+    assert sim.poll() is None, node_output(sim)
+
+    probe.diagnostics.clear()
+    ctrl2 = launch(_ctrl("walker.yaml"), "controller2")
+    assert probe.spin_until(lambda: len(probe.strides) >= n_strides + 3, 60.0), \
+        node_output(sim) + node_output(ctrl2)
+    assert any(s.level == s.OK for s in probe.diagnostic_statuses())
+    # still the offline stride map: lockstep lost nothing while holding
+    solution = find_periodic(reference_walker("A", 0.05))
+    assert max(np.abs(xc - solution.xc).max() for xc in probe.section_xcs()) < 1e-8
+    assert stop(sim) == 0 and stop(ctrl2) == 0
+
+
+def test_bad_start_parameters_exit_2_with_one_line(launch, tmp_path):
+    cases = {
+        "dk": (_sim("walker.yaml", dk=1.0e6), "[-40000, 40000]"),
+        "energy": (_sim("walker.yaml", energy=100.0), "too low"),
+        "params-file": (["bslip-simulator", "--ros-args", "--params-file",
+                         str(tmp_path / "missing.yaml")], "params"),
+    }
+    procs = {name: launch(argv, f"bad-{name}") for name, (argv, _) in cases.items()}
+    for name, proc in procs.items():
+        proc.wait(timeout=60)
+        err = proc.stderr_path.read_text()
+        assert proc.returncode == 2, node_output(proc)
+        assert "Traceback" not in err
+        assert cases[name][1] in err and (name in err or name == "params-file"), err

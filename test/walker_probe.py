@@ -1,0 +1,174 @@
+"""Test-side helpers for the simulator / controller node tests.
+
+:class:`WalkerProbe` subscribes (in the test process) to every simulator topic with a deep
+reliable queue and keeps each message with its stamp; :func:`node_args` builds the
+``--ros-args`` of an executable from a config file and per-node overrides (node-specific
+``-p node:name:=value``, which beats the file's blocks); :func:`set_parameters` calls a
+node's real ``set_parameters`` service. The physics checks in the tests compute everything
+from these standard messages and the core (``bslip_ros.model``), never from node internals.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PointStamped, PoseStamped, WrenchStamped
+from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import Parameter as ParameterMsg
+from rcl_interfaces.msg import ParameterType, ParameterValue
+from rcl_interfaces.srv import GetParameters, SetParameters
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from ros_helpers import RosTestNode, spin_until
+
+from bslip_ros.model import state_to_xc
+
+CONFIG = Path(__file__).resolve().parents[1] / "config"
+SIM = "bslip_simulator"
+CTRL = "bslip_controller"
+
+
+def _fmt(value: object) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value)
+    if isinstance(value, (list, tuple)):
+        return "[" + ",".join(_fmt(v) for v in value) + "]"
+    return str(value)
+
+
+def node_args(executable: str, node: str, config: str | None = None, **params: object
+              ) -> list[str]:
+    """``[executable, --ros-args, --params-file config/<config>, -p node:k:=v ...]``."""
+    argv = [executable, "--ros-args"]
+    if config:
+        argv += ["--params-file", str(CONFIG / config)]
+    for key, value in params.items():
+        argv += ["-p", f"{node}:{key}:={_fmt(value)}"]
+    return argv
+
+
+def ns(stamp) -> int:
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def xyz(v) -> np.ndarray:
+    return np.array([v.x, v.y, v.z], dtype=float)
+
+
+def yaw(q) -> float:
+    return 2.0 * math.atan2(q.z, q.w)
+
+
+class WalkerProbe:
+    """Everything the simulator publishes, as received by a test node."""
+
+    EVENT_TOPICS = ("leg1/touchdown", "leg2/touchdown", "leg1/takeoff", "leg2/takeoff")
+
+    def __init__(self, handle: RosTestNode, depth: int = 50000) -> None:
+        self.handle = handle
+        node = handle.node
+        qos = QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE)
+        self.odom: list[Odometry] = []
+        self.wrench: dict[int, list[WrenchStamped]] = {1: [], 2: []}
+        self.events: dict[str, list[PointStamped]] = {t: [] for t in self.EVENT_TOPICS}
+        self.strides: list[PoseStamped] = []
+        self.diagnostics: list[DiagnosticArray] = []
+        node.create_subscription(Odometry, "odom", self.odom.append, qos)
+        for leg in (1, 2):
+            node.create_subscription(WrenchStamped, f"leg{leg}/wrench",
+                                     self.wrench[leg].append, qos)
+        for topic in self.EVENT_TOPICS:
+            node.create_subscription(PointStamped, topic, self.events[topic].append, qos)
+        node.create_subscription(PoseStamped, "stride", self.strides.append, qos)
+        node.create_subscription(DiagnosticArray, "diagnostics", self.diagnostics.append, qos)
+
+    def spin_until(self, predicate, timeout: float) -> bool:
+        return spin_until(self.handle.executor, predicate, timeout)
+
+    def drain(self, seconds: float = 0.5) -> None:
+        """Spin a little longer so queued messages are taken."""
+        spin_until(self.handle.executor, lambda: False, seconds)
+
+    def drain_until_quiet(self, quiet: float = 0.5, timeout: float = 20.0) -> None:
+        """Spin until no odom arrived for ``quiet`` s (the queues are empty)."""
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            n = len(self.odom)
+            self.drain(quiet)
+            if len(self.odom) == n:
+                return
+
+    # --- derived views ------------------------------------------------------------------
+    def event_sequence(self) -> list[tuple[int, str, int, np.ndarray]]:
+        """(stamp ns, kind, leg, point) of every event, sorted by stamp."""
+        out = []
+        for topic, msgs in self.events.items():
+            leg, kind = int(topic[3]), topic.split("/")[1]
+            out += [(ns(msg.header.stamp), kind, leg, xyz(msg.point)) for msg in msgs]
+        return sorted(out, key=lambda e: e[0])
+
+    def odom_by_stamp(self) -> dict[int, np.ndarray]:
+        return {ns(o.header.stamp): np.concatenate([xyz(o.pose.pose.position),
+                                                    xyz(o.twist.twist.linear)])
+                for o in self.odom}
+
+    def section_xcs(self) -> list[np.ndarray]:
+        """x_c at each stride pose after the start, from odom (the state at that stamp) and
+        the last leg-1 touchdown point before it (MODEL.md: l1 = |r - p1|, zeta)."""
+        states = self.odom_by_stamp()
+        td1 = sorted((ns(p.header.stamp), xyz(p.point)) for p in self.events["leg1/touchdown"])
+        out = []
+        for pose in self.strides[1:]:
+            t = ns(pose.header.stamp)
+            before = [p for s, p in td1 if s < t]
+            if not before or t not in states:
+                break
+            out.append(state_to_xc(states[t], before[-1]))
+        return out
+
+    def diagnostic_statuses(self) -> list:
+        return [s for array in self.diagnostics for s in array.status]
+
+
+def parameter_value(value: object) -> ParameterValue:
+    if isinstance(value, bool):
+        return ParameterValue(type=ParameterType.PARAMETER_BOOL, bool_value=value)
+    if isinstance(value, int):
+        return ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=value)
+    if isinstance(value, float):
+        return ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
+    if isinstance(value, str):
+        return ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=value)
+    if isinstance(value, (list, tuple)):
+        return ParameterValue(type=ParameterType.PARAMETER_DOUBLE_ARRAY,
+                              double_array_value=[float(v) for v in value])
+    raise TypeError(value)
+
+
+def call(handle: RosTestNode, srv_type, name: str, request, timeout: float = 10.0):
+    client = handle.node.create_client(srv_type, name)
+    try:
+        assert spin_until(handle.executor, client.service_is_ready, timeout), \
+            f"service {name} not available"
+        future = client.call_async(request)
+        assert spin_until(handle.executor, future.done, timeout), f"{name}: no answer"
+        return future.result()
+    finally:
+        handle.node.destroy_client(client)
+
+
+def set_parameters(handle: RosTestNode, node: str, **values: object):
+    """Set each parameter in its own request item; returns the SetParametersResult list."""
+    request = SetParameters.Request(parameters=[
+        ParameterMsg(name=k, value=parameter_value(v)) for k, v in values.items()])
+    return call(handle, SetParameters, f"/{node}/set_parameters", request).results
+
+
+def get_parameters(handle: RosTestNode, node: str, *names: str) -> list[ParameterValue]:
+    request = GetParameters.Request(names=list(names))
+    return call(handle, GetParameters, f"/{node}/get_parameters", request).values
