@@ -225,6 +225,7 @@ class BagRecorder:
         self.counts: dict[str, int] = {}
         self.stats = WriteStats()
         self.is_open = False
+        self._chunks_before_close = 0
 
     # -- lifecycle -----------------------------------------------------------------------------
     def open(self) -> BagRecorder:
@@ -236,6 +237,8 @@ class BagRecorder:
         """Write the last chunk, the MCAP summary and metadata.yaml. Idempotent."""
         if self.is_open:
             self.is_open = False
+            storage = self._writer.storage
+            self._chunks_before_close = storage.chunks_written + bool(storage.chunk.msgs)
             self._writer.close()
 
     def __enter__(self) -> BagRecorder:
@@ -279,7 +282,7 @@ class BagRecorder:
     @property
     def chunks_written(self) -> int:
         storage = self._writer.storage
-        return storage.chunks_written if storage is not None else 0
+        return storage.chunks_written if storage is not None else self._chunks_before_close
 
     @property
     def mcap_path(self) -> Path:

@@ -31,8 +31,10 @@ class ReindexError(RuntimeError):
 class ScanResult:
     """What a sequential scan of an MCAP file found (messages in file order)."""
 
-    topics: dict[int, tuple[str, str]] = field(default_factory=dict)  # channel id -> (topic, type)
-    messages: list[tuple[int, int, bytes]] = field(default_factory=list)  # (channel, log_time, data)
+    #: channel id -> (topic, type)
+    topics: dict[int, tuple[str, str]] = field(default_factory=dict)
+    #: (channel id, log_time ns, CDR bytes)
+    messages: list[tuple[int, int, bytes]] = field(default_factory=list)
     complete: bool = False  # footer reached (the file was closed properly)
     stop_reason: str = ""
 

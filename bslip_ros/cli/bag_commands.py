@@ -1,0 +1,213 @@
+"""``bslip replay``, ``bslip analyze-bag`` and ``bslip bag-reindex``: working with recorded bags.
+
+- ``replay BAG [--rate R] [--topics T ...] [--delay S]``: publish the bag's messages with their
+  recorded timing scaled by R (R = 2: twice as fast), and ``/clock`` (rosgraph_msgs/Clock,
+  BEST_EFFORT, matching rclpy's /clock subscription) at every recorded stamp, so nodes with
+  ``use_sim_time`` follow the replayed run. A recorded ``/clock`` is not replayed (it is
+  regenerated). Data topics: RELIABLE, KEEP_LAST 1000.
+- ``analyze-bag BAG [--json] [--plot DIR]``: offline gait report, no ROS graph
+  (:func:`bslip_ros.bags.analysis.analyze`); PNGs of the top-view path and the leg forces.
+- ``bag-reindex BAG``: rebuild the MCAP summary and metadata.yaml of a bag whose recorder was
+  killed (:func:`bslip_ros.bags.reindex.reindex_bag`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+from bslip_ros.cli.errors import UsageError
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser("replay", help="publish a recorded bag with its timing and /clock")
+    p.add_argument("bag", help="bag directory (metadata.yaml + .mcap)")
+    p.add_argument("--rate", type=float, default=1.0,
+                   help="time scale: 1 = recorded timing, 2 = twice as fast (> 0)")
+    p.add_argument("--topics", nargs="+", default=None, metavar="TOPIC",
+                   help="replay only these topics (full names or walker names like odom)")
+    p.add_argument("--delay", type=float, default=1.0,
+                   help="seconds to wait for subscribers before the first message (>= 0)")
+    p.add_argument("--no-clock", action="store_true", help="do not publish /clock")
+    p.set_defaults(func=cmd_replay)
+
+    a = subparsers.add_parser("analyze-bag", help="offline gait analysis of a recorded bag")
+    a.add_argument("bag", help="bag directory (metadata.yaml + .mcap)")
+    a.add_argument("--json", action="store_true", help="print the report as JSON")
+    a.add_argument("--plot", metavar="DIR", default=None,
+                   help="write path_top_view.png and leg_forces.png into DIR")
+    a.set_defaults(func=cmd_analyze)
+
+    r = subparsers.add_parser("bag-reindex",
+                              help="rebuild metadata.yaml and the MCAP index after a crash")
+    r.add_argument("bag", help="bag directory")
+    r.set_defaults(func=cmd_reindex)
+
+
+# ---------------------------------------------------------------------------------------------
+def cmd_analyze(args: argparse.Namespace) -> int:
+    from bslip_ros.bags.analysis import analyze, plot
+    from bslip_ros.bags.reader import BagReadError, read_walker_bag
+
+    try:
+        bag = read_walker_bag(args.bag)
+    except BagReadError as exc:
+        raise UsageError(str(exc)) from exc
+    report = analyze(bag)
+    if args.plot:
+        report["plots"] = plot(bag, args.plot)
+    if args.json:
+        print(json.dumps(report, indent=2))
+    else:
+        print(format_report(report))
+    return 0
+
+
+def _fmt(x: float | None, unit: str = "", digits: int = 6) -> str:
+    return "n/a" if x is None else f"{x:.{digits}g}{unit}"
+
+
+def format_report(r: dict) -> str:
+    lines = [f"bag: {r['bag']}"]
+    s = r["strides"]
+    d = s["duration"]
+    lines.append(f"strides: {s['n']}  duration mean {_fmt(d['mean'], ' s')} "
+                 f"(std {_fmt(d['std'], ' s', 3)})")
+    rad = r["radius"]
+    if rad is None:
+        lines.append("walking radius: n/a (fewer than 2 stride poses)")
+    elif rad["straight"]:
+        lines.append("walking radius: infinite (straight walking, curvature 0)")
+    else:
+        lines.append(f"walking radius: mean {_fmt(rad['radius_mean'], ' m')} "
+                     f"(std {_fmt(rad['radius_std'], ' m', 3)}, n = {rad['n_strides']}); "
+                     f"curvature mean {_fmt(rad['curvature_mean'], ' 1/m')}")
+        per = ", ".join(_fmt(x, "", 6) for x in rad["radius_per_stride"][:10])
+        more = " ..." if len(rad["radius_per_stride"]) > 10 else ""
+        lines.append(f"  per stride [m]: {per}{more}")
+    w = r["step_width"]
+    lines.append(f"step width: mean {_fmt(w['mean'], ' m')} (std {_fmt(w['std'], ' m', 3)}, "
+                 f"n = {w['n']})")
+    pf = r["peak_force"]
+    lines.append(f"peak force: leg1 {_fmt(pf['leg1'], ' N')}, leg2 {_fmt(pf['leg2'], ' N')}")
+    e = r["energy"]
+    if e is None:
+        lines.append("energy: n/a (no odom or no recorded walker parameters)")
+    else:
+        lines.append(f"energy: initial {_fmt(e['initial'], ' J')}, "
+                     f"drift {_fmt(e['drift'], ' J', 3)}"
+                     f", max |E - E0| {_fmt(e['max_abs_deviation'], ' J', 3)} "
+                     f"({_fmt(e['relative_max_abs_deviation'], '', 3)} relative)")
+    for p in r.get("plots", []):
+        lines.append(f"plot: {p}")
+    return "\n".join(lines)
+
+
+# ---------------------------------------------------------------------------------------------
+def cmd_reindex(args: argparse.Namespace) -> int:
+    from bslip_ros.bags.reindex import ReindexError, reindex_bag
+
+    try:
+        report = reindex_bag(args.bag)
+    except ReindexError as exc:
+        raise UsageError(str(exc)) from exc
+    print(report.summary())
+    return 0
+
+
+# ---------------------------------------------------------------------------------------------
+def _select(topics: list[str], wanted: list[str] | None) -> list[str]:
+    if wanted is None:
+        return topics
+    chosen = []
+    for w in wanted:
+        hits = [t for t in topics if t == w or t.endswith("/" + w.lstrip("/"))]
+        if not hits:
+            raise UsageError(f"--topics: {w!r} is not in the bag (has: {', '.join(topics)})")
+        chosen += [h for h in hits if h not in chosen]
+    return chosen
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    if not (math.isfinite(args.rate) and args.rate > 0):
+        raise UsageError(f"--rate = {args.rate} is out of range: must be a finite number > 0")
+    if not (math.isfinite(args.delay) and args.delay >= 0):
+        raise UsageError(f"--delay = {args.delay} is out of range: must be >= 0 s")
+    from bslip_ros.bags.reader import BagReadError, open_reader
+
+    path = Path(args.bag)
+    if not path.exists():
+        raise UsageError(f"{path}: no such bag")
+    try:
+        reader = open_reader(path)
+        reader.open()
+    except BagReadError as exc:
+        raise UsageError(str(exc)) from exc
+    try:
+        return _replay(reader, args)
+    finally:
+        reader.close()
+
+
+def _replay(reader, args: argparse.Namespace) -> int:  # noqa: ANN001
+    import importlib
+
+    import rclpy
+    from builtin_interfaces.msg import Time
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock
+
+    topics = sorted({c.topic for c in reader.connections if c.topic != "/clock"})
+    chosen = set(_select(topics, args.topics))
+    conns = [c for c in reader.connections if c.topic in chosen]
+
+    rclpy.init(args=[sys.argv[0]])
+    node = rclpy.create_node("bslip_replay")
+    data_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                          reliability=ReliabilityPolicy.RELIABLE)
+    clock_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                           reliability=ReliabilityPolicy.BEST_EFFORT)
+    pubs = {}
+    for c in conns:
+        if c.topic not in pubs:
+            pkg, kind, name = c.msgtype.split("/")
+            cls = getattr(importlib.import_module(f"{pkg}.{kind}"), name)
+            pubs[c.topic] = node.create_publisher(cls, c.topic, data_qos)
+    clock_pub = None if args.no_clock else node.create_publisher(Clock, "/clock", clock_qos)
+    count = 0
+    try:
+        time.sleep(args.delay)
+        wall0 = time.monotonic()
+        t0 = None
+        last_clock = None
+        clock = Clock()
+        for conn, t_ns, raw in reader.messages(connections=conns):
+            if t0 is None:
+                t0 = t_ns
+            target = wall0 + (t_ns - t0) * 1e-9 / args.rate
+            delay = target - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+            if clock_pub is not None and t_ns != last_clock:
+                clock.clock = Time(sec=t_ns // 1_000_000_000, nanosec=t_ns % 1_000_000_000)
+                clock_pub.publish(clock)
+                last_clock = t_ns
+            pubs[conn.topic].publish(bytes(raw))
+            count += 1
+            if not rclpy.ok():
+                break
+        time.sleep(0.5)  # let reliable samples reach late readers before the writers go away
+    except (KeyboardInterrupt, ExternalShutdownException):
+        print(f"bslip replay: interrupted after {count} messages", file=sys.stderr)
+        return 130
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    print(f"replayed {count} messages on {len(pubs)} topics from {args.bag} "
+          f"(rate x{args.rate:g})")
+    return 0

@@ -1,0 +1,465 @@
+"""Analyzer node: records the walker's topics into an MCAP bag and answers gait questions.
+
+Recording
+    Subscribes (``raw=True``: serialized CDR bytes, no deserialization) to the configured
+    topics with their known types (no graph polling) and writes every message into a rosbag2
+    v9 directory ``output_dir/<bag_name or UTC start time>/`` (metadata.yaml + .mcap) with the
+    message's header stamp (sim time) as bag timestamp (:mod:`bslip_ros.bags.recorder`).
+    Data topics use RELIABLE, KEEP_LAST ``qos_depth`` (default 1000 = 1 s of slack per topic at
+    1 kHz); ``/clock`` BEST_EFFORT. Messages are written in the subscription callback (a
+    pre-serialized write costs ~4 us); MCAP chunks are closed every ``chunk_seconds`` (wall)
+    or ``chunk_bytes``, so a ``kill -9`` loses at most that much.
+    The walker parameters of the analyzer (JSON) go into the bag on ``/bslip/walker``
+    (std_msgs/String, once at the first recorded stamp and again after each change) and into
+    metadata.yaml ``custom_data["bslip.walker"]``.
+
+Services (std_srvs/Trigger; the answer is JSON in ``message``, schema in README "Analyzer
+and bags")
+    ``~/start_recording``, ``~/stop_recording``, ``~/find_periodic_solution``,
+    ``~/walking_radius``. Failures give ``success: false`` and the reason; the node keeps running.
+
+Topics published
+    ``~/periodic_solution`` (std_msgs/Float64MultiArray, transient local, reliable, depth 1):
+    the latest periodic solution, one labelled dimension per value (:data:`SOLUTION_FIELDS`).
+
+Parameters: the shared walker parameters (:mod:`bslip_ros.nodes.walker_params`, changeable
+at run time) and ``record``, ``output_dir``, ``bag_name``, ``topics``, ``qos_depth``,
+``chunk_bytes``, ``chunk_seconds``, ``radius_window``, ``executor`` (see :data:`NODE_SPECS`).
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import math
+import sys
+import threading
+import time
+from collections import deque
+from pathlib import Path
+
+import rclpy
+from geometry_msgs.msg import PoseStamped
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message, serialize_message
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
+from std_srvs.srv import Trigger
+
+from bslip_ros.bags.analysis import stride_radii, summarize_radii, yaw_from_quaternion
+from bslip_ros.bags.recorder import (
+    WALKER_INFO_TOPIC,
+    WALKER_INFO_TYPE,
+    WALKER_TOPIC_TYPES,
+    BagNameError,
+    BagRecorder,
+    bag_directory,
+    check_bag_name,
+    default_bag_name,
+)
+from bslip_ros.nodes.parameters import NodeParameterError, ParamSpec, add_validation, declare
+from bslip_ros.nodes.walker_params import (
+    add_walker_validation,
+    declare_walker_parameters,
+    policy_from_values,
+    walker_from_values,
+    walker_values,
+)
+
+#: Default recorded topics: every simulator and controller topic (relative names) and /clock.
+DEFAULT_TOPICS: tuple[str, ...] = tuple(WALKER_TOPIC_TYPES)
+
+#: Values on ``~/periodic_solution``, in order; each is one labelled dimension of size 1.
+SOLUTION_FIELDS: tuple[str, ...] = (
+    "xc_z", "xc_zdot", "xc_v", "xc_l1", "xc_zeta",
+    "eig1_re", "eig1_im", "eig2_re", "eig2_im", "eig3_re", "eig3_im", "eig4_re", "eig4_im",
+    "max_abs_eigenvalue", "stable", "curvature", "radius", "step_width", "stride_length",
+    "stride_duration", "heading_change", "residual",
+)
+
+NODE_SPECS: tuple[ParamSpec, ...] = (
+    ParamSpec("record", True, "record from start-up (else wait for ~/start_recording)"),
+    ParamSpec("output_dir", "bags", "directory that receives one bag directory per recording"),
+    ParamSpec("bag_name", "", "name of the next bag directory ('' = UTC start time "
+              "YYYY-MM-DDTHH-MM-SS); one plain name, no '/' or '..'; _1, _2 .. added if taken"),
+    ParamSpec("qos_depth", 1000, "KEEP_LAST depth of the recording subscriptions",
+              low=1, high=100000, read_only=True),
+    ParamSpec("chunk_bytes", 131072, "close an MCAP chunk at this size [bytes]",
+              low=4096, high=1 << 24),
+    ParamSpec("chunk_seconds", 0.25, "close an MCAP chunk this long after its first message "
+              "[s, wall]: at most this much data is at risk on kill -9", low=0.01, high=10.0),
+    ParamSpec("radius_window", 10, "number N of last strides averaged by ~/walking_radius",
+              low=1, high=100000),
+    ParamSpec("executor", "events", "executor: events (rclpy EventsExecutor) or single "
+              "(SingleThreadedExecutor)", choices=("events", "single"), read_only=True),
+)
+
+
+def _msg_class(msgtype: str) -> type:
+    """The rclpy message class of ``pkg/msg/Name``."""
+    pkg, kind, name = msgtype.split("/")
+    return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
+
+
+def parse_topic_entry(entry: str) -> tuple[str, str]:
+    """``"odom"`` -> ("odom", known type); ``"/x:std_msgs/msg/String"`` -> ("/x", type)."""
+    if ":" in entry:
+        name, msgtype = entry.split(":", 1)
+    else:
+        name, msgtype = entry, WALKER_TOPIC_TYPES.get(entry, "")
+    if not name or not msgtype or msgtype.count("/") != 2:
+        raise NodeParameterError(
+            "topics", f"topics entry {entry!r} refused: give a walker topic "
+            f"({', '.join(WALKER_TOPIC_TYPES)}) or 'name:pkg/msg/Type'")
+    try:
+        _msg_class(msgtype)
+    except (ImportError, AttributeError) as exc:
+        raise NodeParameterError("topics", f"topics entry {entry!r}: unknown message type "
+                                 f"{msgtype!r}") from exc
+    return name, msgtype
+
+
+def _finite_or_none(x: float) -> float | None:
+    return float(x) if math.isfinite(x) else None
+
+
+class AnalyzerNode(Node):
+    """Records the walker topics and serves periodic-solution and walking-radius requests."""
+
+    def __init__(self, **kwargs: object) -> None:
+        super().__init__("bslip_analyzer", **kwargs)
+        self.values = declare(self, NODE_SPECS)
+        check_bag_name(self.values["bag_name"]) if self.values["bag_name"] else None
+        declare_walker_parameters(self)
+        walker_from_values(walker_values(self))  # start-up check (raises ParameterError)
+        self.declare_parameter(
+            "topics", list(DEFAULT_TOPICS),
+            ParameterDescriptor(description="recorded topics: walker topic names (relative to "
+                                "the namespace) or 'name:pkg/msg/Type'", read_only=True))
+        entries = [str(e) for e in self.get_parameter("topics").value]
+        self.topic_specs = [parse_topic_entry(e) for e in entries]
+        add_validation(self, NODE_SPECS, self._check_node_values)
+        add_walker_validation(self)
+        self.add_post_set_parameters_callback(self._after_set)
+
+        self.recorder: BagRecorder | None = None
+        self.last_bag: Path | None = None
+        self.received: dict[str, int] = {}
+        self.write_errors = 0
+        self.last_stamp_ns: int | None = None
+        self._walker_pending = True  # write /bslip/walker at the next recorded stamp
+        self._lock = threading.Lock()  # recorder access (executor thread vs. shutdown)
+        self.strides: deque[tuple[int, float, float, float]] = deque(maxlen=100_000)
+        self._solution_cache: tuple[str, dict] | None = None
+
+        depth = int(self.values["qos_depth"])
+        data_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                              reliability=ReliabilityPolicy.RELIABLE,
+                              durability=DurabilityPolicy.VOLATILE)
+        clock_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                               reliability=ReliabilityPolicy.BEST_EFFORT)
+        self.subs = []
+        self.topic_types: dict[str, str] = {}
+        for name, msgtype in self.topic_specs:
+            qos = clock_qos if msgtype == "rosgraph_msgs/msg/Clock" else data_qos
+            topic = self.resolve_topic_name(name)
+            is_stride = name.lstrip("/").endswith("stride") and msgtype.endswith("PoseStamped")
+            sub = self.create_subscription(_msg_class(msgtype), name,
+                                           self._make_callback(topic, msgtype, is_stride),
+                                           qos, raw=True)
+            self.subs.append(sub)
+            self.topic_types[topic] = msgtype
+            self.received[topic] = 0
+
+        latched = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                             reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.solution_pub = self.create_publisher(Float64MultiArray, "~/periodic_solution",
+                                                  latched)
+        self.create_service(Trigger, "~/start_recording", self._srv_start)
+        self.create_service(Trigger, "~/stop_recording", self._srv_stop)
+        self.create_service(Trigger, "~/find_periodic_solution", self._srv_periodic)
+        self.create_service(Trigger, "~/walking_radius", self._srv_radius)
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(0.05, self._tick, clock=steady)
+
+        if self.values["record"]:
+            ok, msg = self.start_recording()
+            if not ok:
+                raise NodeParameterError("bag_name", msg)
+
+    # -- parameters ----------------------------------------------------------------------------
+    def _check_node_values(self, values: dict) -> str | None:
+        name = values.get("bag_name", "")
+        if name:
+            try:
+                check_bag_name(str(name))
+            except BagNameError as exc:
+                return str(exc)
+        return None
+
+    def _after_set(self, params: list[Parameter]) -> None:
+        for p in params:
+            if p.name in self.values:
+                self.values[p.name] = p.value
+        self._walker_pending = True  # a changed walker is re-announced in the bag
+        self._solution_cache = None
+
+    # -- recording -----------------------------------------------------------------------------
+    def _make_callback(self, topic: str, msgtype: str, is_stride: bool):  # noqa: ANN202
+        from bslip_ros.bags.recorder import header_stamp_ns
+
+        counts = self.received
+
+        def callback(data: bytes) -> None:
+            counts[topic] += 1
+            stamp = header_stamp_ns(msgtype, data)
+            if stamp is None:
+                stamp = self.get_clock().now().nanoseconds
+            try:
+                if is_stride:
+                    self._on_stride(data)
+                rec = self.recorder
+                if rec is not None:
+                    with self._lock:
+                        if self.recorder is not None:
+                            if self._walker_pending:
+                                self._write_walker(stamp)
+                            rec.write(topic, stamp, data)
+                            self.last_stamp_ns = stamp
+            except Exception as exc:  # noqa: BLE001 - e.g. disk full: log, never crash
+                self.write_errors += 1
+                self.get_logger().error(f"{topic}: message not recorded: {exc}",
+                                        throttle_duration_sec=5.0)
+
+        return callback
+
+    def _walker_json(self) -> str:
+        values = walker_values(self)
+        try:
+            params = walker_from_values(values).as_dict()
+        except ValueError as exc:
+            params = {"error": str(exc)}
+        return json.dumps({"parameters": values, "walker": params}, default=str)
+
+    def _write_walker(self, stamp: int) -> None:
+        text = self._walker_json()
+        self.recorder.write(WALKER_INFO_TOPIC, stamp, serialize_message(String(data=text)))
+        self.recorder.set_custom_data("bslip.walker", text)
+        self._walker_pending = False
+
+    def start_recording(self) -> tuple[bool, str]:
+        """Open a new bag; returns (success, JSON or reason)."""
+        with self._lock:
+            if self.recorder is not None:
+                return False, f"already recording into {self.recorder.path}"
+            name = str(self.values["bag_name"]) or default_bag_name()
+            try:
+                path = bag_directory(str(self.values["output_dir"]), name)
+                path.parent.mkdir(parents=True, exist_ok=True)
+                rec = BagRecorder(path, chunk_bytes=int(self.values["chunk_bytes"]),
+                                  chunk_seconds=float(self.values["chunk_seconds"])).open()
+                for topic, msgtype in self.topic_types.items():
+                    rec.add_topic(topic, msgtype)
+                rec.add_topic(WALKER_INFO_TOPIC, WALKER_INFO_TYPE)
+            except (BagNameError, OSError, ValueError) as exc:
+                return False, f"cannot start recording: {exc}"
+            self.recorder = rec
+            self._walker_pending = True
+            self.last_bag = path
+        self.get_logger().info(f"recording {len(self.topic_types)} topics into {path}")
+        return True, json.dumps({"bag": str(path), "topics": sorted(self.topic_types)})
+
+    def stop_recording(self, log: bool = True) -> tuple[bool, str]:
+        """Close the bag (last chunk, summary, metadata.yaml); returns (success, JSON/reason)."""
+        with self._lock:
+            rec, self.recorder = self.recorder, None
+            if rec is None:
+                return False, "not recording"
+            if self._walker_pending and self.last_stamp_ns is not None:
+                self.recorder = rec
+                self._write_walker(self.last_stamp_ns)
+                self.recorder = None
+            rec.close()
+        stats = rec.stats
+        info = {
+            "bag": str(rec.path),
+            "counts": rec.counts,
+            "messages": sum(rec.counts.values()),
+            "write_latency_us": {
+                "mean": 1e6 * stats.total / stats.n if stats.n else None,
+                "max": 1e6 * stats.max if stats.n else None,
+            },
+            "chunks": rec.chunks_written,
+        }
+        if log:
+            self.get_logger().info(f"bag closed: {rec.path} ({info['messages']} messages)")
+        return True, json.dumps(info)
+
+    def _tick(self) -> None:
+        rec = self.recorder
+        if rec is not None:
+            with self._lock:
+                if self.recorder is not None:
+                    rec.tick()
+
+    # -- strides and radius --------------------------------------------------------------------
+    def _on_stride(self, data: bytes) -> None:
+        msg = deserialize_message(data, PoseStamped)
+        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        if self.strides and stamp < self.strides[-1][0]:
+            self.strides.clear()  # sim time went backwards: a new run (or a replay)
+        q = msg.pose.orientation
+        self.strides.append((stamp, msg.pose.position.x, msg.pose.position.y,
+                             yaw_from_quaternion(q.x, q.y, q.z, q.w)))
+
+    def measured_radius(self) -> dict:
+        """Measured radius of the last ``radius_window`` strides (raises ValueError if < 1)."""
+        n_window = int(self.values["radius_window"])
+        poses = list(self.strides)[-(n_window + 1):]
+        if len(poses) < 2:
+            raise ValueError(f"need at least 2 stride poses on 'stride' to measure a radius, "
+                             f"have {len(poses)}")
+        xs = [p[1] for p in poses]
+        ys = [p[2] for p in poses]
+        yaws = [p[3] for p in poses]
+        radii = stride_radii(xs, ys, yaws)
+        out = summarize_radii(radii)
+        out["window"] = n_window
+        out["stride_stamps"] = [p[0] * 1e-9 for p in poses]
+        return out
+
+    # -- periodic solution ---------------------------------------------------------------------
+    def periodic_solution(self) -> dict:
+        """The periodic solution of the configured walker (cached per parameter set)."""
+        from bslip_ros.model import find_periodic
+
+        values = walker_values(self)
+        key = json.dumps(values, sort_keys=True, default=str)
+        if self._solution_cache is not None and self._solution_cache[0] == key:
+            return self._solution_cache[1]
+        params = walker_from_values(values)
+        policy = policy_from_values(values)
+        t0 = time.perf_counter()
+        sol = find_periodic(params, policy=policy)
+        dt = time.perf_counter() - t0
+        m = sol.metrics
+        eig = [complex(e) for e in sol.eigenvalues]
+        result = {
+            "walker": params.as_dict(),
+            "policy": str(values.get("policy", "bo")),
+            "x_c": dict(zip(("z", "zdot", "v", "l1", "zeta"), map(float, sol.xc), strict=True)),
+            "eigenvalues": [[e.real, e.imag] for e in eig],
+            "max_abs_eigenvalue": float(sol.max_abs_eigenvalue),
+            "stable": bool(sol.stable),
+            "curvature": float(m.curvature),
+            "radius": _finite_or_none(m.radius),
+            "straight": not math.isfinite(m.radius),
+            "step_width": float(m.step_width),
+            "stride_length": float(m.stride_length),
+            "stride_duration": float(m.stride_duration),
+            "heading_change": float(m.heading_change),
+            "residual": float(sol.residual),
+            "solve_seconds": dt,
+        }
+        self._solution_cache = (key, result)
+        self._publish_solution(result, eig)
+        return result
+
+    def _publish_solution(self, r: dict, eig: list[complex]) -> None:
+        xc = r["x_c"]
+        values = [xc["z"], xc["zdot"], xc["v"], xc["l1"], xc["zeta"]]
+        for e in eig:
+            values += [e.real, e.imag]
+        values += [r["max_abs_eigenvalue"], 1.0 if r["stable"] else 0.0, r["curvature"],
+                   math.inf if r["radius"] is None else r["radius"], r["step_width"],
+                   r["stride_length"], r["stride_duration"], r["heading_change"], r["residual"]]
+        msg = Float64MultiArray()
+        msg.layout.dim = [MultiArrayDimension(label=f, size=1, stride=1) for f in SOLUTION_FIELDS]
+        msg.layout.data_offset = 0
+        msg.data = [float(v) for v in values]
+        self.solution_pub.publish(msg)
+
+    # -- services ------------------------------------------------------------------------------
+    def _srv_start(self, request: Trigger.Request, response: Trigger.Response):  # noqa: ANN201
+        response.success, response.message = self.start_recording()
+        return response
+
+    def _srv_stop(self, request: Trigger.Request, response: Trigger.Response):  # noqa: ANN201
+        response.success, response.message = self.stop_recording()
+        return response
+
+    def _srv_periodic(self, request: Trigger.Request, response: Trigger.Response):  # noqa: ANN201
+        try:
+            response.message = json.dumps(self.periodic_solution())
+            response.success = True
+        except Exception as exc:  # noqa: BLE001 - any failure is an answer, never a crash
+            response.success = False
+            response.message = f"no periodic solution: {type(exc).__name__}: {exc}"
+        return response
+
+    def _srv_radius(self, request: Trigger.Request, response: Trigger.Response):  # noqa: ANN201
+        try:
+            measured = self.measured_radius()
+        except ValueError as exc:
+            response.success = False
+            response.message = str(exc)
+            return response
+        try:
+            sol = self.periodic_solution()
+            model = {"radius": sol["radius"], "curvature": sol["curvature"],
+                     "straight": sol["straight"]}
+        except Exception as exc:  # noqa: BLE001
+            model = {"error": f"{type(exc).__name__}: {exc}"}
+        measured["model"] = model
+        if measured.get("radius_mean") is not None and model.get("radius"):
+            measured["relative_difference"] = measured["radius_mean"] / model["radius"] - 1.0
+        response.success = True
+        response.message = json.dumps(measured)
+        return response
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the analyzer until SIGINT / SIGTERM; the bag is always closed. Returns exit status."""
+    argv = sys.argv if args is None else args
+    try:
+        rclpy.init(args=argv)
+    except Exception as exc:  # noqa: BLE001 - e.g. a missing or malformed params file
+        print(f"bslip-analyzer: error: {exc}".splitlines()[0], file=sys.stderr)
+        return 2
+    node = None
+    status = 0
+    try:
+        node = AnalyzerNode()
+        if node.values["executor"] == "events":
+            from rclpy.experimental import EventsExecutor
+
+            executor = EventsExecutor()
+        else:
+            executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        # EventsExecutor.spin() of this rclpy build (7.1.x wheels) never dispatches anything and
+        # ignores SIGINT (measured); a spin_once loop works and ends on shutdown.
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (NodeParameterError, ValueError) as exc:  # bad start-up parameter
+        print(f"bslip-analyzer: error: {exc}", file=sys.stderr)
+        status = 2
+    finally:
+        if node is not None:
+            if node.recorder is not None:
+                ok, msg = node.stop_recording(log=False)
+                print(f"bslip-analyzer: bag closed: {msg}", file=sys.stderr)
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return status
+
+
+if __name__ == "__main__":
+    sys.exit(main())
