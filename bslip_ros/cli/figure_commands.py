@@ -105,7 +105,7 @@ def register(subparsers) -> None:
                     "the vertical/lateral leg forces over one stride.")
     _walker_args(p)
     p.add_argument("--energy", type=float, default=816.0, help="system energy [J]")
-    p.add_argument("--strides", type=int, default=10, help="strides in the top view (10)")
+    p.add_argument("--strides", type=int, default=20, help="strides in the top view (20)")
     p.add_argument("--out", default="out", help="output directory (default out/)")
     p.set_defaults(func=run_gait)
 
@@ -226,5 +226,5 @@ def run_energy(args: argparse.Namespace) -> int:
     title = (f"{args.config} (β0 = {args.beta0:g} rad): Δk = {args.dk:g} N/m, "
              f"Δα = {args.dalpha:g}°, Δβ = {args.dbeta:g}°, Δl0 = {args.dl0:g} m")
     print(data)
-    print(plot_energy(points, out / f"{stem}.png", title))
+    print(plot_energy(points, out / f"{stem}.png", title, (args.e_from, args.e_to)))
     return 0

@@ -33,6 +33,12 @@ def _save(fig: Figure, path: str | os.PathLike) -> str:
     return str(path)
 
 
+def _nice_length(x: float) -> float:
+    """The largest of 1, 2, 5 x 10^n not above ``x`` (scale bars)."""
+    base = 10 ** math.floor(math.log10(max(x, 1e-3)))
+    return max(m * base for m in (1, 2, 5) if m * base <= max(x, base))
+
+
 def _radius_label(curvature: float) -> str:
     if curvature == 0:
         return "straight"
@@ -78,14 +84,19 @@ def plot_map(grid: dict[str, np.ndarray], path: str | os.PathLike, title: str) -
     return _save(fig, path)
 
 
-def plot_energy(points: list[dict[str, Any]], path: str | os.PathLike, title: str) -> str:
-    """Curvature (1/km, ROS sign) and largest |eigenvalue| against energy (J)."""
+def plot_energy(points: list[dict[str, Any]], path: str | os.PathLike, title: str,
+                e_range: tuple[float, float] | None = None) -> str:
+    """Curvature (1/km, ROS sign) and largest |eigenvalue| against energy (J); energies
+    without a periodic gait are shaded grey; ``e_range`` sets the E axis (the scan's)."""
     e = np.array([p["energy"] for p in points])
     kappa = np.array([p["curvature"] for p in points]) * 1000.0
     eig = np.array([p["max_abs_eig"] for p in points])
     stable = np.array([bool(p["stable"]) for p in points])
+    step = float(np.min(np.diff(e))) if len(e) > 1 else 1.0
 
     fig, (ax1, ax2) = plt.subplots(2, 1, sharex=True, figsize=FIGSIZE)
+    if e_range is not None:
+        ax2.set_xlim(e_range[0] - step, e_range[1] + step)
     ax1.plot(e, kappa, "-", color="C0")
     ax1.plot(e[stable], kappa[stable], "o", color="C0", ms=4, label="stable")
     ax1.plot(e[~stable], kappa[~stable], "x", color="C3", ms=5, label="unstable")
@@ -95,6 +106,13 @@ def plot_energy(points: list[dict[str, Any]], path: str | os.PathLike, title: st
     ax1.set_title(title)
     ax1.grid(alpha=0.3)
     ax2.plot(e, eig, "o-", color="C2", ms=4)
+    missing = e[~np.isfinite(kappa)]
+    if missing.size:
+        for ax in (ax1, ax2):
+            for energy in missing:
+                ax.axvspan(energy - 0.5 * step, energy + 0.5 * step, color="0.85", lw=0)
+        ax1.plot([], [], "s", color="0.85", label="no periodic gait")
+        ax1.legend(fontsize=8)
     ax2.axhline(1.0, color="C3", lw=0.8, ls="--", label="|λ| = 1 (stability limit)")
     ax2.set_ylabel("largest eigenvalue |λ|max")
     ax2.set_xlabel("system energy E [J]")
@@ -106,7 +124,8 @@ def plot_energy(points: list[dict[str, Any]], path: str | os.PathLike, title: st
 
 def plot_gait(run, path: str | os.PathLike, title: str) -> str:
     """Figure 4 panel: top view of the CoM path and footholds (with the circle through the
-    stride-start CoM positions and a scale bar in m) and the vertical / lateral GRF of both
+    stride-start CoM positions and a scale bar in m; rotated about the first stride start so
+    that the first stride points along +x, equal scales) and the vertical / lateral GRF of both
     legs over the first stride, single/double support shaded."""
     from mpl_toolkits.axes_grid1.anchored_artists import AnchoredSizeBar
 
@@ -119,13 +138,24 @@ def plot_gait(run, path: str | os.PathLike, title: str) -> str:
     fl_ax = fig.add_subplot(gs[1, 1], sharex=fz_ax)
 
     colours = {1: "C0", 2: "C3"}
-    top.plot(run.y[:, 0], run.y[:, 1], color="k", lw=1.0, label="CoM path")
+    # rotate about the first section so that the first stride's chord points along +x
+    sections_w = np.array(run.section_xy)
+    chord = sections_w[1] - sections_w[0]
+    phi0 = math.atan2(chord[1], chord[0])
+    rot = np.array([[math.cos(phi0), math.sin(phi0)], [-math.sin(phi0), math.cos(phi0)]])
+
+    def view(xy: np.ndarray) -> np.ndarray:
+        return (np.atleast_2d(xy)[:, :2] - sections_w[0]) @ rot.T
+
+    path_xy = view(run.y[:, :2])
+    top.plot(path_xy[:, 0], path_xy[:, 1], color="k", lw=1.0, label="CoM path")
     for leg in (1, 2):
-        pts = np.array([p for lg, p in run.footholds if lg == leg])
+        pts = np.array([p[:2] for lg, p in run.footholds if lg == leg])
         if len(pts):
+            pts = view(pts)
             top.plot(pts[:, 0], pts[:, 1], "o", ms=4, color=colours[leg],
                      label=f"foothold leg {leg} ({'left' if leg == 1 else 'right'})")
-    sections = np.array(run.section_xy)
+    sections = view(sections_w)
     top.plot(sections[:, 0], sections[:, 1], "k+", ms=6, label="stride start (section)")
     kappa = float(run.solution.metrics.curvature)
     circle = fit_circle(sections) if abs(kappa) > 1e-5 else None
@@ -134,20 +164,27 @@ def plot_gait(run, path: str | os.PathLike, title: str) -> str:
         phi = np.linspace(0, 2 * math.pi, 721)
         top.plot(centre[0] + radius * np.cos(phi), centre[1] + radius * np.sin(phi), "--",
                  color="C2", lw=1.0, label=f"circle r = {radius:.1f} m")
-    xmin, xmax = run.y[:, 0].min(), run.y[:, 0].max()
-    ymin, ymax = run.y[:, 1].min(), run.y[:, 1].max()
-    pad = 0.08 * max(xmax - xmin, ymax - ymin, 1.0)
-    top.set_xlim(xmin - pad, xmax + pad)
-    top.set_ylim(ymin - pad, ymax + pad)
-    top.set_aspect("equal", adjustable="datalim")
-    span = max(xmax - xmin, ymax - ymin)
-    bar = 10 ** math.floor(math.log10(max(span / 4, 1e-3)))
+    xmin, xmax = path_xy[:, 0].min(), path_xy[:, 0].max()
+    ymin, ymax = path_xy[:, 1].min(), path_xy[:, 1].max()
+    span = max(xmax - xmin, ymax - ymin, 1.0)
+    # equal scales (a true top view): a box around the path, the rest of the circle clipped
+    cx, cy = 0.5 * (xmin + xmax), 0.5 * (ymin + ymax)
+    half = 0.55 * span
+    top.set_xlim(cx - half, cx + half)
+    top.set_ylim(cy - half, cy + half)
+    top.set_aspect("equal", adjustable="box")
+    bar = _nice_length(span / 4)
     top.add_artist(AnchoredSizeBar(top.transData, bar, f"{bar:g} m", "lower right",
                                    pad=0.6, frameon=False, size_vertical=bar / 30))
-    top.set_xlabel("x [m] (world)")
-    top.set_ylabel("y [m] (world, left)")
-    radius_text = "straight" if not math.isfinite(run.solution.metrics.radius) else \
-        f"r = {run.solution.metrics.radius:+.1f} m (+ = left)"
+    top.set_xlabel("forward [m] (along the first stride)")
+    top.set_ylabel("left [m]")
+    r = run.solution.metrics.radius
+    if not math.isfinite(r):
+        radius_text = "straight"
+    elif abs(r) >= 10000.0:
+        radius_text = f"straight (r = {r / 1000:+.0f} km)"
+    else:
+        radius_text = f"r = {r:+.1f} m (+ = left)"
     top.set_title(f"top view, {len(run.section_xy) - 1} strides, {radius_text}", fontsize=10)
     top.legend(fontsize=7, loc="upper left")
 
@@ -167,7 +204,8 @@ def plot_gait(run, path: str | os.PathLike, title: str) -> str:
         fl_ax.plot(run.t[sel] - t0, lateral[sel, leg - 1], color=colours[leg],
                    label=f"leg {leg}")
     fz_ax.set_ylabel("vertical GRF [N]")
-    fz_ax.set_title("leg forces over one stride (grey: double support)", fontsize=10)
+    fz_ax.set_title("leg forces over one stride (white: single, grey: double support)",
+                    fontsize=10)
     fz_ax.legend(fontsize=8)
     fl_ax.set_ylabel("lateral GRF [N]\n(+ = to the left)")
     fl_ax.set_xlabel("time since stride start [s]")

@@ -1,0 +1,95 @@
+"""Benchmark: one Figure 3 panel, A (β0 = 0.05), at the paper's resolution (0.1° x 50 N/m)
+out to its stability boundary, with 1 and with 2 worker processes.
+
+Prints the number of points, the wall and CPU time of each run, the speed-up and the machine
+load (the 2 cores are shared with other work: a speed-up well below 2 with "cores busy" < 2
+means the other cores were taken), checks that both runs give identical numbers and writes the PNG
+to out/bench_map_A_0.05.png (and the data next to it). Budget: < 60 s with 2 processes.
+
+    .venv/bin/python bench/bench_map.py [--workers-list 1,2] [--dalpha-max 25]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from bslip_ros.figures.plotting import plot_map  # noqa: E402
+from bslip_ros.figures.radius_map import COLUMNS, MapSpec, compute_map, map_grid  # noqa: E402
+from bslip_ros.sweep import engine_context  # noqa: E402
+from bslip_ros.sweep.store import ResultsFile  # noqa: E402
+
+BUDGET_S = 60.0
+
+
+def _cpu_s() -> float:
+    """CPU seconds (user + system) of this process and its finished children."""
+    me = resource.getrusage(resource.RUSAGE_SELF)
+    ch = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return me.ru_utime + me.ru_stime + ch.ru_utime + ch.ru_stime
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--workers-list", default="1,2")
+    ap.add_argument("--dalpha-max", type=float, default=25.0,
+                    help="cap on |Δα| in deg (default 25: beyond the boundary, ~17°)")
+    ap.add_argument("--out", default=str(ROOT / "out"))
+    args = ap.parse_args()
+    spec = MapSpec(config="A", beta0=0.05, dalpha_step_deg=0.1, dk_step=50.0,
+                   dalpha_max_deg=args.dalpha_max, dk_max=20000.0)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+
+    # JIT warm-up (numba compilation/cache load) outside the timed runs
+    with engine_context(workers=1) as engine:
+        compute_map(MapSpec(config="A", beta0=0.05, dalpha_step_deg=0.5, dk_step=1000.0,
+                            dalpha_max_deg=0.5, dk_max=1000.0), engine, progress=False)
+
+    times: dict[int, float] = {}
+    results = {}
+    for workers in [int(w) for w in args.workers_list.split(",")]:
+        load0 = os.getloadavg()[0]
+        store = ResultsFile(out / f"bench_map_A_0.05_w{workers}.csv", COLUMNS, spec.meta())
+        store.open()
+        cpu0 = _cpu_s()
+        t0 = time.perf_counter()
+        with engine_context(workers=workers) as engine:
+            points = compute_map(spec, engine, store=store, progress=False)
+        times[workers] = time.perf_counter() - t0
+        cpu = _cpu_s() - cpu0
+        store.close()
+        results[workers] = points
+        n_stable = sum(p["stable"] for p in points)
+        print(f"workers={workers}: {len(points)} points ({n_stable} stable) in "
+              f"{times[workers]:.1f} s = {1000 * times[workers] / len(points):.2f} ms/point "
+              f"wall; CPU {cpu:.1f} s (all processes), {cpu / times[workers]:.2f} cores busy "
+              f"(load average before: {load0:.2f})", flush=True)
+
+    runs = list(results.values())
+    identical = all(len(r) == len(runs[0]) and all(
+        repr(sorted(p.items())) == repr(sorted(q.items())) for p, q in zip(r, runs[0],
+                                                                           strict=True))
+        for r in runs[1:])
+    print(f"identical results across worker counts: {identical}")
+    if 1 in times and 2 in times:
+        print(f"speed-up 1 -> 2 processes: {times[1] / times[2]:.2f}x")
+    if 2 in times:
+        verdict = "within" if times[2] < BUDGET_S else "OVER"
+        print(f"2-process panel time {times[2]:.1f} s: {verdict} the {BUDGET_S:.0f} s budget")
+    last = runs[-1]
+    png = plot_map(map_grid(last), out / "bench_map_A_0.05.png",
+                   "BO-model A (β0 = 0.05 rad), E = 816 J: 0.1° x 50 N/m")
+    print(f"PNG: {png}")
+    return 0 if identical else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
