@@ -126,13 +126,15 @@ def main(args: list[str] | None = None) -> int:
     if opts.strides:
         overrides = [Parameter("max_strides", value=opts.strides),
                      Parameter("shutdown_on_done", value=True)]
-    factories: list[Callable[[], Node]] = [lambda: SimulatorNode(parameter_overrides=overrides)]
-    if not opts.no_controller:
-        factories.append(ControllerNode)
+    # the recorder first and the simulator last, so the analyzer sees its first message
+    factories: list[Callable[[], Node]] = []
     if not opts.no_analyzer:
         analyzer = _analyzer_factory()
         if analyzer is not None:
             factories.append(analyzer)
+    if not opts.no_controller:
+        factories.append(ControllerNode)
+    factories.append(lambda: SimulatorNode(parameter_overrides=overrides))
     return run_nodes(factories, PROG, argv, on_finished=report, on_exit=close)
 
 
