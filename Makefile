@@ -43,13 +43,10 @@ $(STAMP): requirements.txt setup.py setup.cfg package.xml
 # Until `bslip solve` exists (argparse: "invalid choice") say so; any other failure of the
 # probe (e.g. an import error) falls through to the real command so its error is shown.
 run: $(STAMP)
-	@probe=$$($(BIN)/bslip solve --help 2>&1 >/dev/null || true); \
-	case "$$probe" in *"invalid choice"*) \
-	    echo "make run: 'bslip solve' does not exist yet (the periodic-gait report is being written);"; \
-	    echo "          nothing to run. 'make test' checks what exists."; \
-	    exit 1;; \
-	esac
-	$(BIN)/bslip solve --config A --beta0 0.05
+	@# simulator + controller + analyzer (bslip-bringup) for the default walker (A, beta0 = 0.05,
+	@# BO, lockstep), 10 strides in real time; prints the periodic solution and the walking radius
+	@# measured from the stride poses vs the model's; the analyzer's bag goes to bags/.
+	$(BIN)/bslip-bringup --strides 10 --ros-args --params-file config/walker.yaml
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
