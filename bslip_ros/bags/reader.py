@@ -70,6 +70,9 @@ def open_reader(path: Path) -> AnyReader:
         raise BagReadError(f"{path}: no metadata.yaml (recorder killed?): run "
                            f"'bslip bag-reindex {path}' first")
     try:
+        probe = AnyReader([path], default_typestore=TYPESTORE)
+        probe.open()  # a corrupt metadata.yaml / .mcap fails here, not in the caller's `with`
+        probe.close()
         return AnyReader([path], default_typestore=TYPESTORE)
     except Exception as exc:  # noqa: BLE001 - rosbags raises several types
         raise BagReadError(f"{path}: cannot open bag: {exc}") from exc
