@@ -84,7 +84,17 @@ def walker_from_args(args: argparse.Namespace) -> WalkerParams:
         return params.replace(**overrides) if overrides else params
     except ParameterError as exc:
         option = CLI_NAMES.get(exc.parameter, exc.parameter)
+        if exc.parameter in DERIVED_FROM and getattr(args, exc.parameter, None) is None:
+            option = DERIVED_FROM[exc.parameter]  # a per-leg value the user did not give
         raise UsageError(f"{option}: {exc}") from None
+
+
+#: per-leg value -> the options it is derived from when not given explicitly
+DERIVED_FROM = {
+    "k1": "--config/--dk", "k2": "--config/--dk", "l01": "--dl0", "l02": "--dl0",
+    "alpha1": "--config/--dalpha", "alpha2": "--config/--dalpha",
+    "beta1": "--beta0/--dbeta", "beta2": "--beta0/--dbeta",
+}
 
 
 def solve_walker(params: WalkerParams) -> PeriodicSolution:
@@ -202,6 +212,8 @@ def cmd_table1(args: argparse.Namespace) -> int:
             parse_case(c) for c in PAPER_TABLE1]
     except ValueError as exc:
         raise UsageError(f"--{exc}") from None
+    if args.workers is not None and args.workers < 1:
+        raise UsageError(f"--workers = {args.workers} is out of range: must be an integer >= 1")
     tasks = [(cfg, b0, par) for cfg, b0 in cases for par in PARAMETERS]
     t0 = time.perf_counter()
     values = run_tasks(_table1_task, tasks, workers=args.workers, progress=not args.quiet,
@@ -233,6 +245,9 @@ def cmd_table1(args: argparse.Namespace) -> int:
 def cmd_bench(args: argparse.Namespace) -> int:
     from bslip_ros.benchmark import compare_with_baseline
 
+    if args.seconds <= 0:
+        raise UsageError(f"--seconds = {args.seconds:g} is out of range: must be a finite "
+                         "number > 0")
     try:
         rep = compare_with_baseline(seconds=args.seconds)
     except FileNotFoundError as exc:
