@@ -37,6 +37,21 @@ def _check_walker(args: argparse.Namespace) -> None:
             _finite(f"--{name}", getattr(args, name))
     if hasattr(args, "energy"):
         _finite("--energy", args.energy, positive=True)
+    # the walker itself (beta0 range, energy too low to walk, ...): the core's message
+    from bslip_ros.model import ParameterError, reference_walker
+
+    energies = {"--energy": args.energy} if hasattr(args, "energy") else {
+        "--from": args.e_from, "--to": args.e_to}
+    for option, energy in energies.items():
+        try:
+            reference_walker(args.config, args.beta0, getattr(args, "dk", 0.0),
+                             math.radians(getattr(args, "dalpha", 0.0)),
+                             math.radians(args.dbeta), args.dl0, energy)
+        except ParameterError as exc:
+            name = option if exc.parameter == "energy" else {
+                "k": "--config/--dk", "l0": "--dl0", "alpha": "--config/--dalpha",
+                "beta": "--beta0/--dbeta"}.get(exc.parameter[:-1], exc.parameter)
+            raise UsageError(f"{name}: {exc}") from None
 
 
 def _check_engine(args: argparse.Namespace) -> None:
