@@ -267,7 +267,8 @@ class AnalyzerNode(Node):
                     rec.add_topic(topic, msgtype)
                 rec.add_topic(WALKER_INFO_TOPIC, WALKER_INFO_TYPE)
             except (BagNameError, OSError, ValueError) as exc:
-                return False, f"cannot start recording: {exc}"
+                return False, (f"cannot start recording (output_dir = "
+                               f"{str(self.values['output_dir'])!r}): {exc}")
             self.recorder = rec
             self._walker_pending = True
             self.last_bag = path
