@@ -21,6 +21,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from bslip_ros.figures import radius_map  # noqa: E402
 from bslip_ros.figures.plotting import plot_map  # noqa: E402
 from bslip_ros.figures.radius_map import COLUMNS, MapSpec, compute_map, map_grid  # noqa: E402
 from bslip_ros.sweep import engine_context  # noqa: E402
@@ -36,12 +37,44 @@ def _cpu_s() -> float:
     return me.ru_utime + me.ru_stime + ch.ru_utime + ch.ru_stime
 
 
+_REPLAY: dict[tuple[int, int], dict] = {}
+REPLAY_LATENCY_S = 0.0015
+
+
+def _replay_point(spec, ia, ik, seeds):
+    """Stand-in for solve_point: the computed map's answer after a fixed sleep (no CPU)."""
+    time.sleep(REPLAY_LATENCY_S)
+    return _REPLAY[(ia, ik)]
+
+
+def scheme_speedup(spec: MapSpec, points: list[dict]) -> tuple[float, float]:
+    """Replay the same map (same task graph) with a fixed 1.5 ms sleep per point instead of
+    the solve: the speed-up the scheme allows with 2 processes, whatever else loads the
+    machine. Returns (t_1, t_2) in s."""
+    _REPLAY.update({(p["ia"], p["ik"]): p for p in points})
+    real = radius_map.solve_point
+    radius_map.solve_point = _replay_point  # inherited by the forked workers
+    try:
+        out = []
+        for workers in (1, 2):
+            t0 = time.perf_counter()
+            with engine_context(workers=workers) as engine:
+                replayed = compute_map(spec, engine, progress=False)
+            out.append(time.perf_counter() - t0)
+            assert len(replayed) == len(points)
+    finally:
+        radius_map.solve_point = real
+    return out[0], out[1]
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--workers-list", default="1,2")
     ap.add_argument("--dalpha-max", type=float, default=25.0,
                     help="cap on |Δα| in deg (default 25: beyond the boundary, ~17°)")
     ap.add_argument("--out", default=str(ROOT / "out"))
+    ap.add_argument("--no-scheme-check", dest="scheme_check", action="store_false",
+                    help="skip the load-independent replay of the task graph (~70 s)")
     args = ap.parse_args()
     spec = MapSpec(config="A", beta0=0.05, dalpha_step_deg=0.1, dk_step=50.0,
                    dalpha_max_deg=args.dalpha_max, dk_max=20000.0)
@@ -85,6 +118,11 @@ def main() -> int:
         verdict = "within" if times[2] < BUDGET_S else "OVER"
         print(f"2-process panel time {times[2]:.1f} s: {verdict} the {BUDGET_S:.0f} s budget")
     last = runs[-1]
+    if args.scheme_check:
+        t1, t2 = scheme_speedup(spec, last)
+        print(f"scheme replay with a fixed {1000 * REPLAY_LATENCY_S:.1f} ms sleep per point "
+              f"(independent of machine load): 1 process {t1:.1f} s, 2 processes {t2:.1f} s, "
+              f"speed-up {t1 / t2:.2f}x")
     png = plot_map(map_grid(last), out / "bench_map_A_0.05.png",
                    "BO-model A (β0 = 0.05 rad), E = 816 J: 0.1° x 50 N/m")
     print(f"PNG: {png}")

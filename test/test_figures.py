@@ -198,6 +198,19 @@ def test_cli_map_energy_gait_write_pngs(tmp_path, capsys):
     assert len(data) == 15
 
 
+def test_cli_resume_of_another_map_is_refused(tmp_path, capsys):
+    base = ["map", "--dalpha-step", "0.5", "--dk-step", "500", "--dalpha-max", "0",
+            "--dk-max", "500", "--out", str(tmp_path), "--quiet", "--workers", "1"]
+    assert main(base) == 0
+    first = (tmp_path / "map_A_0.05.csv").read_text()
+    assert main([*base, "--resume"]) == 0  # nothing left to compute: same file
+    assert (tmp_path / "map_A_0.05.csv").read_text() == first
+    capsys.readouterr()
+    assert main([*base[:4], "250", *base[5:], "--resume"]) == 2
+    assert "--resume" in capsys.readouterr().err
+    assert (tmp_path / "map_A_0.05.csv").read_text() == first  # untouched
+
+
 @pytest.mark.parametrize("argv, word", [
     (["map", "--config", "Z"], "--config"),
     (["map", "--dk-step", "0"], "--dk-step"),
