@@ -40,8 +40,6 @@ $(STAMP): requirements.txt setup.py setup.cfg package.xml
 	@test -x $(BIN)/bslip || { echo "error: 'pip install -e .' put no console scripts into $(BIN)"; exit 1; }
 	@touch $@
 
-# Until `bslip solve` exists (argparse: "invalid choice") say so; any other failure of the
-# probe (e.g. an import error) falls through to the real command so its error is shown.
 run: $(STAMP)
 	@# simulator + controller + analyzer (bslip-bringup) for the default walker (A, beta0 = 0.05,
 	@# BO, lockstep), 10 strides in real time; prints the periodic solution and the walking radius
