@@ -190,3 +190,40 @@ def walker_markers(
     if len(path.points) >= 2:  # a LINE_STRIP needs two points
         markers.append(path)
     return MarkerArray(markers=markers)
+
+
+class StateMessages:
+    """Preallocated per-sample messages (odom, com_pose, two wrenches, clock), refilled in
+    place for every sample: building fresh messages costs ~90 us per sample in rclpy,
+    refilling ~5 us. ``publish`` serializes at once, so reuse is safe."""
+
+    def __init__(self, frame_id: str = WORLD) -> None:
+        self.odom = Odometry(header=Header(frame_id=frame_id), child_frame_id=COM)
+        self.odom.pose.pose.orientation.w = 1.0
+        self.pose = PoseStamped(header=Header(frame_id=frame_id))
+        self.wrench = {leg: WrenchStamped(header=Header(frame_id=frame_id)) for leg in (1, 2)}
+        self.clock = Clock()
+        self._stamps = [self.odom.header.stamp, self.pose.header.stamp,
+                        self.wrench[1].header.stamp, self.wrench[2].header.stamp,
+                        self.clock.clock]
+
+    def fill(self, ns: int, y: np.ndarray, forces: np.ndarray) -> None:
+        """Set every message to the sample at ``ns`` (stamp), state ``y`` (6,), leg forces
+        ``forces`` (2, 3) (N, world)."""
+        sec, nanosec = divmod(int(ns), 1_000_000_000)
+        for stamp in self._stamps:
+            stamp.sec = sec
+            stamp.nanosec = nanosec
+        x, yy, z, vx, vy, vz = (float(c) for c in y)
+        p = self.odom.pose.pose.position
+        p.x, p.y, p.z = x, yy, z
+        v = self.odom.twist.twist.linear
+        v.x, v.y, v.z = vx, vy, vz
+        q = self.pose.pose.position
+        q.x, q.y, q.z = x, yy, z
+        half = 0.5 * math.atan2(vy, vx)
+        o = self.pose.pose.orientation
+        o.z, o.w = math.sin(half), math.cos(half)
+        for leg in (1, 2):
+            f = self.wrench[leg].wrench.force
+            f.x, f.y, f.z = (float(c) for c in forces[leg - 1])

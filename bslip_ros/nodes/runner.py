@@ -2,10 +2,14 @@
 
 :func:`run_nodes` is what every ``main()`` here calls (simulator, controller, bringup): it
 initialises rclpy with the command line (``--ros-args --params-file FILE -p name:=value``),
-builds the nodes, spins them in one ``SingleThreadedExecutor`` until SIGINT / SIGTERM /
-external shutdown or until a node says it is finished (``node.finished`` true), and destroys
-everything in ``finally``. Exit status: 0 on a normal stop, 2 with one line on stderr for a
+builds the nodes, spins them in one executor until SIGINT / SIGTERM / external shutdown
+or until a node says it is finished (``node.finished`` true), and destroys everything in
+``finally``. Exit status: 0 on a normal stop, 2 with one line on stderr for a
 bad command line, parameter file or parameter value (never a traceback).
+
+Executor: rclpy's ``EventsExecutor`` by default (one event per message, so a subscriber in
+the same process takes every message of a burst, and a turn costs ~0.13 ms instead of the
+``SingleThreadedExecutor``'s ~0.2 ms, which takes one message per subscription per turn).
 """
 
 from __future__ import annotations
@@ -20,7 +24,7 @@ from rclpy.exceptions import (
     InvalidParameterValueException,
     ParameterException,
 )
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
 from bslip_ros.nodes.parameters import NodeParameterError
@@ -40,12 +44,22 @@ class StartupError(Exception):
     """A node cannot start with its configuration (e.g. no periodic gait); exit status 2."""
 
 
+def make_executor(kind: str = "events") -> Executor:
+    """``"events"`` (rclpy.experimental.EventsExecutor) or ``"single"``."""
+    if kind == "events":
+        from rclpy.experimental import EventsExecutor
+
+        return EventsExecutor()
+    return SingleThreadedExecutor()
+
+
 def run_nodes(
     factories: Sequence[NodeFactory],
     prog: str,
     args: list[str] | None = None,
     on_finished: Callable[[list[Node]], None] | None = None,
     on_exit: Callable[[list[Node]], None] | None = None,
+    executor: str = "events",
 ) -> int:
     """Build the nodes from ``factories`` and spin them until shutdown (see module docstring).
 
@@ -60,7 +74,7 @@ def run_nodes(
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2
     nodes: list[Node] = []
-    executor = SingleThreadedExecutor()
+    executor = make_executor(executor)
     status = 0
     try:
         for factory in factories:

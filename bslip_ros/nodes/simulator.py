@@ -124,15 +124,18 @@ SIMULATOR_SPECS: tuple[ParamSpec, ...] = (
               low=1, high=100000, read_only=True),
     ParamSpec("wait_for_subscribers", 0, "before the first sample (and after ~/reset), wait "
               "until odom has this many subscribers (0 = start at once)", low=0, high=1000),
-    ParamSpec("free_run_batch", 1, "real_time_factor 0: samples published per executor turn "
-              "(1 lets subscribers in the same process keep up: an executor takes one "
-              "message per subscription per turn)", low=1, high=100000),
+    ParamSpec("free_run_batch", 20, "real_time_factor 0: samples published per executor "
+              "turn (use 1 if a SingleThreadedExecutor spins subscribers in the same "
+              "process: it takes one message per subscription per turn)", low=1, high=100000),
     ParamSpec("diagnostics_period", 1.0, "wall seconds between periodic diagnostics",
               low=0.05, high=3600.0),
 )
 
 #: wall seconds of work per timer tick when free-running (keeps services responsive)
 FREE_RUN_SLICE = 0.02
+#: shortest timer period when paced (s): every due sample is published per tick; an
+#: executor turn costs ~0.1-0.2 ms in rclpy, so ticking at the sample rate would cost more
+MIN_TICK = 0.002
 #: lag (model s, times max(1, real_time_factor)) after which pacing re-anchors, not catches up
 MAX_LAG = 0.2
 #: commands remembered per leg for stamp matching
@@ -193,6 +196,7 @@ class SimulatorNode(Node):
 
         frame = str(self.cfg["frame_id"])
         self.frame = frame
+        self._msgs = m.StateMessages(frame)
         stream = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=int(self.cfg["qos_depth"]),
                             reliability=ReliabilityPolicy.RELIABLE,
                             durability=DurabilityPolicy.VOLATILE)
@@ -325,7 +329,7 @@ class SimulatorNode(Node):
             self.destroy_timer(self._timer)
         rtf = float(self.cfg["real_time_factor"])
         rate = float(self.cfg["publish_rate"])
-        period = 1e-4 if rtf == 0.0 else max(1e-4, 1.0 / (rate * rtf))
+        period = 1e-4 if rtf == 0.0 else max(MIN_TICK, 1.0 / (rate * rtf))
         self._timer = self.create_timer(period, self._tick, clock=self._steady)
 
     # --- commands ---------------------------------------------------------------------------
@@ -436,12 +440,14 @@ class SimulatorNode(Node):
         if ns <= self._last_ns and self._last_ns:
             return  # an event instant that rounds onto the previous grid sample
         self._last_ns = ns
+        msgs = self._msgs
+        msgs.fill(ns, y, forces)
         if self.cfg["publish_clock"]:
-            self.pub_clock.publish(m.clock_msg(ns))
-        self.pub_odom.publish(m.odometry(ns, y, self.frame))
-        self.pub_pose.publish(m.com_pose(ns, y, self.frame))
+            self.pub_clock.publish(msgs.clock)
+        self.pub_odom.publish(msgs.odom)
+        self.pub_pose.publish(msgs.pose)
         for leg in (1, 2):
-            self.pub_wrench[leg].publish(m.wrench(ns, forces[leg - 1], self.frame))
+            self.pub_wrench[leg].publish(msgs.wrench[leg])
         rate = float(self.cfg["markers_rate"])
         if rate > 0.0 and (t >= self._next_marker_t or force_markers):
             self._next_marker_t = t + 1.0 / rate
