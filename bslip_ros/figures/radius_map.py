@@ -11,16 +11,18 @@ Deterministic scheme (identical results serially, on processes or on Dask):
 2. A *row* ia is walked from its start point ik_s outwards, one half-row per sign of Δk:
    ik_s±1, ik_s±2, ..., each point seeded from its neighbour towards ik_s, until the first point
    that is not stable (no solution, or max|λ| >= 1; that point is recorded) or |Δk| > dk_max.
-   The two half-rows are independent tasks (each solves the start point from the same seed).
+   The two half-rows are independent tasks (each finds the same start point, step 3).
    Seeds: the secant prediction 2 x(ik∓1) - x(ik∓2) from the two previous points of the
    half-row, then x(ik∓1) itself if Newton fails from the prediction; Newton alone
    (:func:`~bslip_ros.model.solve_from`), no continuation from the reference, so a point
    without a periodic solution near its neighbour's is "no_solution" (and costs ~10 ms).
-3. Row ia+s (s = +1 for Δα > 0, -1 for Δα < 0; row 0 feeds both) starts at
-   ik_s' = trunc((lo + hi) / 2) (towards 0, so the scheme is symmetric under the leg swap
-   (Δα, Δk) -> (-Δα, -Δk)), the middle of row ia's stable run [lo, hi], seeded from the
-   solutions at (ia, ik_s') and (ia - s, ik_s') (secant, then the nearest alone). A half
-   (sign of Δα) ends at the first row whose start point is not stable, or beyond dalpha_max.
+3. Row ia+s (s = +1 for Δα > 0, -1 for Δα < 0; row 0 feeds both) starts at the first
+   stable one of up to MAX_START_TRIES candidates: the points of row ia's stable run
+   [lo, hi] ordered by distance from its middle trunc((lo + hi) / 2) (rounded towards 0, ties
+   towards Δk = 0, so the scheme is symmetric under the leg swap (Δα, Δk) -> (-Δα, -Δk)),
+   each seeded from the solutions at (ia, ik) and (ia - s, ik) (secant, then the nearest
+   alone). A half (sign of Δα) ends at the first row where no candidate is stable, or
+   beyond dalpha_max.
 
 A task's inputs depend only on finished rows, so the two Δα halves and the two Δk
 half-rows of every row run in parallel (up to four chains), and the output never depends on
@@ -147,22 +149,38 @@ def row_xc(row: dict[str, Any]) -> np.ndarray:
     return np.array([row["z"], row["zdot"], row["v"], row["l1"], row["zeta"]])
 
 
-def half_row_task(spec: MapSpec, ia: int, ik_start: int, direction: int,
-                  start: dict[str, Any] | None, seeds: list[np.ndarray] | None,
-                  known: dict[int, dict[str, Any]]) -> list[dict[str, Any]]:
-    """Walk row ``ia`` from ``ik_start`` in Δk direction ``direction`` (+1/-1).
+#: How many start points a row tries (nearest the middle of the previous row's stable run
+#: first) before the half of the map ends.
+MAX_START_TRIES = 24
 
-    ``start``: the already-solved start point, or None to solve it from ``seeds``.
+
+def half_row_task(spec: MapSpec, ia: int, direction: int, start: dict[str, Any] | None,
+                  candidates: list[tuple[int, list[np.ndarray]]],
+                  known: dict[int, dict[str, Any]]) -> list[dict[str, Any]]:
+    """Walk row ``ia`` from its start point in Δk direction ``direction`` (+1/-1).
+
+    ``start``: the already-solved start point (row 0), or None: the start is the first of
+    ``candidates`` ((ik, seeds) in order) whose solution is stable; if none is, the first
+    candidate's result is the row's only point. Candidates are always solved afresh (never
+    read from ``known``), so a resumed run picks the same start.
     ``known``: points of this row already computed (resume), used instead of re-solving.
     Each further point is seeded by :func:`predictor_seeds` from the previous two points of
     the half-row. Returns the points in walking order; the start point is included only for
     direction +1.
     """
     if start is None:
-        start = known.get(ik_start) or solve_point(spec, ia, ik_start, seeds)
+        first = None
+        for ik, seeds in candidates:
+            point = solve_point(spec, ia, ik, seeds)
+            first = first or point
+            if point["stable"]:
+                start = point
+                break
+        if start is None:
+            return [first] if direction > 0 and first is not None else []
     out = [start] if direction > 0 else []
     prev, before = start, None
-    ik = ik_start + direction
+    ik = start["ik"] + direction
     while prev["stable"] and abs(ik * spec.dk_step) <= spec.dk_max * (1 + 1e-12):
         point = known.get(ik) or solve_point(
             spec, ia, ik, predictor_seeds(row_xc(prev),
@@ -199,11 +217,10 @@ def compute_map(spec: MapSpec, engine, store: ResultsFile | None = None,
     def known_row(ia: int) -> dict[int, dict[str, Any]]:
         return {ik: r for (a, ik), r in cache.items() if a == ia}
 
-    def submit_row(ia: int, ik_start: int, start, seeds) -> None:
+    def submit_row(ia: int, start, candidates) -> None:
         kr = known_row(ia)
         for direction in (+1, -1):
-            future = engine.submit(half_row_task, spec, ia, ik_start, direction, start,
-                                   seeds, kr)
+            future = engine.submit(half_row_task, spec, ia, direction, start, candidates, kr)
             pending[future] = ia
 
     def next_rows(ia: int) -> None:
@@ -217,17 +234,20 @@ def compute_map(spec: MapSpec, engine, store: ResultsFile | None = None,
             ia_next = ia + s
             if abs(ia_next * spec.dalpha_step_deg) > spec.dalpha_max_deg * (1 + 1e-12):
                 continue
-            before = rows.get(ia - s, {}).get(mid)
-            seeds = predictor_seeds(
-                row_xc(row[mid]), row_xc(before) if before and before["stable"] else None)
-            submit_row(ia_next, mid, None, seeds)
+            order = sorted(stable, key=lambda ik, s=s: (abs(ik - mid), abs(ik), s * ik))
+            candidates = []
+            for ik in order[:MAX_START_TRIES]:
+                before = rows.get(ia - s, {}).get(ik)
+                candidates.append((ik, predictor_seeds(
+                    row_xc(row[ik]), row_xc(before) if before and before["stable"] else None)))
+            submit_row(ia_next, None, candidates)
 
     with progress_bar(None, f"map {spec.config}({spec.beta0:g})", progress, unit="pt") as bar:
         origin = cache.get((0, 0)) or solve_point(spec, 0, 0, None)
         bar.update(keep([origin]))
         if not origin["stable"]:
             return sorted(rows.get(0, {}).values(), key=lambda p: (p["ia"], p["ik"]))
-        submit_row(0, 0, origin, None)
+        submit_row(0, origin, [])
         while pending:
             for future in engine.as_completed(list(pending)):
                 ia = pending.pop(future)
