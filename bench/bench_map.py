@@ -6,7 +6,7 @@ load (the 2 cores are shared with other work: a speed-up well below 2 with "core
 means the other cores were taken), checks that both runs give identical numbers and writes the PNG
 to out/bench_map_A_0.05.png (and the data next to it). Budget: < 60 s with 2 processes.
 
-    .venv/bin/python bench/bench_map.py [--workers-list 1,2] [--dalpha-max 25]
+    .venv/bin/python bench/bench_map.py [--workers-list 1,2] [--dalpha-max 30]
 """
 
 from __future__ import annotations
@@ -70,8 +70,8 @@ def scheme_speedup(spec: MapSpec, points: list[dict]) -> tuple[float, float]:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--workers-list", default="1,2")
-    ap.add_argument("--dalpha-max", type=float, default=25.0,
-                    help="cap on |Δα| in deg (default 25: beyond the boundary, ~17°)")
+    ap.add_argument("--dalpha-max", type=float, default=30.0,
+                    help="cap on |Δα| in deg (default 30: beyond the boundary, ~17-19°)")
     ap.add_argument("--out", default=str(ROOT / "out"))
     ap.add_argument("--no-scheme-check", dest="scheme_check", action="store_false",
                     help="skip the load-independent replay of the task graph (~70 s)")

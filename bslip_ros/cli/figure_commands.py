@@ -106,8 +106,11 @@ def register(subparsers) -> None:
     p.add_argument("--energy", type=float, default=816.0, help="system energy [J]")
     p.add_argument("--dalpha-step", type=float, default=0.1, help="Δα step [deg] (0.1)")
     p.add_argument("--dk-step", type=float, default=50.0, help="Δk step [N/m] (50)")
-    p.add_argument("--dalpha-max", type=float, default=10.0, help="largest |Δα| [deg] (10)")
-    p.add_argument("--dk-max", type=float, default=20000.0, help="largest |Δk| [N/m] (20000)")
+    p.add_argument("--dalpha-max", type=float, default=30.0,
+                   help="cap on |Δα| [deg] (30; the walk normally ends at the stability "
+                        "boundary first)")
+    p.add_argument("--dk-max", type=float, default=20000.0,
+                   help="cap on |Δk| [N/m] (20000)")
     p.add_argument("--out", default="out", help="output directory (default out/)")
     p.add_argument("--resume", action="store_true",
                    help="continue an interrupted map from its data file in --out")

@@ -66,7 +66,7 @@ class MapSpec:
     energy: float = 816.0  # J
     dalpha_step_deg: float = 0.1
     dk_step: float = 50.0
-    dalpha_max_deg: float = 10.0
+    dalpha_max_deg: float = 30.0
     dk_max: float = 20000.0
     dbeta_deg: float = 0.0
     dl0: float = 0.0
