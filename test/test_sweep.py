@@ -83,6 +83,21 @@ def test_dask_local_cluster_equals_serial():
     assert dask == serial
 
 
+@pytest.mark.slow
+def test_dask_scheduler_address_equals_serial():
+    """--scheduler tcp://host:port: connect to a running cluster (here one we start)."""
+    import logging
+
+    from distributed import LocalCluster
+
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address=":0", silence_logs=logging.ERROR) as cluster:
+        address = cluster.scheduler_address
+        assert address.startswith("tcp://")
+        remote = run_tasks(toy, TASKS, scheduler=address, progress=False)
+    assert remote == run_tasks(toy, TASKS, workers=1, progress=False)
+
+
 COLS = [("i", int), ("x", float), ("ok", bool), ("status", str)]
 
 
