@@ -7,6 +7,7 @@ and physical properties, never our own earlier output.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -196,6 +197,12 @@ def test_cli_map_energy_gait_write_pngs(tmp_path, capsys):
     assert {"dalpha_deg", "dk", "z", "zdot", "v", "l1", "zeta", "max_abs_eig", "stable",
             "curvature", "radius", "residual"} <= set(data.dtype.names)
     assert len(data) == 15
+    # the finished file is sorted, so it is byte-identical for every back-end
+    first = Path(csvs[0]).read_text()
+    assert main(["map", "--config", "A", "--beta0", "0.05", "--dalpha-step", "0.5",
+                 "--dk-step", "500", "--dalpha-max", "0.5", "--dk-max", "1000",
+                 "--out", out, "--quiet", "--workers", "2"]) == 0
+    assert Path(csvs[0]).read_text() == first
 
 
 def test_cli_resume_of_another_map_is_refused(tmp_path, capsys):

@@ -171,6 +171,7 @@ def run_map(args: argparse.Namespace) -> int:
         with engine_context(args.workers, args.scheduler) as engine:
             points = compute_map(spec, engine, store=store, known=known,
                                  progress=not args.quiet)
+        store.rewrite(points)  # complete: sorted by (ia, ik), identical for every back-end
     finally:
         store.close()
     png = plot_map(map_grid(points), out / f"{stem}.png",

@@ -94,14 +94,7 @@ class ResultsFile:
         rows: list[dict[str, Any]] = []
         if resume and self.path.exists():
             rows = self.read_rows()
-        tmp = self.path.with_name(self.path.name + ".tmp")
-        with open(tmp, "w", encoding="utf-8", newline="") as f:
-            f.write(MAGIC + json.dumps(self.meta, sort_keys=True) + "\n")
-            f.write(",".join(name for name, _ in self.columns) + "\n")
-            for row in rows:
-                f.write(self._line(row))
-        os.replace(tmp, self.path)
-        self._handle = open(self.path, "a", encoding="utf-8", newline="")  # noqa: SIM115
+        self.rewrite(rows)
         return rows
 
     def _line(self, row: dict[str, Any]) -> str:
@@ -114,6 +107,18 @@ class ResultsFile:
         self._handle.write("".join(self._line(row) for row in rows))
         self._handle.flush()
         os.fsync(self._handle.fileno())
+
+    def rewrite(self, rows: Iterable[dict[str, Any]]) -> None:
+        """Replace the file's rows by ``rows`` (atomically), e.g. sorted once a sweep is done;
+        the file stays open for appending."""
+        self.close()
+        tmp = self.path.with_name(self.path.name + ".tmp")
+        with open(tmp, "w", encoding="utf-8", newline="") as f:
+            f.write(MAGIC + json.dumps(self.meta, sort_keys=True) + "\n")
+            f.write(",".join(name for name, _ in self.columns) + "\n")
+            f.write("".join(self._line(row) for row in rows))
+        os.replace(tmp, self.path)
+        self._handle = open(self.path, "a", encoding="utf-8", newline="")  # noqa: SIM115
 
     def close(self) -> None:
         if self._handle is not None:
