@@ -76,8 +76,8 @@ def test_coarse_map_straight_line_where_table1_predicts(coarse_serial):
             if np.isfinite(k0) and np.isfinite(k1) and k0 * k1 <= 0 and k0 != k1:
                 dk_straight = dk[j] + (dk[j + 1] - dk[j]) * k0 / (k0 - k1)
                 predicted = STRAIGHT_DK_PER_DEG * alpha
-                # within 5 % of the prediction (+ 10 N/m for the linear interpolation)
-                assert abs(dk_straight - predicted) < 0.05 * abs(predicted) + 10.0, alpha
+                # within 2 % of the linear prediction (the paper: "good agreement")
+                assert abs(dk_straight - predicted) < 0.02 * abs(predicted), alpha
                 crossings += 1
     assert crossings >= 4  # Δα = ±0.5°, ±1.0° all have a straight gait inside the map
 
