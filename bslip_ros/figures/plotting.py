@@ -108,10 +108,21 @@ def plot_energy(points: list[dict[str, Any]], path: str | os.PathLike, title: st
     ax2.plot(e, eig, "o-", color="C2", ms=4)
     missing = e[~np.isfinite(kappa)]
     if missing.size:
+        # a continuation chain stops at its first energy without a gait: shade from there
+        # to the end of the scanned range on that side
+        found = e[np.isfinite(kappa)]
+        lo_end = e_range[0] if e_range else float(e.min())
+        hi_end = e_range[1] if e_range else float(e.max())
+        centre = float(np.median(found)) if found.size else float(np.median(e))
+        spans = []
+        if (missing > centre).any():
+            spans.append((float(missing[missing > centre].min()), hi_end))
+        if (missing <= centre).any():
+            spans.append((lo_end, float(missing[missing <= centre].max())))
         for ax in (ax1, ax2):
-            for energy in missing:
-                ax.axvspan(energy - 0.5 * step, energy + 0.5 * step, color="0.85", lw=0)
-        ax1.plot([], [], "s", color="0.85", label="no periodic gait")
+            for a, b in spans:
+                ax.axvspan(a - 0.5 * step, b + 0.5 * step, color="0.85", lw=0)
+        ax1.plot([], [], "s", color="0.85", label="no periodic gait found")
         ax1.legend(fontsize=8)
     ax2.axhline(1.0, color="C3", lw=0.8, ls="--", label="|λ| = 1 (stability limit)")
     ax2.set_ylabel("largest eigenvalue |λ|max")
