@@ -48,4 +48,6 @@ def test_bringup_stops_cleanly_on_sigterm(launch, ros_node, tmp_path):
     proc = launch(_bringup(tmp_path, "walker.yaml"), "bringup")
     assert probe.spin_until(lambda: len(probe.strides) >= 2, 60.0), node_output(proc)
     assert stop(proc, signal.SIGTERM) == 0, node_output(proc)
+    err = proc.stderr_path.read_text()
+    assert "Traceback" not in err and "FATAL" not in err, err
     assert list((tmp_path / "bags").glob("*/metadata.yaml")), node_output(proc)

@@ -16,10 +16,12 @@ import time
 import numpy as np
 import pytest
 from ros_helpers import node_output, stop
+from std_srvs.srv import Trigger
 from walker_probe import (
     CTRL,
     SIM,
     WalkerProbe,
+    call,
     get_parameters,
     node_args,
     ns,
@@ -181,10 +183,17 @@ def test_wo_drifts_away_and_the_fall_is_reported(launch, ros_node):
     assert "at t = " in status.message and float(values["model_time"]) > 1.0
     probe.drain_until_quiet()
     t_fail = int(round(float(values["model_time"]) * 1e9))
-    assert max(ns(o.header.stamp) for o in probe.odom) <= t_fail  # stepping stopped ...
+    # (model_time is printed to 1 us)
+    assert max(ns(o.header.stamp) for o in probe.odom) <= t_fail + 1000  # stepping stopped ...
     assert all(np.all(np.isfinite(xyz(o.pose.pose.position))) for o in probe.odom)
     assert sim.poll() is None, node_output(sim)  # ... the node lives on
     assert get_parameters(ros_node, SIM, "leg_placement")[0].string_value == "wo"
+    # ~/reset: back to the start state (model time goes on), walking again
+    response = call(ros_node, Trigger, f"/{SIM}/reset", Trigger.Request())
+    assert response.success, response.message
+    n = len(probe.odom)
+    assert probe.spin_until(lambda: len(probe.odom) > n + 100, 20.0), node_output(sim)
+    assert ns(probe.odom[n].header.stamp) >= t_fail - 1000
     assert stop(sim) == 0
     assert "walker failed: " in sim.stderr_path.read_text()  # and the log says it
 
@@ -223,7 +232,11 @@ def test_real_time_rate_and_bad_parameter_updates(launch, ros_node):
     assert values[2].string_value == "A" and values[3].double_value == 816.0
     assert values[4].double_value == 500.0 and values[5].string_value == "bo"
     # ... and keeps walking; a valid update is taken (publish_rate from the next phase on)
-    (result,) = set_parameters(ros_node, SIM, publish_rate=250.0)
+    for name, value in {"publish_rate": 250.0, "dk": 200, "leg_placement": "wo"}.items():
+        (result,) = set_parameters(ros_node, SIM, **{name: value})
+        assert result.successful, (name, result.reason)
+    assert get_parameters(ros_node, SIM, "dk")[0].double_value == 200.0  # int -> double
+    (result,) = set_parameters(ros_node, SIM, leg_placement="bo")
     assert result.successful, result.reason
     n1 = len(probe.odom)
     assert probe.spin_until(lambda: len(probe.odom) > n1 + 400, 10.0), node_output(sim)
@@ -231,6 +244,8 @@ def test_real_time_rate_and_bad_parameter_updates(launch, ros_node):
     assert np.any(np.diff(late) == 2 * DT_NS)
     assert sim.poll() is None
     assert stop(sim, signal.SIGTERM) == 0, node_output(sim)
+    err = sim.stderr_path.read_text()
+    assert "Traceback" not in err and "FATAL" not in err, err
 
 
 def test_controller_death_in_lockstep_holds_and_recovers(launch, ros_node):
@@ -250,10 +265,13 @@ def test_controller_death_in_lockstep_holds_and_recovers(launch, ros_node):
     assert probe.spin_until(holding, 10.0), node_output(sim)
     reported_after = time.monotonic() - killed
     assert reported_after < timeout + 2.0
+    probe.drain(1.5)  # take what was queued before the hold
     held = max(ns(o.header.stamp) for o in probe.odom)
     n_strides = len(probe.strides)
     probe.drain(1.0)
-    assert max(ns(o.header.stamp) for o in probe.odom) == held  # holds at the touchdown
+    assert max(ns(o.header.stamp) for o in probe.odom) == held  # holds ...
+    # ... at the touchdown instant, whose state is re-published for a new controller
+    assert sum(ns(o.header.stamp) == held for o in probe.odom) > 1
     assert sim.poll() is None, node_output(sim)
 
     probe.diagnostics.clear()

@@ -14,7 +14,9 @@ the same process takes every message of a burst, and a turn costs ~0.13 ms inste
 
 from __future__ import annotations
 
+import signal
 import sys
+import threading
 import time
 from collections.abc import Callable, Sequence
 
@@ -26,6 +28,7 @@ from rclpy.exceptions import (
 )
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 
 from bslip_ros.nodes.parameters import NodeParameterError
 
@@ -68,11 +71,21 @@ def run_nodes(
     nodes are destroyed. ``on_exit(nodes)`` runs in ``finally`` on every exit (close files).
     """
     argv = sys.argv if args is None else args
+    stop = threading.Event()
+
+    def on_signal(signum: int, _frame: object) -> None:
+        if stop.is_set():  # a second signal: the loop did not end, interrupt it
+            raise KeyboardInterrupt
+        stop.set()
+
     try:
-        rclpy.init(args=argv)
+        # rclpy's own handlers would raise KeyboardInterrupt inside whatever callback runs
+        # (the EventsExecutor then logs it as a FATAL traceback); ours only ask the loop to end
+        rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     except RuntimeError as exc:  # RCLError: unreadable --params-file, bad --ros-args
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2
+    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
     nodes: list[Node] = []
     executor = make_executor(executor)
     status = 0
@@ -86,8 +99,8 @@ def run_nodes(
                 return 2
             nodes.append(node)
             executor.add_node(node)
-        while rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
+        while rclpy.ok() and not stop.is_set():
+            executor.spin_once(timeout_sec=0.05)
             if any(getattr(node, "finished", False) for node in nodes):
                 # let the last messages leave (reliable QoS) before tearing down
                 end = time.monotonic() + 0.3
@@ -116,4 +129,6 @@ def run_nodes(
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     return status

@@ -496,7 +496,12 @@ class SimulatorNode(Node):
     def _try_external_touchdown(self) -> bool:
         """Touch down with the awaited command if it is there; else report/republish."""
         wait = self._wait
-        if self.cfg["lockstep"]:
+        placement = str(self.cfg["leg_placement"])
+        if placement != "external":  # switched to an in-process policy while waiting
+            psi0 = math.radians(float(self._walker_values["psi0_deg"]))
+            u = (WO(psi0) if placement == "wo" else BO())(
+                wait.leg, wait.y[:3].copy(), wait.y[3:].copy(), wait.t, self._walker.params)
+        elif self.cfg["lockstep"]:
             u = self._commands[wait.leg].pop(wait.ns, None)
         else:
             u = self._latest[wait.leg]
