@@ -3,8 +3,8 @@
 Continuation along E on the grid E_i = e_from + i * e_step (J): the start point is the grid
 energy nearest the walker's reference energy (816 J, clipped into the range), solved from the
 built-in reference gait; from there two independent chains (towards higher and lower E) each
-seed every Newton solve from the previous two energies' solutions (secant prediction, then
-the previous solution alone) and stop at the first energy without a
+seed every Newton solve by extrapolation from the previous energies' solutions (quadratic,
+secant, then the previous solution alone) and stop at the first energy without a
 periodic solution (recorded as NaN). Unstable solutions are recorded and the chain goes on.
 The two chains run as two tasks of the sweep engine, so parallel == serial.
 
@@ -95,18 +95,17 @@ def solve_energy(spec: EnergySpec, i: int, seeds: list[np.ndarray] | None) -> di
 
 def energy_chain(spec: EnergySpec, direction: int) -> list[dict[str, Any]]:
     """One continuation chain from the start energy (included only for direction +1),
-    each energy seeded by the secant prediction from the two previous ones."""
+    each energy seeded by extrapolation from the three previous ones (predictor_seeds)."""
     i0 = spec.start_index()
     start = solve_energy(spec, i0, None)
     out = [start] if direction > 0 else []
-    prev, before = start, None
+    prev, history = start, [row_xc(start)]
     n = len(spec.energies())
     i = i0 + direction
     while 0 <= i < n and prev["status"] in ("stable", "unstable"):
-        point = solve_energy(spec, i, predictor_seeds(
-            row_xc(prev), None if before is None else row_xc(before)))
-        out.append(point)
-        prev, before = point, prev
+        prev = solve_energy(spec, i, predictor_seeds(history))
+        out.append(prev)
+        history = [row_xc(prev), *history[:2]]
         i += direction
     return out
 

@@ -12,17 +12,18 @@ Deterministic scheme (identical results serially, on processes or on Dask):
    ik_s±1, ik_s±2, ..., each point seeded from its neighbour towards ik_s, until the first point
    that is not stable (no solution, or max|λ| >= 1; that point is recorded) or |Δk| > dk_max.
    The two half-rows are independent tasks (each finds the same start point, step 3).
-   Seeds: the secant prediction 2 x(ik∓1) - x(ik∓2) from the two previous points of the
-   half-row, then x(ik∓1) itself if Newton fails from the prediction; Newton alone
+   Seeds (:func:`predictor_seeds`): the quadratic extrapolation from the three previous
+   points of the half-row, then the secant from two, then the previous point itself, each
+   tried if Newton fails from the one before; Newton alone
    (:func:`~bslip_ros.model.solve_from`), no continuation from the reference, so a point
    without a periodic solution near its neighbour's is "no_solution" (and costs ~10 ms).
 3. Row ia+s (s = +1 for Δα > 0, -1 for Δα < 0; row 0 feeds both) starts at the first
    stable one of up to MAX_START_TRIES candidates: the points of row ia's stable run
    [lo, hi] ordered by distance from its middle trunc((lo + hi) / 2) (rounded towards 0, ties
    towards Δk = 0, so the scheme is symmetric under the leg swap (Δα, Δk) -> (-Δα, -Δk)),
-   each seeded from the solutions at (ia, ik) and (ia - s, ik) (secant, then the nearest
-   alone). A half (sign of Δα) ends at the first row where no candidate is stable, or
-   beyond dalpha_max.
+   each seeded by extrapolation from the stable solutions at (ia, ik), (ia - s, ik),
+   (ia - 2s, ik) of the same half (row 0 counts for both halves). A half (sign of Δα)
+   ends at the first row where no candidate is stable, or beyond dalpha_max.
 
 A task's inputs depend only on finished rows, so the two Δα halves and the two Δk
 half-rows of every row run in parallel (up to four chains), and the output never depends on
@@ -124,12 +125,17 @@ def solve_point(spec: MapSpec, ia: int, ik: int, seeds: list[np.ndarray] | None
                         dk=ik * spec.dk_step)
 
 
-def predictor_seeds(last: np.ndarray, before: np.ndarray | None) -> list[np.ndarray]:
-    """Guesses for the next point of a continuation: the secant extrapolation
-    2 last - before (when two points are known), then the last solution itself."""
-    if before is None:
-        return [last]
-    return [2.0 * last - before, last]
+def predictor_seeds(history: list[np.ndarray]) -> list[np.ndarray]:
+    """Guesses for the next point of a continuation from the last solutions ``history``
+    (most recent first, equally spaced in the parameter): the quadratic extrapolation
+    3 x1 - 3 x2 + x3 (three points), the secant 2 x1 - x2 (two), then x1 itself."""
+    seeds = []
+    if len(history) >= 3:
+        seeds.append(3.0 * history[0] - 3.0 * history[1] + history[2])
+    if len(history) >= 2:
+        seeds.append(2.0 * history[0] - history[1])
+    seeds.append(history[0])
+    return seeds
 
 
 def solution_row(sol, **keys: Any) -> dict[str, Any]:
@@ -164,8 +170,8 @@ def half_row_task(spec: MapSpec, ia: int, direction: int, start: dict[str, Any] 
     candidate's result is the row's only point. Candidates are always solved afresh (never
     read from ``known``), so a resumed run picks the same start.
     ``known``: points of this row already computed (resume), used instead of re-solving.
-    Each further point is seeded by :func:`predictor_seeds` from the previous two points of
-    the half-row. Returns the points in walking order; the start point is included only for
+    Each further point is seeded by :func:`predictor_seeds` from the previous three points
+    of the half-row. Returns the points in walking order; the start point is included only for
     direction +1.
     """
     if start is None:
@@ -179,14 +185,14 @@ def half_row_task(spec: MapSpec, ia: int, direction: int, start: dict[str, Any] 
         if start is None:
             return [first] if direction > 0 and first is not None else []
     out = [start] if direction > 0 else []
-    prev, before = start, None
+    history = [row_xc(start)]  # most recent first
+    prev = start
     ik = start["ik"] + direction
     while prev["stable"] and abs(ik * spec.dk_step) <= spec.dk_max * (1 + 1e-12):
-        point = known.get(ik) or solve_point(
-            spec, ia, ik, predictor_seeds(row_xc(prev),
-                                          None if before is None else row_xc(before)))
+        point = known.get(ik) or solve_point(spec, ia, ik, predictor_seeds(history))
         out.append(point)
-        prev, before = point, prev
+        prev = point
+        history = [row_xc(point), *history[:2]]
         ik += direction
     return out
 
@@ -237,9 +243,13 @@ def compute_map(spec: MapSpec, engine, store: ResultsFile | None = None,
             order = sorted(stable, key=lambda ik, s=s: (abs(ik - mid), abs(ik), s * ik))
             candidates = []
             for ik in order[:MAX_START_TRIES]:
-                before = rows.get(ia - s, {}).get(ik)
-                candidates.append((ik, predictor_seeds(
-                    row_xc(row[ik]), row_xc(before) if before and before["stable"] else None)))
+                history = [row_xc(row[ik])]
+                for back in (1, 2):  # rows ia - s, ia - 2s of this half (stable only)
+                    p = rows.get(ia - back * s, {}).get(ik)
+                    if p is None or not p["stable"] or (ia - back * s) * s < 0:
+                        break
+                    history.append(row_xc(p))
+                candidates.append((ik, predictor_seeds(history)))
             submit_row(ia_next, None, candidates)
 
     with progress_bar(None, f"map {spec.config}({spec.beta0:g})", progress, unit="pt") as bar:
