@@ -119,7 +119,12 @@ def main(args: list[str] | None = None) -> int:
     parser.add_argument("--no-controller", action="store_true",
                         help="do not start the controller (simulator leg_placement bo|wo)")
     parser.add_argument("--no-analyzer", action="store_true", help="do not start the analyzer")
-    opts = parser.parse_args(remove_ros_args(args=argv)[1:])
+    try:
+        own_args = remove_ros_args(args=argv)[1:]
+    except RuntimeError as exc:  # RCLInvalidROSArgsError: unreadable --params-file, ...
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        return 2
+    opts = parser.parse_args(own_args)
     if opts.strides < 0:
         parser.error(f"--strides {opts.strides}: must be an integer >= 0")
     overrides = []
