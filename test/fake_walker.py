@@ -94,6 +94,7 @@ def main() -> int:
     w1.header.frame_id = w2.header.frame_id = "world"
     clock = Clock()
     per_stride = int(round(args.stride_period * args.rate))
+    print(json.dumps({"start_wall": time.time()}), flush=True)
     t0 = time.monotonic()
     for i in range(n + 1):
         t = i * period

@@ -7,8 +7,10 @@ Recording
     message's header stamp (sim time) as bag timestamp (:mod:`bslip_ros.bags.recorder`).
     Data topics use RELIABLE, KEEP_LAST ``qos_depth`` (default 1000 = 1 s of slack per topic at
     1 kHz); ``/clock`` BEST_EFFORT. Messages are written in the subscription callback (a
-    pre-serialized write costs ~4 us); MCAP chunks are closed every ``chunk_seconds`` (wall)
-    or ``chunk_bytes``, so a ``kill -9`` loses at most that much.
+    pre-serialized write costs ~10 us); each callback also drains its subscription's queue
+    (SingleThreadedExecutor), lossless to ~2.4 kHz per topic on the five streaming topics
+    (bench/bench_recorder.py). MCAP chunks are closed every ``chunk_seconds`` (wall) or
+    ``chunk_bytes``, so a ``kill -9`` loses at most that much.
     The walker parameters of the analyzer (JSON) go into the bag on ``/bslip/walker``
     (std_msgs/String, once at the first recorded stamp and again after each change) and into
     metadata.yaml ``custom_data["bslip.walker"]``.
@@ -60,6 +62,7 @@ from bslip_ros.bags.recorder import (
     bag_directory,
     check_bag_name,
     default_bag_name,
+    header_stamp_ns,
 )
 from bslip_ros.nodes.parameters import NodeParameterError, ParamSpec, add_validation, declare
 from bslip_ros.nodes.walker_params import (
@@ -72,6 +75,9 @@ from bslip_ros.nodes.walker_params import (
 
 #: Default recorded topics: every simulator and controller topic (relative names) and /clock.
 DEFAULT_TOPICS: tuple[str, ...] = tuple(WALKER_TOPIC_TYPES)
+
+#: Extra messages a callback takes from its subscription's queue (SingleThreadedExecutor).
+DRAIN_BATCH = 16
 
 #: Values on ``~/periodic_solution``, in order; each is one labelled dimension of size 1.
 SOLUTION_FIELDS: tuple[str, ...] = (
@@ -94,8 +100,10 @@ NODE_SPECS: tuple[ParamSpec, ...] = (
               "[s, wall]: at most this much data is at risk on kill -9", low=0.01, high=10.0),
     ParamSpec("radius_window", 10, "number N of last strides averaged by ~/walking_radius",
               low=1, high=100000),
-    ParamSpec("executor", "events", "executor: events (rclpy EventsExecutor) or single "
-              "(SingleThreadedExecutor)", choices=("events", "single"), read_only=True),
+    ParamSpec("executor", "single", "executor: single (SingleThreadedExecutor + draining "
+              "callbacks; lossless) or events (rclpy.experimental.EventsExecutor; measured to "
+              "drop whole subscriptions intermittently, see README)",
+              choices=("single", "events"), read_only=True),
 )
 
 
@@ -168,9 +176,12 @@ class AnalyzerNode(Node):
             qos = clock_qos if msgtype == "rosgraph_msgs/msg/Clock" else data_qos
             topic = self.resolve_topic_name(name)
             is_stride = name.lstrip("/").endswith("stride") and msgtype.endswith("PoseStamped")
+            holder: list = []
             sub = self.create_subscription(_msg_class(msgtype), name,
-                                           self._make_callback(topic, msgtype, is_stride),
+                                           self._make_callback(topic, msgtype, is_stride,
+                                                               holder),
                                            qos, raw=True)
+            holder.append(sub)
             self.subs.append(sub)
             self.topic_types[topic] = msgtype
             self.received[topic] = 0
@@ -210,12 +221,19 @@ class AnalyzerNode(Node):
         self._solution_cache = None
 
     # -- recording -----------------------------------------------------------------------------
-    def _make_callback(self, topic: str, msgtype: str, is_stride: bool):  # noqa: ANN202
-        from bslip_ros.bags.recorder import header_stamp_ns
+    def _make_callback(self, topic: str, msgtype: str, is_stride: bool,
+                       holder: list):  # noqa: ANN202
+        """The raw-bytes callback of ``topic``: record with the header stamp.
 
+        With the SingleThreadedExecutor the callback also drains up to :data:`DRAIN_BATCH`
+        further queued messages of its subscription (``take_message``, as the executor does),
+        which spares one wait-set round per message: that is what keeps it lossless at 1 kHz.
+        """
         counts = self.received
+        drain = self.values["executor"] == "single"
+        cls = _msg_class(msgtype)
 
-        def callback(data: bytes) -> None:
+        def record(data: bytes) -> None:
             counts[topic] += 1
             stamp = header_stamp_ns(msgtype, data)
             if stamp is None:
@@ -235,6 +253,17 @@ class AnalyzerNode(Node):
                 self.write_errors += 1
                 self.get_logger().error(f"{topic}: message not recorded: {exc}",
                                         throttle_duration_sec=5.0)
+
+        def callback(data: bytes) -> None:
+            record(data)
+            if drain and holder:
+                handle = holder[0].handle
+                for _ in range(DRAIN_BATCH):
+                    with handle:
+                        taken = handle.take_message(cls, True)
+                    if taken is None:
+                        break
+                    record(taken[0])
 
         return callback
 

@@ -1,0 +1,131 @@
+"""Checks of recorded bags with two independent readers, and small ROS call helpers.
+
+:func:`check_bag` opens a bag with rosbags (Reader: metadata.yaml; AnyReader: every message
+deserialized) and with mcap + mcap-ros2-support (its own CDR decoder, from the schemas in the
+file), and asserts: every topic's type, per-topic counts equal metadata.yaml's, bag stamps
+non-decreasing per topic and equal to the header stamp. Returns the per-topic counts.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParameters
+from rosbags.highlevel import AnyReader
+from rosbags.rosbag2 import Reader
+from ros_helpers import spin_until
+from std_srvs.srv import Trigger
+
+BIN = Path(sys.executable).parent
+
+
+def read_ros2_messages(path: str):
+    """(schema, channel, message, decoded) of every message, by mcap + mcap-ros2-support."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    with open(path, "rb") as f:
+        yield from make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages()
+
+
+def _stamp_ns(msgtype: str, msg: object) -> int | None:
+    if msgtype == "rosgraph_msgs/msg/Clock":
+        s = msg.clock
+    elif msgtype == "visualization_msgs/msg/MarkerArray":
+        if not msg.markers:
+            return None
+        s = msg.markers[0].header.stamp
+    elif hasattr(msg, "header"):
+        s = msg.header.stamp
+    else:
+        return None
+    return s.sec * 1_000_000_000 + s.nanosec
+
+
+def check_bag(bag: Path, expected_types: dict[str, str] | None = None) -> dict[str, int]:
+    """Assert the bag is complete and consistent (module docstring); returns topic -> count."""
+    bag = Path(bag)
+    with Reader(bag) as reader:
+        meta = {c.topic: (c.msgtype, c.msgcount) for c in reader.connections}
+        assert reader.message_count == sum(n for _, n in meta.values())
+    if expected_types:
+        for topic, msgtype in expected_types.items():
+            assert topic in meta, f"{topic} missing in {sorted(meta)}"
+            assert meta[topic][0] == msgtype, (topic, meta[topic])
+    counts: dict[str, int] = {}
+    last: dict[str, int] = {}
+    with AnyReader([bag]) as reader:
+        for conn, t, raw in reader.messages():
+            msg = reader.deserialize(raw, conn.msgtype)
+            stamp = _stamp_ns(conn.msgtype, msg)
+            if stamp is not None:
+                assert stamp == t, (conn.topic, stamp, t)
+            assert t >= last.get(conn.topic, t), f"{conn.topic}: stamps not monotonic"
+            last[conn.topic] = t
+            counts[conn.topic] = counts.get(conn.topic, 0) + 1
+    assert counts == {t: n for t, (_, n) in meta.items() if n}, (counts, meta)
+    mcap_counts: dict[str, int] = {}
+    mcap_files = sorted(bag.glob("*.mcap"))
+    assert len(mcap_files) == 1, mcap_files
+    for schema, channel, message, decoded in read_ros2_messages(str(mcap_files[0])):
+        assert schema.name == meta[channel.topic][0]
+        stamp = _stamp_ns(schema.name, decoded)
+        if stamp is not None:
+            assert stamp == message.log_time
+        mcap_counts[channel.topic] = mcap_counts.get(channel.topic, 0) + 1
+    assert mcap_counts == counts
+    return {t: n for t, (_, n) in meta.items()}
+
+
+def call_trigger(ros_node, name: str, timeout: float = 60.0) -> tuple[bool, str]:
+    """Call a std_srvs/Trigger service from the test node; returns (success, message)."""
+    client = ros_node.node.create_client(Trigger, name)
+    try:
+        assert spin_until(ros_node.executor, client.service_is_ready, timeout), \
+            f"service {name} not available"
+        future = client.call_async(Trigger.Request())
+        assert spin_until(ros_node.executor, future.done, timeout), f"{name}: no answer"
+        result = future.result()
+        return result.success, result.message
+    finally:
+        ros_node.node.destroy_client(client)
+
+
+def set_parameter(ros_node, node_name: str, name: str, value: object,
+                  timeout: float = 20.0) -> tuple[bool, str]:
+    """SetParameters on a remote node; returns (successful, reason)."""
+    pv = ParameterValue()
+    if isinstance(value, bool):
+        pv.type, pv.bool_value = ParameterType.PARAMETER_BOOL, value
+    elif isinstance(value, int):
+        pv.type, pv.integer_value = ParameterType.PARAMETER_INTEGER, value
+    elif isinstance(value, float):
+        pv.type, pv.double_value = ParameterType.PARAMETER_DOUBLE, value
+    else:
+        pv.type, pv.string_value = ParameterType.PARAMETER_STRING, str(value)
+    client = ros_node.node.create_client(SetParameters, f"{node_name}/set_parameters")
+    try:
+        assert spin_until(ros_node.executor, client.service_is_ready, timeout)
+        future = client.call_async(SetParameters.Request(parameters=[Parameter(name=name,
+                                                                               value=pv)]))
+        assert spin_until(ros_node.executor, future.done, timeout)
+        r = future.result().results[0]
+        return r.successful, r.reason
+    finally:
+        ros_node.node.destroy_client(client)
+
+
+def bslip(*args: str, timeout: float = 120.0) -> subprocess.CompletedProcess:
+    """Run the ``bslip`` CLI of this venv."""
+    return subprocess.run([str(BIN / "bslip"), *args], capture_output=True, text=True,
+                          timeout=timeout)
+
+
+def bslip_json(*args: str) -> dict:
+    r = bslip(*args, "--json")
+    assert r.returncode == 0, r.stderr
+    return json.loads(r.stdout)

@@ -1,0 +1,293 @@
+"""The analyzer node over real DDS in separate processes.
+
+Recording: a stand-in walker publisher (test/fake_walker.py, the simulator's topics and
+types, 1 kHz) -> ``bslip-analyzer``: zero loss per topic, the bag complete after SIGINT and
+SIGTERM, readable after SIGKILL + ``bslip bag-reindex`` (at most ~1 s lost), a restarted
+analyzer records again, unsafe bag names refused. Services: ``~/find_periodic_solution``
+against the core for straight, circling and unstable gaits, SetParameters, failures.
+End to end: simulator + controller + analyzer, the bag read back by both readers and its
+measured radius equal to ``bslip solve``'s.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import signal
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+from bag_checks import bslip, bslip_json, call_trigger, check_bag, set_parameter
+from ros_helpers import node_output, spin_until, stop
+from std_msgs.msg import Float64MultiArray
+
+from bslip_ros.bags.recorder import WALKER_INFO_TOPIC, WALKER_TOPIC_TYPES
+
+pytestmark = pytest.mark.ros
+
+REPO = Path(__file__).resolve().parents[1]
+FAKE = [sys.executable, str(REPO / "test" / "fake_walker.py")]
+NODE = "/bslip_analyzer"
+ALL_TYPES = {("/" + k if not k.startswith("/") else k): v for k, v in WALKER_TOPIC_TYPES.items()}
+
+
+def _analyzer(launch, out: Path, *params: str, name: str = "analyzer"):
+    argv = ["bslip-analyzer", "--ros-args", "-p", f"output_dir:={out}"]
+    for p in params:
+        argv += ["-p", p]
+    return launch(argv, name)
+
+
+def _wait_text(proc, text: str, timeout: float = 30.0) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if text in proc.stderr_path.read_text(errors="replace") + \
+                proc.stdout_path.read_text(errors="replace"):
+            return True
+        if proc.poll() is not None:
+            return False
+        time.sleep(0.05)
+    return False
+
+
+def _json_lines(proc) -> list[dict]:
+    return [json.loads(line) for line in proc.stdout_path.read_text().splitlines()
+            if line.startswith("{")]
+
+
+def _only_bag(out: Path) -> Path:
+    bags = [p for p in out.iterdir() if p.is_dir()]
+    assert len(bags) == 1, bags
+    return bags[0]
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["sigint", "sigterm"])
+def test_records_1khz_without_loss_and_closes_on_signal(launch, ros_node, tmp_path, sig):
+    out = tmp_path / "bags"
+    analyzer = _analyzer(launch, out, "bag_name:=run", "radius_window:=4")
+    assert _wait_text(analyzer, "recording"), node_output(analyzer)
+    seconds = 4.0 if sig == signal.SIGINT else 2.0
+    fake = launch([*FAKE, "--rate", "1000", "--duration", str(seconds), "--radius", "20"],
+                  "fake")
+    assert fake.wait(timeout=60) == 0, node_output(fake)
+    published = _json_lines(fake)[-1]["counts"]
+
+    ok, msg = call_trigger(ros_node, f"{NODE}/walking_radius")
+    assert ok, msg
+    radius = json.loads(msg)
+    assert radius["n_strides"] == min(4, published["/stride"] - 1) and radius["window"] == 4
+    assert math.isclose(radius["radius_mean"], 20.0, rel_tol=1e-9)  # the fake's circle
+    assert radius["model"]["radius"] is None and radius["model"]["straight"]  # default walker
+
+    assert stop(analyzer, sig) == 0, node_output(analyzer)
+    assert "Traceback" not in node_output(analyzer)
+    bag = _only_bag(out)
+    assert bag.name == "run"
+    counts = check_bag(bag, ALL_TYPES)
+    for topic, n in published.items():
+        assert counts[topic] == n, f"{topic}: published {n}, recorded {counts[topic]}"
+    assert published["/odom"] == 1000 * seconds + 1
+    assert counts["/leg1/command"] == 0  # no controller here: present, with its type, empty
+    assert counts[WALKER_INFO_TOPIC] == 1
+
+
+def test_sigkill_then_reindex_and_restarted_analyzer_records_again(launch, ros_node, tmp_path):
+    out = tmp_path / "bags"
+    first = _analyzer(launch, out, "bag_name:=run", "chunk_seconds:=0.25", name="first")
+    assert _wait_text(first, "recording"), node_output(first)
+    fake = launch([*FAKE, "--rate", "1000", "--duration", "7"], "fake")
+    assert _wait_text(fake, "start_wall"), node_output(fake)
+    start_wall = _json_lines(fake)[0]["start_wall"]
+    time.sleep(2.5)
+    killed_at = time.time() - start_wall  # sim seconds published by now (speed 1)
+    assert stop(first, signal.SIGKILL) == -9
+    second = _analyzer(launch, out, "bag_name:=run", name="second")  # publisher keeps going
+    assert _wait_text(second, "recording"), node_output(second)
+    assert fake.wait(timeout=60) == 0, node_output(fake)
+    assert stop(second, signal.SIGINT) == 0, node_output(second)
+
+    torn, again = out / "run", out / "run_1"
+    assert not (torn / "metadata.yaml").exists()
+    r = bslip("bag-reindex", str(torn))
+    assert r.returncode == 0, r.stderr
+    counts = check_bag(torn, ALL_TYPES)
+    # everything but the chunk in flight: contiguous stamps from 0, at most ~1 s missing
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([torn]) as reader:
+        odom = [t for c, t, _ in reader.messages() if c.topic == "/odom"]
+    assert odom == [i * 1_000_000 for i in range(len(odom))]
+    assert counts["/odom"] * 1e-3 > killed_at - 1.0, (counts["/odom"], killed_at)
+    # the restarted analyzer recorded the rest of the run without restarting the publisher
+    later = check_bag(again, ALL_TYPES)
+    assert later["/odom"] > 1000 and later["/stride"] >= 2
+
+
+def test_unsafe_bag_names_refused(launch, ros_node, tmp_path):
+    out = tmp_path / "sub" / "bags"
+    bad = _analyzer(launch, out, "bag_name:=../escape", name="bad")
+    assert bad.wait(timeout=30) == 2, node_output(bad)
+    err = bad.stderr_path.read_text()
+    assert "bag_name" in err and "Traceback" not in err
+    assert not (tmp_path / "sub" / "escape").exists() and not out.exists()
+
+    analyzer = _analyzer(launch, out, "record:=false", "bag_name:=ok")
+    for name in ("../x", "a/b", "/tmp/abs", ".."):
+        ok, reason = set_parameter(ros_node, NODE, "bag_name", name)
+        assert not ok and "bag_name" in reason, (name, reason)
+    ok, msg = call_trigger(ros_node, f"{NODE}/stop_recording")
+    assert not ok and "not recording" in msg
+    ok, msg = call_trigger(ros_node, f"{NODE}/start_recording")
+    assert ok, msg
+    assert json.loads(msg)["bag"] == str((out / "ok").resolve())
+    ok, msg = call_trigger(ros_node, f"{NODE}/start_recording")
+    assert not ok and "already recording" in msg
+    ok, msg = call_trigger(ros_node, f"{NODE}/stop_recording")
+    assert ok, msg
+    assert sorted(p.name for p in out.iterdir()) == ["ok"]
+    assert {p.name for p in tmp_path.iterdir()} == {"nodes", "sub"}  # nodes: process logs
+    assert [p.name for p in (tmp_path / "sub").iterdir()] == ["bags"]
+    assert (out / "ok" / "metadata.yaml").exists()
+    assert analyzer.poll() is None, node_output(analyzer)
+
+
+# ---------------------------------------------------------------------------------------------
+GAITS = {  # name: (analyzer parameters, core reference_walker kwargs)
+    "A straight": ({}, {}),
+    "A circle dbeta=2deg": ({"dbeta_deg": 2.0}, {"dbeta": math.radians(2.0)}),
+    "A dk=3000 (unstable)": ({"dk": 3000.0}, {"dk": 3000.0}),
+    "A E=800 J (unstable)": ({"energy": 800.0}, {"energy": 800.0}),
+}
+
+
+def _solve(answer: str) -> dict:
+    return json.loads(answer)
+
+
+def test_find_periodic_solution_agrees_with_core(launch, ros_node, tmp_path):
+    from bslip_ros.model import find_periodic, reference_walker
+
+    analyzer = _analyzer(launch, tmp_path, "record:=false")
+    latest: list[Float64MultiArray] = []
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    ros_node.node.create_subscription(Float64MultiArray, f"{NODE}/periodic_solution",
+                                      latest.append, latched)
+    for name, (params, kwargs) in GAITS.items():
+        for key in ("dbeta_deg", "dk", "energy"):  # back to the reference, then this gait
+            ok, reason = set_parameter(ros_node, NODE, key, float(params.get(
+                key, {"energy": 816.0}.get(key, 0.0))))
+            assert ok, (name, key, reason)
+        ok, msg = call_trigger(ros_node, f"{NODE}/find_periodic_solution")
+        assert ok, (name, msg)
+        got = _solve(msg)
+        ref = find_periodic(reference_walker(**kwargs))
+        assert got["stable"] == ref.stable, name
+        assert got["x_c"]["z"] == pytest.approx(ref.xc[0], abs=1e-9)
+        assert [got["x_c"][k] for k in ("z", "zdot", "v", "l1", "zeta")] == \
+            pytest.approx(list(ref.xc), abs=1e-8)
+        key = (lambda z: (round(abs(z), 6), round(z.imag, 6)))  # noqa: E731
+        eig = sorted((complex(*e) for e in got["eigenvalues"]), key=key)
+        want = sorted((complex(e) for e in ref.eigenvalues), key=key)
+        assert max(abs(a - b) for a, b in zip(eig, want, strict=True)) < 1e-6, (eig, want)
+        assert got["max_abs_eigenvalue"] == pytest.approx(ref.max_abs_eigenvalue, abs=1e-6)
+        assert got["curvature"] == pytest.approx(ref.metrics.curvature, abs=1e-9)
+        if math.isinf(ref.metrics.radius):
+            assert got["radius"] is None and got["straight"]
+        else:
+            assert got["radius"] == pytest.approx(ref.metrics.radius, rel=1e-6)
+        assert spin_until(ros_node.executor, lambda g=got: latest and latest[-1].data[16] ==
+                          pytest.approx(g["radius"] if g["radius"] is not None else math.inf),
+                          timeout=10), name
+        labels = [d.label for d in latest[-1].layout.dim]
+        assert labels[:5] == ["xc_z", "xc_zdot", "xc_v", "xc_l1", "xc_zeta"]
+        assert latest[-1].data[labels.index("stable")] == float(got["stable"])
+    # physical checks independent of the code: MODEL.md's typical x_c of A(0.05), stability
+    # of the straight reference (paper: stable under BO), dbeta = 2 deg turns right (ROS < 0)
+    ok, msg = call_trigger(ros_node, f"{NODE}/find_periodic_solution")
+    assert _solve(msg)["stable"] is False  # the last gait, E = 800 J
+    set_parameter(ros_node, NODE, "energy", 816.0)
+    ok, msg = call_trigger(ros_node, f"{NODE}/find_periodic_solution")
+    ref = _solve(msg)
+    assert [ref["x_c"][k] for k in ("z", "zdot", "v", "l1", "zeta")] == pytest.approx(
+        [0.934, 0.438, 1.258, 0.947, 0.110], abs=2e-3)
+    assert ref["stable"] and ref["straight"]
+
+    # bad updates refused with a reason naming the parameter; the node keeps its values
+    for key, value in (("dk", math.nan), ("k1", -5.0), ("alpha1_deg", 95.0),
+                       ("energy", "abc"), ("config", "Z")):
+        ok, reason = set_parameter(ros_node, NODE, key, value)
+        assert not ok and key in reason, (key, reason)
+    ok, msg = call_trigger(ros_node, f"{NODE}/find_periodic_solution")
+    assert ok and _solve(msg)["x_c"] == ref["x_c"]
+    # a valid walker without a periodic gait: success false with the reason, node alive
+    ok, reason = set_parameter(ros_node, NODE, "dbeta_deg", 30.0)
+    assert ok, reason
+    ok, msg = call_trigger(ros_node, f"{NODE}/find_periodic_solution")
+    assert not ok and "no periodic solution" in msg
+    ok, msg = call_trigger(ros_node, f"{NODE}/walking_radius")
+    assert not ok and "stride" in msg  # no strides recorded
+    assert analyzer.poll() is None, node_output(analyzer)
+
+
+# ---------------------------------------------------------------------------------------------
+CIRCLE = REPO / "config" / "circle.yaml"
+E2E_EXTRA = [a for p in __import__("os").environ.get("E2E_EXTRA", "").split() for a in ("-p", p)]
+
+
+def test_end_to_end_simulator_controller_analyzer(launch, ros_node, tmp_path):
+    """Asymmetric circle gait (config/circle.yaml: dbeta = 2 deg, lockstep external
+    controller): N strides recorded; both readers agree with metadata.yaml; the radius of
+    ``bslip analyze-bag`` equals ``bslip solve``'s within 0.1 %."""
+    out = tmp_path / "bags"
+    n_strides = 8
+    analyzer = launch(["bslip-analyzer", "--ros-args", "--params-file", str(CIRCLE),
+                       "-p", f"output_dir:={out}", "-p", "bag_name:=circle",
+                       *E2E_EXTRA], "analyzer")
+    assert _wait_text(analyzer, "recording"), node_output(analyzer)
+    controller = launch(["bslip-controller", "--ros-args", "--params-file", str(CIRCLE)],
+                        "controller")
+    # the file's node block would win over -p: write the run's settings into a copy
+    cfg = yaml.safe_load(CIRCLE.read_text())
+    cfg["bslip_simulator"]["ros__parameters"].update(
+        max_strides=n_strides, shutdown_on_done=True, real_time_factor=1.0,
+        wait_for_subscribers=2)
+    run_yaml = tmp_path / "run.yaml"
+    run_yaml.write_text(yaml.safe_dump(cfg))
+    sim = launch(["bslip-simulator", "--ros-args", "--params-file", str(run_yaml)], "simulator")
+    assert sim.wait(timeout=90) == 0, node_output(sim)
+    published = _published(sim)
+    time.sleep(0.5)  # the last samples reach the recorder
+    assert stop(analyzer, signal.SIGINT) == 0, node_output(analyzer)
+    stop(controller)
+
+    bag = out / "circle"
+    counts = check_bag(bag, ALL_TYPES)
+    for topic, n in published.items():  # nothing lost
+        assert counts[topic] == n, (topic, n, counts[topic])
+    assert counts["/stride"] >= n_strides + 1, counts  # start pose + one per stride
+    for topic in ("/odom", "/com_pose", "/leg1/wrench", "/leg2/wrench", "/leg1/touchdown",
+                  "/leg2/touchdown", "/leg1/command", "/leg2/command", "/markers",
+                  "/diagnostics", "/clock"):
+        assert counts[topic] > 0, topic
+    report = bslip_json("analyze-bag", str(bag))
+    solve = bslip_json("solve", "--dbeta", "2")
+    model_radius = solve["radius"]
+    measured = report["radius"]["radius_mean"]
+    assert report["strides"]["n"] == counts["/stride"] - 1
+    assert measured == pytest.approx(model_radius, rel=1e-3), (measured, model_radius)
+    assert report["energy"]["relative_max_abs_deviation"] < 1e-6
+    assert report["step_width"]["n"] > 0
+
+
+def _published(sim) -> dict[str, int]:
+    """The simulator's own per-topic publication counts (printed at exit)."""
+    for line in sim.stderr_path.read_text().splitlines():
+        if "published per topic:" in line:
+            return json.loads(line.split("published per topic:", 1)[1])
+    raise AssertionError("simulator printed no publication counts\n" + node_output(sim))
