@@ -15,9 +15,9 @@ from pathlib import Path
 
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
+from ros_helpers import spin_until
 from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import Reader
-from ros_helpers import spin_until
 from std_srvs.srv import Trigger
 
 BIN = Path(sys.executable).parent
