@@ -1,0 +1,104 @@
+"""``bslip replay``: a recorded run replayed into a fresh analyzer on sim time.
+
+Live: simulator (circle gait, config/circle.yaml with in-process BO leg placement) ->
+recording analyzer; its ``~/walking_radius`` is the live measurement. Replay: the bag is
+published by ``bslip replay --rate 2`` (with /clock from the bag stamps) into a new analyzer
+with ``use_sim_time``: it measures the same radius stride by stride, re-records every
+message, and /clock follows the bag's stamps at twice the recorded pace.
+"""
+
+from __future__ import annotations
+
+import json
+import signal
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+from bag_checks import BIN, call_trigger, check_bag
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from ros_helpers import node_output, spin_until, stop
+from rosgraph_msgs.msg import Clock
+
+pytestmark = pytest.mark.ros
+
+REPO = Path(__file__).resolve().parents[1]
+NODE = "/bslip_analyzer"
+
+
+def _wait_text(proc, text: str, timeout: float = 30.0) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if text in proc.stderr_path.read_text(errors="replace"):
+            return True
+        if proc.poll() is not None:
+            return False
+        time.sleep(0.05)
+    return False
+
+
+def test_replay_into_fresh_analyzer_gives_the_live_radius(launch, ros_node, tmp_path):
+    cfg = yaml.safe_load((REPO / "config" / "circle.yaml").read_text())
+    cfg["bslip_simulator"]["ros__parameters"].update(
+        leg_placement="bo", lockstep=False, max_strides=6, shutdown_on_done=True,
+        real_time_factor=2.0, wait_for_subscribers=1)
+    params = tmp_path / "run.yaml"
+    params.write_text(yaml.safe_dump(cfg))
+
+    live = launch(["bslip-analyzer", "--ros-args", "--params-file", str(params),
+                   "-p", f"output_dir:={tmp_path / 'live'}", "-p", "bag_name:=run",
+                   "-p", "radius_window:=100"], "live_analyzer")
+    assert _wait_text(live, "recording"), node_output(live)
+    sim = launch(["bslip-simulator", "--ros-args", "--params-file", str(params)], "simulator")
+    assert sim.wait(timeout=90) == 0, node_output(sim)
+    time.sleep(0.5)
+    ok, msg = call_trigger(ros_node, f"{NODE}/walking_radius")
+    assert ok, msg
+    live_radius = json.loads(msg)
+    assert live_radius["n_strides"] == 6
+    assert stop(live, signal.SIGINT) == 0, node_output(live)
+    bag = tmp_path / "live" / "run"
+    recorded = check_bag(bag)
+
+    fresh = launch(["bslip-analyzer", "--ros-args", "--params-file", str(params),
+                    "-p", "use_sim_time:=true", "-p", f"output_dir:={tmp_path / 'replayed'}",
+                    "-p", "bag_name:=run", "-p", "radius_window:=100"], "fresh_analyzer")
+    assert _wait_text(fresh, "recording"), node_output(fresh)
+    ok, msg = call_trigger(ros_node, f"{NODE}/walking_radius")
+    assert not ok  # nothing replayed yet
+
+    clocks: list[int] = []
+    ros_node.node.create_subscription(
+        Clock, "/clock", lambda m: clocks.append(m.clock.sec * 1_000_000_000 + m.clock.nanosec),
+        QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT))
+    replay = launch([str(BIN / "bslip"), "replay", str(bag), "--rate", "2"], "replay")
+    t0 = time.monotonic()
+    assert spin_until(ros_node.executor, lambda: replay.poll() is not None, timeout=90)
+    wall = time.monotonic() - t0
+    assert replay.returncode == 0, node_output(replay)
+
+    ok, msg = call_trigger(ros_node, f"{NODE}/walking_radius")
+    assert ok, msg
+    replayed_radius = json.loads(msg)
+    assert replayed_radius["n_strides"] == live_radius["n_strides"]
+    assert replayed_radius["radius_per_stride"] == live_radius["radius_per_stride"]
+    assert replayed_radius["radius_mean"] == live_radius["radius_mean"]
+    assert replayed_radius["model"]["radius"] == pytest.approx(live_radius["radius_mean"],
+                                                               rel=1e-3)
+    assert stop(fresh, signal.SIGINT) == 0, node_output(fresh)
+
+    # every replayed message was re-recorded with its original stamp
+    again = check_bag(tmp_path / "replayed" / "run")
+    for topic, n in recorded.items():
+        if topic not in ("/clock", "/bslip/walker"):
+            assert again[topic] == n, (topic, n, again[topic])
+    # /clock followed the bag's stamps, at twice the recorded pace
+    from rosbags.rosbag2 import Reader
+
+    with Reader(bag) as reader:
+        start, end = reader.start_time, reader.end_time - 1
+    assert clocks and clocks == sorted(clocks)
+    assert clocks[0] == start and clocks[-1] == end
+    duration = (end - start) * 1e-9
+    assert 0.45 * duration < wall < 0.5 * duration + 8.0, (wall, duration)
