@@ -9,9 +9,13 @@ physics (energy conservation, push-only legs, event order) and the core's period
 
 from __future__ import annotations
 
+import json
 import math
 import signal
+import subprocess
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -128,33 +132,41 @@ def _radius_from_strides(poses) -> float:
     return math.inf if kappa == 0.0 else 1.0 / kappa
 
 
+def _bslip_solve(*args: str) -> dict:
+    out = subprocess.run([str(Path(sys.executable).parent / "bslip"), "solve", *args, "--json"],
+                         capture_output=True, text=True, timeout=60, check=True).stdout
+    return json.loads(out)
+
+
 @pytest.mark.parametrize(
-    ("config", "params"),
-    [("circle.yaml", dict(dbeta=math.radians(2.0))), ("walker.yaml", {})],
+    ("config", "solve_args"),
+    [("circle.yaml", ("--dbeta", "2")), ("walker.yaml", ())],
     ids=["asymmetric-circle", "symmetric-straight"],
 )
-def test_lockstep_with_controller_reproduces_the_stride_map(launch, ros_node, config, params):
+def test_lockstep_with_controller_reproduces_the_stride_map(launch, ros_node, config,
+                                                            solve_args):
     probe = WalkerProbe(ros_node)
     strides = 6
     sim = launch(_sim(config, max_strides=strides, shutdown_on_done=True,
                       wait_for_subscribers=2, command_timeout=1.0, **FREE), "sim")
     ctrl = launch(_ctrl(config), "controller")
+    solution = _bslip_solve("--config", "A", "--beta0", "0.05", *solve_args)  # meanwhile
     _wait_exit(sim, probe, 90.0)
     assert ctrl.poll() is None, node_output(ctrl)
-    solution = find_periodic(reference_walker("A", 0.05, **params))
+    xc_solve = np.array(solution["xc"])
 
     xcs = probe.section_xcs()
     assert len(xcs) == strides
-    assert np.abs(xcs[4] - solution.xc).max() < 1e-8  # after 5 strides
-    assert max(np.abs(xc - solution.xc).max() for xc in xcs) < 1e-8
+    assert np.abs(xcs[4] - xc_solve).max() < 1e-8  # after 5 strides
+    assert max(np.abs(xc - xc_solve).max() for xc in xcs) < 1e-8
     radius = _radius_from_strides(probe.strides)
-    if math.isinf(solution.metrics.radius):
+    if solution["radius"] is None:  # straight
         yaws = [yaw(p.pose.orientation) for p in probe.strides]
         assert max(yaws) - min(yaws) < 1e-9  # walks straight
         assert abs(1.0 / radius) < 1e-9
     else:
-        assert 2.0 < abs(solution.metrics.radius) < 50.0  # a visible circle
-        assert radius == pytest.approx(solution.metrics.radius, rel=1e-6)
+        assert 2.0 < abs(solution["radius"]) < 50.0  # a visible circle
+        assert radius == pytest.approx(solution["radius"], rel=1e-6)
     assert stop(ctrl, signal.SIGINT) == 0, node_output(ctrl)
 
 
