@@ -19,8 +19,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from rclpy.parameter import Parameter
 from ros_helpers import node_output, stop
 from std_srvs.srv import Trigger
+from visualization_msgs.msg import Marker
 from walker_probe import (
     CTRL,
     SIM,
@@ -111,6 +113,20 @@ def test_free_run_events_forces_energy_and_bo_stays_periodic(launch, ros_node):
     assert checked > len(stamps) // 2
     rel = np.abs(np.array(energies) - params.energy) / params.energy
     assert rel.max() < 1e-6, f"energy drift {rel.max():.2e}"
+
+    # com_pose: same position, yaw = heading of the horizontal velocity
+    poses = {ns(p.header.stamp): p for p in probe.com_pose}
+    assert set(poses) == set(stamps)
+    for s in stamps[::50]:
+        y, pose = states[s], poses[s]
+        assert np.array_equal(xyz(pose.pose.position), y[:3])
+        assert yaw(pose.pose.orientation) == pytest.approx(math.atan2(y[4], y[3]), abs=1e-12)
+    # markers in `world`: the CoM sphere sits on the CoM of that instant
+    assert len(probe.markers) >= 10
+    for array in probe.markers[::5]:
+        sphere = next(mk for mk in array.markers if mk.type == Marker.SPHERE)
+        assert sphere.header.frame_id == "world"
+        assert np.array_equal(xyz(sphere.pose.position), states[ns(sphere.header.stamp)][:3])
 
     # BO keeps the straight gait on its periodic solution: heading constant, x_c fixed
     solution = find_periodic(params)
@@ -226,6 +242,11 @@ def test_real_time_rate_and_bad_parameter_updates(launch, ros_node):
     grid = [ns(o.header.stamp) for o in got if ns(o.header.stamp) % DT_NS == 0]
     assert len(grid) / wall == pytest.approx(500.0, rel=0.15)
     assert np.all(np.diff(grid) == DT_NS)
+    # /clock (model time) drives a node with use_sim_time (rclpy's best-effort subscriber)
+    ros_node.node.set_parameters([Parameter("use_sim_time", value=True)])
+    probe.spin_until(lambda: False, 0.5)
+    now = ros_node.node.get_clock().now().nanoseconds
+    assert abs(now - ns(probe.odom[-1].header.stamp)) < 100_000_000  # within 0.1 s
 
     # bad updates are refused with a reason naming the parameter; the node keeps its values
     bad = {
@@ -258,6 +279,22 @@ def test_real_time_rate_and_bad_parameter_updates(launch, ros_node):
     assert stop(sim, signal.SIGTERM) == 0, node_output(sim)
     err = sim.stderr_path.read_text()
     assert "Traceback" not in err and "FATAL" not in err, err
+
+
+def test_without_lockstep_the_latest_command_is_used(launch, ros_node):
+    """Real time, no lockstep: each touchdown takes the controller's latest command
+    (computed from a state up to a few ms old), so the walk is close to, not exactly, the
+    stride map."""
+    probe = WalkerProbe(ros_node)
+    sim = launch(_sim("walker.yaml", lockstep=False, real_time_factor=1.0, max_strides=3,
+                      shutdown_on_done=True, wait_for_subscribers=2), "sim")
+    ctrl = launch(_ctrl("walker.yaml"), "controller")
+    _wait_exit(sim, probe, 60.0)
+    solution = find_periodic(reference_walker("A", 0.05))
+    xcs = probe.section_xcs()
+    assert len(xcs) == 3, node_output(sim)
+    assert max(np.abs(xc - solution.xc).max() for xc in xcs) < 0.1  # walking on, near it
+    assert stop(ctrl) == 0
 
 
 def test_controller_death_in_lockstep_holds_and_recovers(launch, ros_node):

@@ -23,6 +23,7 @@ from rcl_interfaces.msg import ParameterType, ParameterValue
 from rcl_interfaces.srv import GetParameters, SetParameters
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from ros_helpers import RosTestNode, spin_until
+from visualization_msgs.msg import MarkerArray
 
 from bslip_ros.model import state_to_xc
 
@@ -77,6 +78,8 @@ class WalkerProbe:
         self.wrench: dict[int, list[WrenchStamped]] = {1: [], 2: []}
         self.events: dict[str, list[PointStamped]] = {t: [] for t in self.EVENT_TOPICS}
         self.strides: list[PoseStamped] = []
+        self.com_pose: list[PoseStamped] = []
+        self.markers: list[MarkerArray] = []
         self.diagnostics: list[DiagnosticArray] = []
         node.create_subscription(Odometry, "odom", self.odom.append, qos)
         for leg in (1, 2):
@@ -85,6 +88,8 @@ class WalkerProbe:
         for topic in self.EVENT_TOPICS:
             node.create_subscription(PointStamped, topic, self.events[topic].append, qos)
         node.create_subscription(PoseStamped, "stride", self.strides.append, qos)
+        node.create_subscription(PoseStamped, "com_pose", self.com_pose.append, qos)
+        node.create_subscription(MarkerArray, "markers", self.markers.append, qos)
         node.create_subscription(DiagnosticArray, "diagnostics", self.diagnostics.append, qos)
 
     def spin_until(self, predicate, timeout: float) -> bool:
