@@ -158,6 +158,9 @@ class AnalyzerNode(Node):
         self.last_bag: Path | None = None
         self.received: dict[str, int] = {}
         self.write_errors = 0
+        #: drain subscription queues in callbacks; only safe (and only set by :func:`main`)
+        #: when the node spins in a SingleThreadedExecutor
+        self.drain = False
         self.last_stamp_ns: int | None = None
         self._walker_pending = True  # write /bslip/walker at the next recorded stamp
         self._lock = threading.Lock()  # recorder access (executor thread vs. shutdown)
@@ -225,12 +228,11 @@ class AnalyzerNode(Node):
                        holder: list):  # noqa: ANN202
         """The raw-bytes callback of ``topic``: record with the header stamp.
 
-        With the SingleThreadedExecutor the callback also drains up to :data:`DRAIN_BATCH`
-        further queued messages of its subscription (``take_message``, as the executor does),
-        which spares one wait-set round per message: that is what keeps it lossless at 1 kHz.
+        With ``self.drain`` (the SingleThreadedExecutor of :func:`main`) the callback also
+        takes up to :data:`DRAIN_BATCH` further queued messages of its subscription
+        (``take_message``, as the executor does), sparing one wait-set round per message.
         """
         counts = self.received
-        drain = self.values["executor"] == "single"
         cls = _msg_class(msgtype)
 
         def record(data: bytes) -> None:
@@ -256,7 +258,7 @@ class AnalyzerNode(Node):
 
         def callback(data: bytes) -> None:
             record(data)
-            if drain and holder:
+            if self.drain and holder:
                 handle = holder[0].handle
                 for _ in range(DRAIN_BATCH):
                     with handle:
@@ -471,6 +473,7 @@ def main(args: list[str] | None = None) -> int:
             executor = EventsExecutor()
         else:
             executor = SingleThreadedExecutor()
+            node.drain = True
         executor.add_node(node)
         # EventsExecutor.spin() of this rclpy build (7.1.x wheels) never dispatches anything and
         # ignores SIGINT (measured); a spin_once loop works and ends on shutdown.
