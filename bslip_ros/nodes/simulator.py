@@ -322,6 +322,10 @@ class SimulatorNode(Node):
             if names & {"real_time_factor", "publish_rate"}:
                 self._anchor = None
                 self._make_timer()
+            limit = int(self.cfg["max_strides"])
+            if self.state == "done" and (limit == 0 or limit > self.strides):
+                self.state, self.reason, self._anchor = "running", "", None  # walk on
+                self.get_logger().info(f"max_strides = {limit}: walking on")
 
     def _make_timer(self) -> None:
         if self._timer is not None:
