@@ -21,6 +21,7 @@ import time
 from collections.abc import Callable, Sequence
 
 import rclpy
+from rclpy.duration import Duration
 from rclpy.exceptions import (
     InvalidParameterTypeException,
     InvalidParameterValueException,
@@ -43,6 +44,10 @@ CONFIG_ERRORS = (
 )
 
 
+#: longest wait for reliable subscribers to acknowledge the last messages at shutdown (s)
+LINGER_SECONDS = 3.0
+
+
 class StartupError(Exception):
     """A node cannot start with its configuration (e.g. no periodic gait); exit status 2."""
 
@@ -54,6 +59,22 @@ def make_executor(kind: str = "events") -> Executor:
 
         return EventsExecutor()
     return SingleThreadedExecutor()
+
+
+def linger(executor: Executor, nodes: Sequence[Node], budget: float = LINGER_SECONDS) -> None:
+    """Before tearing down: wait (at most ``budget`` s in all) until every reliable
+    subscriber has acknowledged what the nodes published, then spin briefly so subscribers
+    in this process take it. Destroying a publisher drops what was not yet delivered."""
+    deadline = time.monotonic() + budget
+    for node in nodes:
+        for pub in node.publishers:
+            remaining = deadline - time.monotonic()
+            if remaining <= 0.0:
+                break
+            pub.wait_for_all_acked(Duration(nanoseconds=int(remaining * 1e9)))
+    end = time.monotonic() + 0.3
+    while time.monotonic() < end and rclpy.ok():
+        executor.spin_once(timeout_sec=0.05)
 
 
 def run_nodes(
@@ -102,13 +123,13 @@ def run_nodes(
         while rclpy.ok() and not stop.is_set():
             executor.spin_once(timeout_sec=0.05)
             if any(getattr(node, "finished", False) for node in nodes):
-                # let the last messages leave (reliable QoS) before tearing down
-                end = time.monotonic() + 0.3
-                while time.monotonic() < end and rclpy.ok():
-                    executor.spin_once(timeout_sec=0.05)
+                linger(executor, nodes)
                 if on_finished is not None:
                     on_finished(nodes)
                 break
+        else:
+            if stop.is_set() and rclpy.ok():  # SIGINT / SIGTERM: deliver what was published
+                linger(executor, nodes)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except CONFIG_ERRORS + (StartupError,) as exc:
