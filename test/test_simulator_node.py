@@ -232,15 +232,21 @@ def test_real_time_rate_and_bad_parameter_updates(launch, ros_node):
                       publish_rate=500.0), "sim")
     assert probe.spin_until(lambda: len(probe.odom) > 50, 30.0), node_output(sim)
 
-    # odom at the configured rate, in wall time and in model time
-    n0, t0 = len(probe.odom), time.monotonic()
-    probe.spin_until(lambda: False, 2.0)
-    wall = time.monotonic() - t0
-    got = probe.odom[n0:]
-    model = (ns(got[-1].header.stamp) - ns(got[0].header.stamp)) * 1e-9
-    assert model / wall == pytest.approx(1.0, abs=0.15)
+    # odom at the configured rate: 500 per model second, and model time paced by the wall
+    # clock. A loaded test process takes messages late and in bursts, so the pacing is
+    # measured on the least-delayed arrivals (min of arrival - stamp) at both ends.
+    n0 = len(probe.odom)
+    probe.spin_until(lambda: False, 4.0)
+    got, arrival = probe.odom[n0:], np.array(probe.odom_arrival[n0:])
+    stamp = np.array([ns(o.header.stamp) for o in got]) * 1e-9
+    lag = arrival - stamp
+    head, tail = stamp < stamp[0] + 1.0, stamp > stamp[-1] - 1.0
+    model = stamp[-1] - stamp[0]
+    wall = model + lag[tail].min() - lag[head].min()
+    assert model / wall == pytest.approx(1.0, abs=0.05), (model, wall)
+    assert model > 2.0  # kept up (a 4 s window)
     grid = [ns(o.header.stamp) for o in got if ns(o.header.stamp) % DT_NS == 0]
-    assert len(grid) / wall == pytest.approx(500.0, rel=0.15)
+    assert len(grid) == pytest.approx(500.0 * model, abs=2)
     assert np.all(np.diff(grid) == DT_NS)
     # /clock (model time) drives a node with use_sim_time (rclpy's best-effort subscriber)
     ros_node.node.set_parameters([Parameter("use_sim_time", value=True)])

@@ -81,7 +81,8 @@ class WalkerProbe:
         self.com_pose: list[PoseStamped] = []
         self.markers: list[MarkerArray] = []
         self.diagnostics: list[DiagnosticArray] = []
-        node.create_subscription(Odometry, "odom", self.odom.append, qos)
+        self.odom_arrival: list[float] = []  # time.monotonic() when each odom was taken
+        node.create_subscription(Odometry, "odom", self._on_odom, qos)
         for leg in (1, 2):
             node.create_subscription(WrenchStamped, f"leg{leg}/wrench",
                                      self.wrench[leg].append, qos)
@@ -91,6 +92,10 @@ class WalkerProbe:
         node.create_subscription(PoseStamped, "com_pose", self.com_pose.append, qos)
         node.create_subscription(MarkerArray, "markers", self.markers.append, qos)
         node.create_subscription(DiagnosticArray, "diagnostics", self.diagnostics.append, qos)
+
+    def _on_odom(self, msg: Odometry) -> None:
+        self.odom.append(msg)
+        self.odom_arrival.append(time.monotonic())
 
     def spin_until(self, predicate, timeout: float) -> bool:
         return spin_until(self.handle.executor, predicate, timeout)
