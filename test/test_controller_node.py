@@ -57,6 +57,12 @@ def test_controller_answers_with_the_core_policy_and_refuses_bad_updates(launch,
 
     params = reference_walker("A", 0.05)
     states = _states()
+    # warm-up until both directions are matched (answers to earlier odoms may be lost)
+    for k in range(300):
+        pub.publish(m.odometry(k, states[0]))
+        if spin_until(ros_node.executor, lambda: got[1] and got[2], 0.1):
+            break
+    assert got[1] and got[2], node_output(proc)
 
     def check(policy, stamps) -> None:
         for leg in (1, 2):
