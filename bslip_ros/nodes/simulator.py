@@ -138,6 +138,8 @@ FREE_RUN_SLICE = 0.02
 MIN_TICK = 0.002
 #: lag (model s, times max(1, real_time_factor)) after which pacing re-anchors, not catches up
 MAX_LAG = 0.2
+#: wall seconds between seeing the odom subscribers and starting (their other topics match)
+SUBSCRIBER_SETTLE = 0.3
 #: commands remembered per leg for stamp matching
 COMMAND_MEMORY = 256
 
@@ -277,6 +279,7 @@ class SimulatorNode(Node):
         self._anchor = None
         self._last_ns = 0
         self._hold_for_subscribers = int(self.cfg["wait_for_subscribers"]) > 0
+        self._subscribers_seen: float | None = None
         self._feet_now = {leg: p.copy() for leg, p in walker.feet.items()}
         forces = walker.forces()
         self._queue.append(_Item(walker.t, "sample", (walker.y.copy(), forces, True)))
@@ -361,6 +364,10 @@ class SimulatorNode(Node):
         if self._hold_for_subscribers:
             wanted = int(self.cfg["wait_for_subscribers"])
             if self.pub_odom.get_subscription_count() < wanted:
+                return
+            if self._subscribers_seen is None:  # then a moment for their other endpoints
+                self._subscribers_seen = time.monotonic()
+            if time.monotonic() - self._subscribers_seen < SUBSCRIBER_SETTLE:
                 return
             self._hold_for_subscribers = False
         rtf = float(self.cfg["real_time_factor"])
