@@ -7,8 +7,9 @@ Publishes with the simulator's topic names and types, header stamps on a synthet
 markers and diagnostics at 10 Hz. QoS: RELIABLE, KEEP_LAST 1000 (/clock BEST_EFFORT).
 
 Waits until the recorder (``--wait-for`` subscriptions on odom) is matched, publishes for
-``--duration`` s of sim time at real time x ``--speed``, then prints one JSON line with the
-published count per (absolute) topic and exits 0.
+``--duration`` s of sim time at real time x ``--speed``, waits until every reliable sample
+is acknowledged (<= 20 s), then prints one JSON line with the published count per (absolute)
+topic and exits 0.
 """
 
 from __future__ import annotations
@@ -148,8 +149,12 @@ def main() -> int:
             d.header.stamp = st
             d.status.append(DiagnosticStatus(name="fake_walker", message="ok"))
             pub("diagnostics", d)
-    time.sleep(0.5)  # let reliable samples drain before the writers go away
-    print(json.dumps({"counts": counts, "wall": time.monotonic() - t0}), flush=True)
+    wall = time.monotonic() - t0
+    from rclpy.duration import Duration
+
+    acked = all(p.wait_for_all_acked(Duration(seconds=20.0)) for p in pubs.values())
+    time.sleep(0.2)
+    print(json.dumps({"counts": counts, "wall": wall, "acked": acked}), flush=True)
     node.destroy_node()
     rclpy.try_shutdown()
     return 0

@@ -53,9 +53,29 @@ def _wait_text(proc, text: str, timeout: float = 30.0) -> bool:
     return False
 
 
+def wait_radius(ros_node, n_strides: int, timeout: float = 30.0) -> dict:
+    """``~/walking_radius`` once it covers ``n_strides`` (the recorder may lag under load)."""
+    deadline = time.monotonic() + timeout
+    while True:
+        ok, msg = call_trigger(ros_node, f"{NODE}/walking_radius")
+        if ok and json.loads(msg)["n_strides"] >= n_strides:
+            return json.loads(msg)
+        assert time.monotonic() < deadline, msg
+        time.sleep(0.2)
+
+
 def _json_lines(proc) -> list[dict]:
     return [json.loads(line) for line in proc.stdout_path.read_text().splitlines()
             if line.startswith("{")]
+
+
+def assert_no_loss(published: dict[str, int], recorded: dict[str, int]) -> None:
+    """Every reliable topic complete; /clock (BEST_EFFORT by design, README) >= 98 %."""
+    for topic, n in published.items():
+        if topic == "/clock":
+            assert n >= recorded[topic] >= 0.98 * n, (topic, n, recorded[topic])
+        else:
+            assert recorded[topic] == n, f"{topic}: published {n}, recorded {recorded[topic]}"
 
 
 def _only_bag(out: Path) -> Path:
@@ -75,10 +95,8 @@ def test_records_1khz_without_loss_and_closes_on_signal(launch, ros_node, tmp_pa
     assert fake.wait(timeout=60) == 0, node_output(fake)
     published = _json_lines(fake)[-1]["counts"]
 
-    ok, msg = call_trigger(ros_node, f"{NODE}/walking_radius")
-    assert ok, msg
-    radius = json.loads(msg)
-    assert radius["n_strides"] == min(4, published["/stride"] - 1) and radius["window"] == 4
+    radius = wait_radius(ros_node, min(4, published["/stride"] - 1))
+    assert radius["window"] == 4
     assert math.isclose(radius["radius_mean"], 20.0, rel_tol=1e-9)  # the fake's circle
     assert radius["model"]["radius"] is None and radius["model"]["straight"]  # default walker
 
@@ -87,8 +105,7 @@ def test_records_1khz_without_loss_and_closes_on_signal(launch, ros_node, tmp_pa
     bag = _only_bag(out)
     assert bag.name == "run"
     counts = check_bag(bag, ALL_TYPES)
-    for topic, n in published.items():
-        assert counts[topic] == n, f"{topic}: published {n}, recorded {counts[topic]}"
+    assert_no_loss(published, counts)
     assert published["/odom"] == 1000 * seconds + 1
     assert counts["/leg1/command"] == 0  # no controller here: present, with its type, empty
     assert counts[WALKER_INFO_TOPIC] == 1
@@ -98,7 +115,7 @@ def test_sigkill_then_reindex_and_restarted_analyzer_records_again(launch, ros_n
     out = tmp_path / "bags"
     first = _analyzer(launch, out, "bag_name:=run", "chunk_seconds:=0.25", name="first")
     assert _wait_text(first, "recording"), node_output(first)
-    fake = launch([*FAKE, "--rate", "1000", "--duration", "7"], "fake")
+    fake = launch([*FAKE, "--rate", "1000", "--duration", "9"], "fake")
     assert _wait_text(fake, "start_wall"), node_output(fake)
     start_wall = _json_lines(fake)[0]["start_wall"]
     time.sleep(2.5)
@@ -123,7 +140,11 @@ def test_sigkill_then_reindex_and_restarted_analyzer_records_again(launch, ros_n
     assert counts["/odom"] * 1e-3 > killed_at - 1.0, (counts["/odom"], killed_at)
     # the restarted analyzer recorded the rest of the run without restarting the publisher
     later = check_bag(again, ALL_TYPES)
-    assert later["/odom"] > 1000 and later["/stride"] >= 2
+    with AnyReader([again]) as reader:
+        odom = [t for c, t, _ in reader.messages() if c.topic == "/odom"]
+    assert len(odom) > 500 and odom[-1] == 9_000_000_000  # up to the publisher's last sample
+    assert odom == list(range(odom[0], odom[-1] + 1, 1_000_000))  # and nothing missing
+    assert later["/stride"] >= 2
 
 
 def test_unsafe_bag_names_refused(launch, ros_node, tmp_path):
@@ -268,8 +289,7 @@ def test_end_to_end_simulator_controller_analyzer(launch, ros_node, tmp_path):
 
     bag = out / "circle"
     counts = check_bag(bag, ALL_TYPES)
-    for topic, n in published.items():  # nothing lost
-        assert counts[topic] == n, (topic, n, counts[topic])
+    assert_no_loss(published, counts)
     assert counts["/stride"] >= n_strides + 1, counts  # start pose + one per stride
     for topic in ("/odom", "/com_pose", "/leg1/wrench", "/leg2/wrench", "/leg1/touchdown",
                   "/leg2/touchdown", "/leg1/command", "/leg2/command", "/markers",

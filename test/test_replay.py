@@ -27,6 +27,17 @@ REPO = Path(__file__).resolve().parents[1]
 NODE = "/bslip_analyzer"
 
 
+def wait_radius(ros_node, n_strides: int, timeout: float = 30.0) -> dict:
+    """``~/walking_radius`` once it covers ``n_strides`` (the analyzer may lag under load)."""
+    deadline = time.monotonic() + timeout
+    while True:
+        ok, msg = call_trigger(ros_node, f"{NODE}/walking_radius")
+        if ok and json.loads(msg)["n_strides"] >= n_strides:
+            return json.loads(msg)
+        assert time.monotonic() < deadline, msg
+        time.sleep(0.2)
+
+
 def _wait_text(proc, text: str, timeout: float = 30.0) -> bool:
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
@@ -52,10 +63,7 @@ def test_replay_into_fresh_analyzer_gives_the_live_radius(launch, ros_node, tmp_
     assert _wait_text(live, "recording"), node_output(live)
     sim = launch(["bslip-simulator", "--ros-args", "--params-file", str(params)], "simulator")
     assert sim.wait(timeout=90) == 0, node_output(sim)
-    time.sleep(0.5)
-    ok, msg = call_trigger(ros_node, f"{NODE}/walking_radius")
-    assert ok, msg
-    live_radius = json.loads(msg)
+    live_radius = wait_radius(ros_node, 6)
     assert live_radius["n_strides"] == 6
     assert stop(live, signal.SIGINT) == 0, node_output(live)
     bag = tmp_path / "live" / "run"
@@ -69,18 +77,20 @@ def test_replay_into_fresh_analyzer_gives_the_live_radius(launch, ros_node, tmp_
     assert not ok  # nothing replayed yet
 
     clocks: list[int] = []
+    arrivals: list[float] = []
+
+    def on_clock(m: Clock) -> None:
+        clocks.append(m.clock.sec * 1_000_000_000 + m.clock.nanosec)
+        arrivals.append(time.monotonic())
+
     ros_node.node.create_subscription(
-        Clock, "/clock", lambda m: clocks.append(m.clock.sec * 1_000_000_000 + m.clock.nanosec),
-        QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT))
+        Clock, "/clock", on_clock, QoSProfile(depth=1000,
+                                              reliability=ReliabilityPolicy.BEST_EFFORT))
     replay = launch([str(BIN / "bslip"), "replay", str(bag), "--rate", "2"], "replay")
-    t0 = time.monotonic()
     assert spin_until(ros_node.executor, lambda: replay.poll() is not None, timeout=90)
-    wall = time.monotonic() - t0
     assert replay.returncode == 0, node_output(replay)
 
-    ok, msg = call_trigger(ros_node, f"{NODE}/walking_radius")
-    assert ok, msg
-    replayed_radius = json.loads(msg)
+    replayed_radius = wait_radius(ros_node, 6)
     assert replayed_radius["n_strides"] == live_radius["n_strides"]
     assert replayed_radius["radius_per_stride"] == live_radius["radius_per_stride"]
     assert replayed_radius["radius_mean"] == live_radius["radius_mean"]
@@ -99,6 +109,7 @@ def test_replay_into_fresh_analyzer_gives_the_live_radius(launch, ros_node, tmp_
     with Reader(bag) as reader:
         start, end = reader.start_time, reader.end_time - 1
     assert clocks and clocks == sorted(clocks)
-    assert clocks[0] == start and clocks[-1] == end
+    assert start <= clocks[0] < start + 50_000_000 and end - 50_000_000 < clocks[-1] <= end
     duration = (end - start) * 1e-9
-    assert 0.45 * duration < wall < 0.5 * duration + 8.0, (wall, duration)
+    wall = arrivals[-1] - arrivals[0]  # the replayed span, as seen by a subscriber
+    assert 0.45 * duration < wall < 0.5 * duration + 3.0, (wall, duration)

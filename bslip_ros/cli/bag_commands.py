@@ -4,7 +4,8 @@
   recorded timing scaled by R (R = 2: twice as fast), and ``/clock`` (rosgraph_msgs/Clock,
   BEST_EFFORT, matching rclpy's /clock subscription) at every recorded stamp, so nodes with
   ``use_sim_time`` follow the replayed run. A recorded ``/clock`` is not replayed (it is
-  regenerated). Data topics: RELIABLE, KEEP_LAST 1000.
+  regenerated). Data topics: RELIABLE, KEEP_LAST 1000; before exiting it waits (<= 30 s)
+  until every subscriber has acknowledged every message.
 - ``analyze-bag BAG [--json] [--plot DIR]``: offline gait report, no ROS graph
   (:func:`bslip_ros.bags.analysis.analyze`); PNGs of the top-view path and the leg forces.
 - ``bag-reindex BAG``: rebuild the MCAP summary and metadata.yaml of a bag whose recorder was
@@ -201,7 +202,11 @@ def _replay(reader, args: argparse.Namespace) -> int:  # noqa: ANN001
             count += 1
             if not rclpy.ok():
                 break
-        time.sleep(0.5)  # let reliable samples reach late readers before the writers go away
+        # a reliable writer that goes away drops what its readers have not acknowledged yet
+        from rclpy.duration import Duration
+
+        for pub in pubs.values():
+            pub.wait_for_all_acked(Duration(seconds=30.0))
     except (KeyboardInterrupt, ExternalShutdownException):
         print(f"bslip replay: interrupted after {count} messages", file=sys.stderr)
         return 130

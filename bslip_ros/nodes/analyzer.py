@@ -34,6 +34,7 @@ from __future__ import annotations
 import importlib
 import json
 import math
+import signal
 import sys
 import threading
 import time
@@ -49,6 +50,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message, serialize_message
+from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
 from std_srvs.srv import Trigger
 
@@ -161,6 +163,7 @@ class AnalyzerNode(Node):
         #: drain subscription queues in callbacks; only safe (and only set by :func:`main`)
         #: when the node spins in a SingleThreadedExecutor
         self.drain = False
+        self._takers: list[tuple[list, type, object]] = []  # (subscription holder, cls, record)
         self.last_stamp_ns: int | None = None
         self._walker_pending = True  # write /bslip/walker at the next recorded stamp
         self._lock = threading.Lock()  # recorder access (executor thread vs. shutdown)
@@ -256,6 +259,8 @@ class AnalyzerNode(Node):
                 self.get_logger().error(f"{topic}: message not recorded: {exc}",
                                         throttle_duration_sec=5.0)
 
+        self._takers.append((holder, cls, record))
+
         def callback(data: bytes) -> None:
             record(data)
             if self.drain and holder:
@@ -306,8 +311,35 @@ class AnalyzerNode(Node):
         self.get_logger().info(f"recording {len(self.topic_types)} topics into {path}")
         return True, json.dumps({"bag": str(path), "topics": sorted(self.topic_types)})
 
-    def stop_recording(self, log: bool = True) -> tuple[bool, str]:
-        """Close the bag (last chunk, summary, metadata.yaml); returns (success, JSON/reason)."""
+    def drain_queues(self, limit: int = 1_000_000) -> int:
+        """Record every message still queued in the subscriptions (at shutdown: the executor
+        no longer runs); returns how many were taken."""
+        taken_total = 0
+        for holder, cls, record in self._takers:
+            if not holder:
+                continue
+            handle = holder[0].handle
+            while taken_total < limit:
+                try:
+                    with handle:
+                        taken = handle.take_message(cls, True)
+                except Exception:  # noqa: BLE001 - handle or context already gone
+                    break
+                if taken is None:
+                    break
+                record(taken[0])
+                taken_total += 1
+        return taken_total
+
+    def stop_recording(self, log: bool = True, drain: bool | None = None) -> tuple[bool, str]:
+        """Close the bag (last chunk, summary, metadata.yaml); returns (success, JSON/reason).
+
+        ``drain`` (default: ``self.drain``) first records what is still queued in the
+        subscriptions (:meth:`drain_queues`).
+        """
+        drained = 0
+        if self.recorder is not None and (self.drain if drain is None else drain):
+            drained = self.drain_queues()
         with self._lock:
             rec, self.recorder = self.recorder, None
             if rec is None:
@@ -327,6 +359,7 @@ class AnalyzerNode(Node):
                 "max": 1e6 * stats.max if stats.n else None,
             },
             "chunks": rec.chunks_written,
+            "drained_at_stop": drained,
         }
         if log:
             self.get_logger().info(f"bag closed: {rec.path} ({info['messages']} messages)")
@@ -459,12 +492,21 @@ def main(args: list[str] | None = None) -> int:
     """Run the analyzer until SIGINT / SIGTERM; the bag is always closed. Returns exit status."""
     argv = sys.argv if args is None else args
     try:
-        rclpy.init(args=argv)
+        # own SIGINT/SIGTERM handling: stop spinning, then record what is still queued and
+        # close the bag while the context is alive (rclpy's handlers would shut it down first)
+        rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     except Exception as exc:  # noqa: BLE001 - e.g. a missing or malformed params file
         print(f"bslip-analyzer: error: {exc}".splitlines()[0], file=sys.stderr)
         return 2
     node = None
     status = 0
+    stop: list[int] = []
+
+    def on_signal(signum: int, frame: object) -> None:
+        stop.append(signum)
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
     try:
         node = AnalyzerNode()
         if node.values["executor"] == "events":
@@ -476,9 +518,13 @@ def main(args: list[str] | None = None) -> int:
             node.drain = True
         executor.add_node(node)
         # EventsExecutor.spin() of this rclpy build (7.1.x wheels) never dispatches anything and
-        # ignores SIGINT (measured); a spin_once loop works and ends on shutdown.
-        while rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
+        # ignores SIGINT (measured); a spin_once loop works.
+        while rclpy.ok() and not stop:
+            try:
+                executor.spin_once(timeout_sec=0.1)
+            except Exception:  # noqa: BLE001 - a signal mid-spin: rcl errors on a dead context
+                if rclpy.ok():
+                    raise
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (NodeParameterError, ValueError) as exc:  # bad start-up parameter
@@ -487,7 +533,7 @@ def main(args: list[str] | None = None) -> int:
     finally:
         if node is not None:
             if node.recorder is not None:
-                ok, msg = node.stop_recording(log=False)
+                ok, msg = node.stop_recording(log=False, drain=True)
                 print(f"bslip-analyzer: bag closed: {msg}", file=sys.stderr)
             node.destroy_node()
         rclpy.try_shutdown()
