@@ -302,7 +302,11 @@ def test_end_to_end_simulator_controller_analyzer(launch, ros_node, tmp_path):
     assert report["strides"]["n"] == counts["/stride"] - 1
     assert measured == pytest.approx(model_radius, rel=1e-3), (measured, model_radius)
     assert report["energy"]["relative_max_abs_deviation"] < 1e-6
-    assert report["step_width"]["n"] > 0
+    # step width in the core's convention, from the recorded touchdown points and strides
+    # (the first stride's leg-1 foothold is the start state's, never a touchdown event)
+    assert report["step_width"]["n"] == report["strides"]["n"] - 1
+    assert report["step_width"]["mean"] == pytest.approx(solve["step_width"], rel=1e-6)
+    assert report["step_width"]["std"] < 1e-6 * solve["step_width"]
 
 
 def _published(sim) -> dict[str, int]:

@@ -251,23 +251,30 @@ def test_analyze_bag_of_a_known_walk(tmp_path):
             rec.write("/leg1/wrench", ns, serialize_message(w))
             rec.write("/leg2/wrench", ns, serialize_message(_msg(
                 "geometry_msgs/msg/WrenchStamped", ns)))
-            if i % 500 == 0:
+            if i % 500 == 0:  # strides on a circle of ``radius``, 0.1 rad each
                 phi = i / 500 * 0.1
                 s = _msg("geometry_msgs/msg/PoseStamped", ns)
                 s.pose.position.x, s.pose.position.y = radius * math.sin(phi), radius * (
                     1 - math.cos(phi))
                 s.pose.orientation.z, s.pose.orientation.w = math.sin(phi / 2), math.cos(phi / 2)
                 rec.write("/stride", ns, serialize_message(s))
-            if i % 250 == 0:
+            if i % 250 == 0:  # footholds +-5 cm to the side of the circle (its radius +-5 cm)
                 leg = 1 + (i // 250) % 2
+                phi = i / 500 * 0.1
+                r = radius - (0.05 if leg == 1 else -0.05)
                 p = _msg("geometry_msgs/msg/PointStamped", ns)
-                p.point.x, p.point.y = i * 0.001, 0.05 if leg == 1 else -0.05
+                p.point.x, p.point.y = r * math.sin(phi), radius - r * math.cos(phi)
                 rec.write(f"/leg{leg}/touchdown", ns, serialize_message(p))
     report = analyze(read_walker_bag(bag))
     assert report["strides"]["n"] == 4
     assert np.allclose(report["strides"]["durations"], 0.5)
     assert math.isclose(report["radius"]["radius_mean"], radius, rel_tol=1e-12)
-    assert math.isclose(report["step_width"]["mean"], 0.1, rel_tol=1e-9)
+    # footholds: leg 1 on the circle R - 5 cm at the stride ends, leg 2 on R + 5 cm half way;
+    # across the chord (normal at its mid angle) they are (R + 0.05) - (R - 0.05) cos(0.05)
+    # apart; every stride has its three footholds (leg 1 also touches down at t = 0)
+    assert report["step_width"]["n"] == 4
+    expected = (radius + 0.05) - (radius - 0.05) * math.cos(0.05)
+    assert math.isclose(report["step_width"]["mean"], expected, rel_tol=1e-9)
     assert math.isclose(report["peak_force"]["leg1"], 1000.0, rel_tol=1e-12)
     assert report["peak_force"]["leg2"] == 0.0
     assert abs(report["energy"]["max_abs_deviation"]) < 1e-9 * e0

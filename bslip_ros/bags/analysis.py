@@ -7,8 +7,12 @@ counter-clockwise turn is positive). A stride with gamma = 0 is straight: kappa 
 reported as ``None`` in JSON (never a division error).
 
 Step width (MODEL.md: lateral distance between successive footholds in the frame aligned with
-the walking direction): for each touchdown point p_i (legs alternate), the distance of p_i
-from the line through the neighbouring footholds p_{i-1}, p_{i+1} of the other leg.
+the walking direction; the core's ``gait_metrics`` convention): per stride between two stride
+poses, the footholds [p1 (leg 1's last touchdown at or before the stride start), p2 (leg 2's
+touchdown in the stride), p1' (leg 1's)], the walking direction = the CoM displacement over the
+stride; step width = mean of |(p2 - p1) . n| and |(p1' - p2) . n|, n the horizontal normal.
+(:func:`step_widths` is the stride-free variant: distance of each foothold from the line
+through its neighbours.)
 
 Energy (MODEL.md): E = 1/2 m |v|^2 + m g z + sum_legs F^2 / (2 k) with F = |leg force|
 (= k (l0 - l) for a compressed spring), evaluated at the odom samples; the leg forces come
@@ -92,6 +96,29 @@ def step_widths(points: np.ndarray) -> np.ndarray:
         return np.abs(cross) / norm
 
 
+def stride_step_widths(stride_t: np.ndarray, stride_pos: np.ndarray, td_t: np.ndarray,
+                       td_leg: np.ndarray, td_pts: np.ndarray) -> np.ndarray:
+    """Step width [m] of every stride whose three footholds are known (module docstring)."""
+    out = []
+    for k in range(len(stride_t) - 1):
+        t0, t1 = stride_t[k], stride_t[k + 1]
+        before = np.nonzero((td_leg == 1) & (td_t <= t0))[0]
+        inside = np.nonzero((td_t > t0) & (td_t <= t1))[0]
+        legs = list(td_leg[inside])
+        if not len(before) or legs.count(2) != 1 or legs.count(1) != 1:
+            continue
+        p1 = td_pts[before[-1], :2]
+        p2 = td_pts[inside[legs.index(2)], :2]
+        p1b = td_pts[inside[legs.index(1)], :2]
+        d = stride_pos[k + 1, :2] - stride_pos[k, :2]
+        norm = float(np.hypot(d[0], d[1]))
+        if norm == 0.0:
+            continue
+        n = np.array([-d[1], d[0]]) / norm
+        out.append(0.5 * (abs(float((p2 - p1) @ n)) + abs(float((p1b - p2) @ n))))
+    return np.asarray(out, dtype=float)
+
+
 def _stats(x: np.ndarray) -> dict:
     x = np.asarray(x, dtype=float)
     if not len(x):
@@ -165,8 +192,11 @@ def analyze(bag: WalkerBag) -> dict:
     else:
         report["strides"] = {"n": 0, "durations": [], "duration": _stats(np.zeros(0))}
         report["radius"] = None
-    _, legs, pts = footholds(bag)
-    widths = step_widths(pts)
+    td_t, legs, pts = footholds(bag)
+    if s is not None and len(s) >= 2:
+        widths = stride_step_widths(s.t, s.values["pos"], td_t, legs, pts)
+    else:
+        widths = np.zeros(0)
     report["step_width"] = _stats(widths)
     report["peak_force"] = {}
     for leg in (1, 2):
