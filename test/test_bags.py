@@ -209,7 +209,7 @@ def test_stride_radius_formula_on_exact_circles():
         s = summarize_radii(per)
         assert math.isclose(s["radius_mean"], sign * radius, rel_tol=1e-12)
         assert not s["straight"]
-    straight = summarize_radii(stride_radii([0, 1, 2], [0, 0, 0], [0.0, 0.0, 0.0]))
+    straight = summarize_radii(stride_radii([0, 1, 2], [0, 0, 0], [0.0, 1e-14, -1e-13]))
     assert straight["straight"] and straight["radius_mean"] is None
     assert straight["radius_per_stride"] == [None, None]
     assert straight["curvature_mean"] == 0.0

@@ -3,7 +3,8 @@
 Walking radius (MODEL.md): between consecutive stride poses (CoM at the Poincare section and
 its velocity heading), gamma = heading change (wrapped to (-pi, pi]), d = horizontal distance,
 r = d / (2 sin(gamma / 2)), curvature kappa = 2 sin(gamma / 2) / d (ROS sign: a
-counter-clockwise turn is positive). A stride with gamma = 0 is straight: kappa = 0, r = inf,
+counter-clockwise turn is positive). A stride with |gamma| < 1e-10 rad (the core's threshold)
+is straight: kappa = 0, r = inf,
 reported as ``None`` in JSON (never a division error).
 
 Step width (MODEL.md: lateral distance between successive footholds in the frame aligned with
@@ -39,6 +40,11 @@ def wrap_angle(a: np.ndarray | float) -> np.ndarray | float:
     return np.pi - np.mod(np.pi - np.asarray(a), 2.0 * np.pi)
 
 
+#: |gamma| [rad] below which a stride counts as straight (the core's
+#: ``bslip_ros.model.gait.STRAIGHT_HEADING_CHANGE``; repeated to keep this module NumPy-only).
+STRAIGHT_HEADING_CHANGE = 1e-10
+
+
 def stride_radii(xs: Sequence[float], ys: Sequence[float],
                  yaws: Sequence[float]) -> list[tuple[float, float]]:
     """Per stride between consecutive poses: (signed curvature [1/m], signed radius [m])."""
@@ -47,6 +53,8 @@ def stride_radii(xs: Sequence[float], ys: Sequence[float],
     for i in range(len(xs) - 1):
         gamma = float(wrap_angle(yaws[i + 1] - yaws[i]))
         d = math.hypot(xs[i + 1] - xs[i], ys[i + 1] - ys[i])
+        if abs(gamma) < STRAIGHT_HEADING_CHANGE:
+            gamma = 0.0
         s = 2.0 * math.sin(gamma / 2.0)
         kappa = s / d if d > 0 else math.nan
         radius = d / s if s != 0.0 else math.inf

@@ -230,6 +230,7 @@ class BagRecorder:
     # -- lifecycle -----------------------------------------------------------------------------
     def open(self) -> BagRecorder:
         self._writer.open()
+        self._writer.storage.bio.flush()  # the MCAP header is on disk from the start
         self.is_open = True
         return self
 
