@@ -86,7 +86,8 @@ def test_replay_into_fresh_analyzer_gives_the_live_radius(launch, ros_node, tmp_
     ros_node.node.create_subscription(
         Clock, "/clock", on_clock, QoSProfile(depth=1000,
                                               reliability=ReliabilityPolicy.BEST_EFFORT))
-    replay = launch([str(BIN / "bslip"), "replay", str(bag), "--rate", "2"], "replay")
+    replay = launch([str(BIN / "bslip"), "replay", str(bag), "--rate", "2",
+                     "--wait-subscribers", "1", "--delay", "0.5"], "replay")
     assert spin_until(ros_node.executor, lambda: replay.poll() is not None, timeout=90)
     assert replay.returncode == 0, node_output(replay)
 

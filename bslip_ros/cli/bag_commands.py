@@ -4,8 +4,10 @@
   recorded timing scaled by R (R = 2: twice as fast), and ``/clock`` (rosgraph_msgs/Clock,
   BEST_EFFORT, matching rclpy's /clock subscription) at every recorded stamp, so nodes with
   ``use_sim_time`` follow the replayed run. A recorded ``/clock`` is not replayed (it is
-  regenerated). Data topics: RELIABLE, KEEP_LAST 1000; before exiting it waits (<= 30 s)
-  until every subscriber has acknowledged every message.
+  regenerated), nor ``/bslip/walker`` unless asked for with ``--topics``. Data topics:
+  RELIABLE, KEEP_LAST 1000 (VOLATILE: a subscriber that matches late misses the start, hence
+  ``--wait-subscribers N`` and ``--delay``); before exiting it waits (<= 30 s) until every
+  subscriber has acknowledged every message.
 - ``analyze-bag BAG [--json] [--plot DIR]``: offline gait report, no ROS graph
   (:func:`bslip_ros.bags.analysis.analyze`); PNGs of the top-view path and the leg forces.
 - ``bag-reindex BAG``: rebuild the MCAP summary and metadata.yaml of a bag whose recorder was
@@ -33,6 +35,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="replay only these topics (full names or walker names like odom)")
     p.add_argument("--delay", type=float, default=1.0,
                    help="seconds to wait for subscribers before the first message (>= 0)")
+    p.add_argument("--wait-subscribers", type=int, default=0, metavar="N",
+                   help="first wait (up to 30 s) until every replayed topic has N subscribers")
     p.add_argument("--no-clock", action="store_true", help="do not publish /clock")
     p.set_defaults(func=cmd_replay)
 
@@ -138,6 +142,9 @@ def cmd_replay(args: argparse.Namespace) -> int:
         raise UsageError(f"--rate = {args.rate} is out of range: must be a finite number > 0")
     if not (math.isfinite(args.delay) and args.delay >= 0):
         raise UsageError(f"--delay = {args.delay} is out of range: must be >= 0 s")
+    if args.wait_subscribers < 0:
+        raise UsageError(f"--wait-subscribers = {args.wait_subscribers} is out of range: "
+                         "must be an integer >= 0")
     from bslip_ros.bags.reader import BagReadError, open_reader
 
     path = Path(args.bag)
@@ -163,7 +170,11 @@ def _replay(reader, args: argparse.Namespace) -> int:  # noqa: ANN001
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
 
+    from bslip_ros.bags.recorder import WALKER_INFO_TOPIC
+
     topics = sorted({c.topic for c in reader.connections if c.topic != "/clock"})
+    if args.topics is None:  # the recorder's own metadata topic is replayed only on request
+        topics = [t for t in topics if t != WALKER_INFO_TOPIC]
     chosen = set(_select(topics, args.topics))
     conns = [c for c in reader.connections if c.topic in chosen]
 
@@ -182,6 +193,17 @@ def _replay(reader, args: argparse.Namespace) -> int:  # noqa: ANN001
     clock_pub = None if args.no_clock else node.create_publisher(Clock, "/clock", clock_qos)
     count = 0
     try:
+        if args.wait_subscribers > 0:
+            deadline = time.monotonic() + 30.0
+            while True:
+                missing = [t for t, p in pubs.items()
+                           if p.get_subscription_count() < args.wait_subscribers]
+                if not missing or time.monotonic() > deadline:
+                    break
+                time.sleep(0.05)
+            if missing:
+                print(f"bslip replay: warning: fewer than {args.wait_subscribers} subscribers "
+                      f"after 30 s on {', '.join(missing)}", file=sys.stderr)
         time.sleep(args.delay)
         wall0 = time.monotonic()
         t0 = None
