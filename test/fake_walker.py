@@ -6,7 +6,7 @@ Publishes with the simulator's topic names and types, header stamps on a synthet
 (CoM position and heading, as the simulator's stride events), two touchdowns and two takeoffs;
 markers and diagnostics at 10 Hz. QoS: RELIABLE, KEEP_LAST 1000 (/clock BEST_EFFORT).
 
-Waits until the recorder (``--wait-for`` subscriptions on odom) is matched, publishes for
+Waits until every topic has ``--wait-for`` matched subscriptions (the recorder), publishes for
 ``--duration`` s of sim time at real time x ``--speed``, waits until every reliable sample
 is acknowledged (<= 20 s), then prints one JSON line with the published count per (absolute)
 topic and exits 0.
@@ -71,12 +71,12 @@ def main() -> int:
     counts = {p.topic_name: 0 for p in pubs.values()}
 
     deadline = time.monotonic() + 30.0
-    while pubs["odom"].get_subscription_count() < args.wait_for:
+    while any(p.get_subscription_count() < args.wait_for for p in pubs.values()):
         if time.monotonic() > deadline:
             print(json.dumps({"error": "no subscriber"}), flush=True)
             return 1
         time.sleep(0.05)
-    time.sleep(0.5)  # let the other subscriptions match too
+    time.sleep(0.2)
 
     def pub(key: str, msg: object) -> None:
         pubs[key].publish(msg)

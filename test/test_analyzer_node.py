@@ -89,7 +89,7 @@ def test_records_1khz_without_loss_and_closes_on_signal(launch, ros_node, tmp_pa
     out = tmp_path / "bags"
     analyzer = _analyzer(launch, out, "bag_name:=run", "radius_window:=4")
     assert _wait_text(analyzer, "recording"), node_output(analyzer)
-    seconds = 4.0 if sig == signal.SIGINT else 2.0
+    seconds = 3.0 if sig == signal.SIGINT else 2.0
     fake = launch([*FAKE, "--rate", "1000", "--duration", str(seconds), "--radius", "20"],
                   "fake")
     assert fake.wait(timeout=60) == 0, node_output(fake)
@@ -115,10 +115,10 @@ def test_sigkill_then_reindex_and_restarted_analyzer_records_again(launch, ros_n
     out = tmp_path / "bags"
     first = _analyzer(launch, out, "bag_name:=run", "chunk_seconds:=0.25", name="first")
     assert _wait_text(first, "recording"), node_output(first)
-    fake = launch([*FAKE, "--rate", "1000", "--duration", "9"], "fake")
+    fake = launch([*FAKE, "--rate", "1000", "--duration", "8"], "fake")
     assert _wait_text(fake, "start_wall"), node_output(fake)
     start_wall = _json_lines(fake)[0]["start_wall"]
-    time.sleep(2.5)
+    time.sleep(2.0)
     killed_at = time.time() - start_wall  # sim seconds published by now (speed 1)
     assert stop(first, signal.SIGKILL) == -9
     second = _analyzer(launch, out, "bag_name:=run", name="second")  # publisher keeps going
@@ -142,7 +142,7 @@ def test_sigkill_then_reindex_and_restarted_analyzer_records_again(launch, ros_n
     later = check_bag(again, ALL_TYPES)
     with AnyReader([again]) as reader:
         odom = [t for c, t, _ in reader.messages() if c.topic == "/odom"]
-    assert len(odom) > 500 and odom[-1] == 9_000_000_000  # up to the publisher's last sample
+    assert len(odom) > 500 and odom[-1] == 8_000_000_000  # up to the publisher's last sample
     assert odom == list(range(odom[0], odom[-1] + 1, 1_000_000))  # and nothing missing
     assert later["/stride"] >= 2
 
