@@ -28,6 +28,7 @@ from walker_probe import (
     SIM,
     WalkerProbe,
     call,
+    describe_parameters,
     get_parameters,
     node_args,
     ns,
@@ -253,6 +254,16 @@ def test_real_time_rate_and_bad_parameter_updates(launch, ros_node):
     probe.spin_until(lambda: False, 0.5)
     now = ros_node.node.get_clock().now().nanoseconds
     assert abs(now - ns(probe.odom[-1].header.stamp)) < 100_000_000  # within 0.1 s
+
+    # every parameter is described, with its range
+    names = ("dk", "publish_rate", "max_strides", "leg_placement", "k1")
+    described = describe_parameters(ros_node, SIM, *names)
+    for name, d in zip(names, described, strict=True):
+        assert d.name == name and d.description and d.additional_constraints, d
+    assert (described[0].floating_point_range[0].from_value,
+            described[0].floating_point_range[0].to_value) == (-40000.0, 40000.0)
+    assert described[2].integer_range[0].from_value == 0
+    assert "bo, wo, external" in described[3].additional_constraints
 
     # bad updates are refused with a reason naming the parameter; the node keeps its values
     bad = {

@@ -20,7 +20,7 @@ from geometry_msgs.msg import PointStamped, PoseStamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.msg import ParameterType, ParameterValue
-from rcl_interfaces.srv import GetParameters, SetParameters
+from rcl_interfaces.srv import DescribeParameters, GetParameters, SetParameters
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from ros_helpers import RosTestNode, spin_until
 from visualization_msgs.msg import MarkerArray
@@ -182,3 +182,8 @@ def set_parameters(handle: RosTestNode, node: str, **values: object):
 def get_parameters(handle: RosTestNode, node: str, *names: str) -> list[ParameterValue]:
     request = GetParameters.Request(names=list(names))
     return call(handle, GetParameters, f"/{node}/get_parameters", request).values
+
+
+def describe_parameters(handle: RosTestNode, node: str, *names: str) -> list:
+    request = DescribeParameters.Request(names=list(names))
+    return call(handle, DescribeParameters, f"/{node}/describe_parameters", request).descriptors
