@@ -38,6 +38,7 @@ from bslip_ros.bags.recorder import (
     header_stamp_ns,
 )
 from bslip_ros.bags.reindex import reindex_bag
+from bslip_ros.cli.main import main as cli_main
 
 
 def read_ros2_messages(path: str):
@@ -285,7 +286,7 @@ def _bslip(*args: str) -> subprocess.CompletedProcess:
                           capture_output=True, text=True, timeout=120)
 
 
-def test_bag_cli_json_plot_and_bad_input(tmp_path):
+def test_bag_cli_json_plot_and_bad_input(tmp_path, capsys):
     bag = tmp_path / "bag"
     _write_walker_bag(bag, n=400)
     r = _bslip("analyze-bag", str(bag), "--json", "--plot", str(tmp_path / "png"))
@@ -300,11 +301,14 @@ def test_bag_cli_json_plot_and_bad_input(tmp_path):
                         (["replay", str(bag), "--rate", "nan"], "--rate"),
                         (["replay", str(bag), "--topics", "nope"], "nope"),
                         (["replay", str(tmp_path / "none")], "no such bag")):
-        r = _bslip(*args)
-        assert r.returncode == 2, (args, r.stdout, r.stderr)
-        assert words in r.stderr and "Traceback" not in r.stderr, (args, r.stderr)
+        status = cli_main(list(args))  # in-process: the same entry point, no start-up cost
+        err = capsys.readouterr().err
+        assert status == 2, (args, err)
+        assert words in err and "Traceback" not in err, (args, err)
     torn = tmp_path / "torn"
     torn.mkdir()
     (torn / "torn.mcap").write_bytes(b"\x89MCAP0\r\n")
-    r = _bslip("analyze-bag", str(torn))
-    assert r.returncode == 2 and "bag-reindex" in r.stderr
+    assert cli_main(["analyze-bag", str(torn)]) == 2
+    assert "bag-reindex" in capsys.readouterr().err
+    assert cli_main(["bag-reindex", str(torn)]) == 2  # a header and nothing else
+    assert "no readable MCAP records" in capsys.readouterr().err
