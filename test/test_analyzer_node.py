@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import signal
 import sys
 import time
@@ -258,7 +259,9 @@ def test_find_periodic_solution_agrees_with_core(launch, ros_node, tmp_path):
 
 # ---------------------------------------------------------------------------------------------
 CIRCLE = REPO / "config" / "circle.yaml"
-E2E_EXTRA = [a for p in __import__("os").environ.get("E2E_EXTRA", "").split() for a in ("-p", p)]
+#: extra analyzer parameters for the end-to-end test, e.g. E2E_EXTRA="executor:=events" to
+#: compare executors (README "Analyzer and bags")
+E2E_EXTRA = [a for p in os.environ.get("E2E_EXTRA", "").split() for a in ("-p", p)]
 
 
 def test_end_to_end_simulator_controller_analyzer(launch, ros_node, tmp_path):
