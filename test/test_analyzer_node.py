@@ -200,6 +200,9 @@ def test_find_periodic_solution_agrees_with_core(launch, ros_node, tmp_path):
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
     ros_node.node.create_subscription(Float64MultiArray, f"{NODE}/periodic_solution",
                                       latest.append, latched)
+    # solved at start-up without a request: the reference walker, straight (radius inf)
+    assert spin_until(ros_node.executor, lambda: latest, timeout=30), node_output(analyzer)
+    assert latest[-1].data[16] == math.inf and latest[-1].data[14] == 1.0
     for name, (params, kwargs) in GAITS.items():
         for key in ("dbeta_deg", "dk", "energy"):  # back to the reference, then this gait
             ok, reason = set_parameter(ros_node, NODE, key, float(params.get(

@@ -22,7 +22,9 @@ and bags")
 
 Topics published
     ``~/periodic_solution`` (std_msgs/Float64MultiArray, transient local, reliable, depth 1):
-    the latest periodic solution, one labelled dimension per value (:data:`SOLUTION_FIELDS`).
+    the latest periodic solution, one labelled dimension per value (:data:`SOLUTION_FIELDS`);
+    solved in a worker thread at start-up and after every walker parameter change, and on
+    each ``~/find_periodic_solution`` request.
 
 Parameters: the shared walker parameters (:mod:`bslip_ros.nodes.walker_params`, changeable
 at run time) and ``record``, ``output_dir``, ``bag_name``, ``topics``, ``qos_depth``,
@@ -31,6 +33,7 @@ at run time) and ``record``, ``output_dir``, ``bag_name``, ``topics``, ``qos_dep
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import json
 import math
@@ -169,6 +172,7 @@ class AnalyzerNode(Node):
         self._lock = threading.Lock()  # recorder access (executor thread vs. shutdown)
         self.strides: deque[tuple[int, float, float, float]] = deque(maxlen=100_000)
         self._solution_cache: tuple[str, dict] | None = None
+        self._solve_lock = threading.Lock()  # one solve at a time (service and background)
 
         depth = int(self.values["qos_depth"])
         data_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
@@ -208,6 +212,7 @@ class AnalyzerNode(Node):
             ok, msg = self.start_recording()
             if not ok:
                 raise NodeParameterError("bag_name", msg)
+        self.solve_in_background()
 
     # -- parameters ----------------------------------------------------------------------------
     def _check_node_values(self, values: dict) -> str | None:
@@ -224,7 +229,8 @@ class AnalyzerNode(Node):
             if p.name in self.values:
                 self.values[p.name] = p.value
         self._walker_pending = True  # a changed walker is re-announced in the bag
-        self._solution_cache = None
+        if any(p.name not in self.values for p in params):  # a walker parameter changed
+            self.solve_in_background()
 
     # -- recording -----------------------------------------------------------------------------
     def _make_callback(self, topic: str, msgtype: str, is_stride: bool,
@@ -399,8 +405,26 @@ class AnalyzerNode(Node):
         return out
 
     # -- periodic solution ---------------------------------------------------------------------
+    def solve_in_background(self) -> None:
+        """Solve for the current walker in a worker thread, so ``~/periodic_solution`` holds
+        it without a request (at start-up and after each parameter change). Each solve reads
+        the parameters when it gets the lock, so the last one published is the current one."""
+        def work() -> None:
+            try:
+                self.periodic_solution()
+            except Exception as exc:  # noqa: BLE001 - reported on request; log only here
+                with contextlib.suppress(Exception):  # the node may be gone at shutdown
+                    self.get_logger().warning(f"no periodic solution for the current walker: "
+                                              f"{type(exc).__name__}: {exc}")
+
+        threading.Thread(target=work, name="bslip_analyzer_solve", daemon=True).start()
+
     def periodic_solution(self) -> dict:
         """The periodic solution of the configured walker (cached per parameter set)."""
+        with self._solve_lock:
+            return self._periodic_solution()
+
+    def _periodic_solution(self) -> dict:
         from bslip_ros.model import find_periodic
 
         values = walker_values(self)
