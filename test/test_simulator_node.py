@@ -288,10 +288,11 @@ def test_real_time_rate_and_bad_parameter_updates(launch, ros_node):
     assert get_parameters(ros_node, SIM, "dk")[0].double_value == 200.0  # int -> double
     (result,) = set_parameters(ros_node, SIM, leg_placement="bo")
     assert result.successful, result.reason
-    n1 = len(probe.odom)
-    assert probe.spin_until(lambda: len(probe.odom) > n1 + 400, 10.0), node_output(sim)
-    late = [ns(o.header.stamp) for o in probe.odom[-200:]]
-    assert np.any(np.diff(late) == 2 * DT_NS)
+    def at_250_hz() -> bool:  # (a loaded probe may still be taking older messages)
+        late = [ns(o.header.stamp) for o in probe.odom[-3:]]
+        return len(late) == 3 and bool(np.all(np.diff(late) == 2 * DT_NS))
+
+    assert probe.spin_until(at_250_hz, 30.0), node_output(sim)
     assert sim.poll() is None
     assert stop(sim, signal.SIGTERM) == 0, node_output(sim)
     err = sim.stderr_path.read_text()

@@ -104,7 +104,7 @@ class WalkerProbe:
         """Spin a little longer so queued messages are taken."""
         spin_until(self.handle.executor, lambda: False, seconds)
 
-    def drain_until_quiet(self, quiet: float = 0.5, timeout: float = 20.0) -> None:
+    def drain_until_quiet(self, quiet: float = 1.0, timeout: float = 30.0) -> None:
         """Spin until no odom arrived for ``quiet`` s (the queues are empty)."""
         end = time.monotonic() + timeout
         while time.monotonic() < end:
