@@ -27,11 +27,13 @@ so nothing is in flight when the counts are taken. Not a test (``test/test_soak.
 from __future__ import annotations
 
 import argparse
+import fcntl
 import json
 import math
 import os
 import random
 import re
+import shutil
 import signal
 import subprocess
 import sys
@@ -85,10 +87,32 @@ bslip_analyzer:
 """)
 
 
+_DOMAIN: tuple[int, object] | None = None  # (id, its flock'ed lock file), for this process
+
+
+def _own_domain_id() -> int:
+    """A ROS_DOMAIN_ID in 1..200 that no test session holds (flock on the lock file that
+    test/conftest.py uses), kept for the life of this process."""
+    global _DOMAIN
+    if _DOMAIN is not None:
+        return _DOMAIN[0]
+    ids = list(range(1, 201))
+    random.SystemRandom().shuffle(ids)
+    for domain_id in ids:
+        fh = open(f"/tmp/bslip_ros_domain_{domain_id}.lock", "a+")  # noqa: SIM115
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            fh.close()
+            continue
+        _DOMAIN = (domain_id, fh)
+        return domain_id
+    raise RuntimeError("no free ROS_DOMAIN_ID in 1..200")
+
+
 def _env(tmp: Path) -> dict[str, str]:
     env = dict(os.environ)
-    if "ROS_DOMAIN_ID" not in env or env.get("BSLIP_SOAK_OWN_DOMAIN"):
-        env["ROS_DOMAIN_ID"] = str(random.SystemRandom().randint(1, 200))
+    env["ROS_DOMAIN_ID"] = str(_own_domain_id())  # never shared with a concurrent test run
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env.setdefault("ROS_LOG_DIR", str(tmp / "log"))
     env["PYTHONUNBUFFERED"] = "1"
@@ -124,19 +148,27 @@ def _wait_for(predicate, timeout: float, step: float = 0.05) -> bool:  # noqa: A
     return bool(predicate())
 
 
-def count_bag(bag: Path) -> dict[str, int]:
-    """Messages per topic in ``bag``, counted by reading every message with rosbags."""
+def count_bag(bag: Path, rate: float) -> tuple[dict[str, int], list[tuple[float, int]]]:
+    """Messages per topic in ``bag``, counted by reading every message with rosbags; and the
+    gaps in the recorded odom sample grid (multiples of 1/rate): (model time s, samples)."""
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import Stores, get_typestore
 
     counts: dict[str, int] = {}
+    step = round(1e9 / rate)
+    grid: list[int] = []
     with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
-        for conn, _t, _raw in reader.messages():
+        for conn, t, _raw in reader.messages():
             counts[conn.topic] = counts.get(conn.topic, 0) + 1
-    return counts
+            if conn.topic == "/odom" and t % step == 0:
+                grid.append(t)
+    grid.sort()
+    gaps = [(a * 1e-9, (b - a) // step - 1) for a, b in zip(grid[:-1], grid[1:], strict=True)
+            if b - a > step]
+    return counts, gaps
 
 
-def run_soak(duration: float, rate: float = 1000.0, executor: str = "events",
+def run_soak(duration: float, rate: float = 1000.0, executor: str = "single",
              qos_depth: int = 1000, workdir: Path | None = None,
              env: dict[str, str] | None = None) -> dict:
     """Walk ``duration`` s (rounded up to whole strides) at ``rate`` Hz into the analyzer.
@@ -176,6 +208,7 @@ def run_soak(duration: float, rate: float = 1000.0, executor: str = "events",
             cpu1 = {"analyzer": cpu_seconds(analyzer.pid), "simulator": cpu_seconds(sim.pid)}
             result["cpu_percent"] = {k: 100.0 * (cpu1[k] - cpu0[k]) / wall for k in cpu0}
         result["walk_wall_seconds"] = wall
+        result["loadavg_1min_at_end"] = os.getloadavg()[0]  # the 2 cores are shared
         result["walk_finished"] = walked
         time.sleep(1.0)  # let the last reliable samples arrive
     finally:
@@ -193,7 +226,8 @@ def run_soak(duration: float, rate: float = 1000.0, executor: str = "events",
     pub = json.loads(published[-1])
     info = json.loads(closed[-1])
     bag = Path(info["bag"])
-    recorded = count_bag(bag)
+    recorded, gaps = count_bag(bag, rate)
+    result["odom_gaps"] = gaps  # (model time s, missing samples) of each gap
     result["bag"] = str(bag)
     result["published"] = pub
     result["recorded"] = {t: recorded.get(t, 0) for t in pub}
@@ -214,16 +248,22 @@ def _print(r: dict) -> None:
         return
     print(f"rate {r['rate']:g} Hz, executor {r['executor']}, qos depth {r['qos_depth']}: "
           f"{r['strides']} strides in {r['walk_wall_seconds']:.1f} s wall, "
-          f"{r['total_published']} messages published, {r['total_lost']} lost")
+          f"{r['total_published']} messages published, {r['total_lost']} lost; odom "
+          f"achieved {r['published']['/odom'] / r['walk_wall_seconds']:.0f} Hz of wall time")
     for t in sorted(r["published"]):
         print(f"  {t:18s} published {r['published'][t]:8d}  recorded {r['recorded'][t]:8d}"
               f"  lost {r['lost'][t]:6d}")
+    gaps = r.get("odom_gaps") or []
+    if gaps:
+        shown = ", ".join(f"{n} at t = {t:.1f} s" for t, n in gaps[:8])
+        print(f"  odom gaps: {len(gaps)} ({shown}{' ...' if len(gaps) > 8 else ''})")
     lat = r.get("write_latency_us") or {}
     cpu = r.get("cpu_percent", {})
     print(f"  bag write latency: mean {lat.get('mean') or float('nan'):.1f} us, max "
           f"{lat.get('max') or float('nan'):.0f} us; {r['chunks']} chunks, {r['bag_mb']:.1f} MB")
     print(f"  CPU: analyzer {cpu.get('analyzer', float('nan')):.0f} %, simulator "
-          f"{cpu.get('simulator', float('nan')):.0f} % of one core")
+          f"{cpu.get('simulator', float('nan')):.0f} % of one core; machine load average "
+          f"{r.get('loadavg_1min_at_end', float('nan')):.1f} at the end")
     sys.stdout.flush()
 
 
@@ -231,30 +271,40 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=600.0, help="walking time [s] (600)")
     ap.add_argument("--rate", type=float, default=1000.0, help="publish rate [Hz] (1000)")
-    ap.add_argument("--executor", default="events", choices=("events", "single"),
-                    help="analyzer executor (events)")
+    ap.add_argument("--executor", default="single", choices=("single", "events"),
+                    help="analyzer executor (single = the analyzer's default)")
     ap.add_argument("--qos-depth", type=int, default=1000, help="KEEP_LAST depth (1000)")
     ap.add_argument("--sweep", default="", help="comma-separated rates: run each (after the "
                     "main run, or instead of it with --sweep-only)")
     ap.add_argument("--executors", default="", help="comma-separated executors for the sweep "
                     "(default: --executor)")
+    ap.add_argument("--depths", default="", help="comma-separated KEEP_LAST depths for the "
+                    "sweep (default: --qos-depth)")
     ap.add_argument("--sweep-only", action="store_true")
+    ap.add_argument("--keep", action="store_true", help="keep the bags and logs (default: "
+                    "deleted after each run)")
     ap.add_argument("--json", default="", help="also write all results to this JSON file")
     args = ap.parse_args(argv)
     if args.duration <= 0 or args.rate <= 0:
         ap.error("--duration and --rate must be > 0")
     results = []
-    if not args.sweep_only:
-        r = run_soak(args.duration, args.rate, args.executor, args.qos_depth)
+
+    def one(rate: float, executor: str, depth: int) -> None:
+        r = run_soak(args.duration, rate, executor, depth)
         _print(r)
+        if not args.keep:
+            shutil.rmtree(r["workdir"], ignore_errors=True)
         results.append(r)
+
+    if not args.sweep_only:
+        one(args.rate, args.executor, args.qos_depth)
     if args.sweep:
         executors = [e for e in (args.executors or args.executor).split(",") if e]
+        depths = [int(d) for d in (args.depths or str(args.qos_depth)).split(",") if d]
         for executor in executors:
-            for rate in (float(x) for x in args.sweep.split(",") if x):
-                r = run_soak(args.duration, rate, executor, args.qos_depth)
-                _print(r)
-                results.append(r)
+            for depth in depths:
+                for rate in (float(x) for x in args.sweep.split(",") if x):
+                    one(rate, executor, depth)
     if args.json:
         slim = [{k: v for k, v in r.items() if not k.endswith("_stderr")} for r in results]
         Path(args.json).write_text(json.dumps(slim, indent=1))

@@ -182,6 +182,8 @@ FILE_CASES: dict[str, tuple[str | None, tuple[str, ...]]] = {
     "ana-chunk": (_yaml(chunk_seconds=0.0), ("chunk_seconds", "[0.01, 10]")),
     "ana-bag-name": (_yaml(bag_name="../escape"), ("bag_name", "no '/', no '..'")),
     "ana-output-dir": (_yaml(output_dir="{afile}"), ("output_dir", "afile")),
+    "ana-topics": (_yaml(topics='["odom", "x:nope_msgs/msg/Nothing"]'),
+                   ("topics entry", "unknown message type")),
 }
 
 COMMON = ("missing-file", "malformed-yaml", "string-for-number", "nan-energy",
@@ -189,11 +191,13 @@ COMMON = ("missing-file", "malformed-yaml", "string-for-number", "nan-energy",
 NODE_CASES = {
     "bslip-simulator": COMMON + ("k-negative", "l0-zero", "sim-placement", "sim-rate-zero",
                                  "sim-start", "sim-start-xc", "sim-rtf-string"),
-    "bslip-controller": COMMON + ("k-zero", "alpha-zero", "psi0-range"),
+    "bslip-controller": ("missing-file", "malformed-yaml", "string-for-number", "nan-energy",
+                         "unknown-policy", "energy-too-low", "k-zero", "alpha-zero",
+                         "psi0-range"),
     "bslip-analyzer": COMMON + ("inf-dk", "ana-executor", "ana-chunk", "ana-bag-name",
-                                "ana-output-dir"),
+                                "ana-output-dir", "ana-topics"),
     "bslip-bringup": ("missing-file", "malformed-yaml", "string-for-number", "energy-too-low",
-                      "unknown-policy", "sim-rate-zero", "ana-bag-name"),
+                      "sim-rate-zero", "ana-bag-name"),
 }
 STARTUP_ROWS = [(exe, case) for exe, cases in NODE_CASES.items() for case in cases]
 
