@@ -213,8 +213,10 @@ class SimulatorNode(Node):
         self.pub_to = {leg: self.create_publisher(PointStamped, f"leg{leg}/takeoff", events)
                        for leg in (1, 2)}
         self.pub_stride = self.create_publisher(PoseStamped, "stride", events)
-        self.pub_markers = self.create_publisher(MarkerArray, "markers", 10)
-        self.pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", 10)
+        # depth 100 (~3 s of markers, 100 s of diagnostics): a recorder stalled for a second
+        # on a loaded machine must not lose them (depth 10 lost markers in the 10-min soak)
+        self.pub_markers = self.create_publisher(MarkerArray, "markers", events)
+        self.pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", events)
         # /clock: reliable publisher, compatible with rclpy's best-effort depth-1 subscriber
         self.pub_clock = self.create_publisher(ClockMsg, "/clock", QoSProfile(depth=10))
         cmd_qos = QoSProfile(depth=64, reliability=ReliabilityPolicy.RELIABLE)
