@@ -44,7 +44,11 @@ def _read(bag: str, topic: str) -> list:
 
 def test_soak_1khz_30s_zero_loss(tmp_path):
     bench = _bench()
-    r = bench.run_soak(SOAK_SECONDS, rate=1000.0, workdir=tmp_path, env=dict(os.environ))
+    # qos_depth 5000 on both sides (5 s of slack): the setting the README gives for long
+    # recordings; with the default 1000 a recorder descheduled > 1 s on a loaded shared
+    # machine loses samples (measured in the 10-min soak), which would make this test flaky
+    r = bench.run_soak(SOAK_SECONDS, rate=1000.0, qos_depth=5000, workdir=tmp_path,
+                       env=dict(os.environ))
     logs = f"\n--- simulator:\n{r.get('simulator_stderr', '')[-3000:]}" \
            f"\n--- analyzer:\n{r.get('analyzer_stderr', '')[-3000:]}"
     assert "error" not in r, r["error"] + logs
