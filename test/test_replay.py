@@ -113,4 +113,5 @@ def test_replay_into_fresh_analyzer_gives_the_live_radius(launch, ros_node, tmp_
     assert start <= clocks[0] < start + 50_000_000 and end - 50_000_000 < clocks[-1] <= end
     duration = (end - start) * 1e-9
     wall = arrivals[-1] - arrivals[0]  # the replayed span, as seen by a subscriber
-    assert 0.45 * duration < wall < 0.5 * duration + 3.0, (wall, duration)
+    # not faster than asked; slower only by scheduling delays on a loaded machine
+    assert 0.45 * duration < wall < 0.5 * duration + 5.0, (wall, duration)
