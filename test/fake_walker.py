@@ -51,8 +51,7 @@ def main() -> int:
     node = rclpy.create_node("fake_walker")
     qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                      reliability=ReliabilityPolicy.RELIABLE)
-    clock_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
-                           reliability=ReliabilityPolicy.BEST_EFFORT)
+    clock_qos = qos  # /clock reliable like the simulator's
     pubs = {
         "odom": node.create_publisher(Odometry, "odom", qos),
         "com_pose": node.create_publisher(PoseStamped, "com_pose", qos),

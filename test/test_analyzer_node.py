@@ -71,16 +71,14 @@ def _json_lines(proc) -> list[dict]:
 
 
 def assert_no_loss(published: dict[str, int], recorded: dict[str, int]) -> None:
-    """Every reliable topic complete; /clock (BEST_EFFORT by design, README) >= 98 %.
+    """Every topic complete, /clock included (recorded RELIABLE).
 
     The simulator publishes ``diagnostics`` from its start, also while it waits for the
     recorder's odom subscription: the first few may precede the match (VOLATILE), a
     publisher-side start-up race, not a recorder loss; up to 3 are allowed to be missing.
     """
     for topic, n in published.items():
-        if topic == "/clock":
-            assert n >= recorded[topic] >= 0.98 * n, (topic, n, recorded[topic])
-        elif topic == "/diagnostics":
+        if topic == "/diagnostics":
             assert n >= recorded[topic] >= n - 3, (topic, n, recorded[topic])
         else:
             assert recorded[topic] == n, f"{topic}: published {n}, recorded {recorded[topic]}"

@@ -6,8 +6,8 @@ and ``bslip-analyzer`` (recording everything) run as separate processes over rea
 ~30 s of walking (whole strides; the walk ends by itself with ``max_strides``). The simulator's
 own per-topic publication counters (printed at exit, also in its diagnostics) must equal the
 messages in the bag per topic, counted by reading the bag back with rosbags' AnyReader, and
-equal the counts in metadata.yaml; zero loss on every RELIABLE topic. ``/clock`` is recorded
-BEST_EFFORT (the ROS convention for /clock) and only bounded (<= 1 % dropped).
+equal the counts in metadata.yaml; zero loss on every topic, /clock included (published and
+recorded RELIABLE).
 """
 
 from __future__ import annotations
@@ -71,7 +71,7 @@ def test_soak_1khz_30s_zero_loss(tmp_path):
     info = meta["rosbag2_bagfile_information"]
     in_meta = {t["topic_metadata"]["name"]: t["message_count"]
                for t in info["topics_with_message_count"]}
-    reliable = [t for t in pub if t not in ("/clock", "/diagnostics")]
+    reliable = [t for t in pub if t != "/diagnostics"]
     lost = {t: (pub[t], rec[t]) for t in reliable if pub[t] != rec[t]}
     assert not lost, f"published != recorded: {lost}"
     assert all(r["recorder_counts"][t] == in_meta[t] == rec[t] for t in pub), (in_meta, rec)
@@ -83,7 +83,3 @@ def test_soak_1khz_30s_zero_loss(tmp_path):
            for _, m in _read(r["bag"], "/diagnostics")]
     assert seq and seq[-1] == pub["/diagnostics"], (seq, pub["/diagnostics"])
     assert seq == list(range(seq[0], seq[-1] + 1)) and seq[0] in (1, 2), seq
-
-    # /clock: the analyzer subscribes BEST_EFFORT (what rclpy's time source and every /clock
-    # publisher use), so DDS does not retransmit: measured 0-0.2 % dropped; bounded here
-    assert pub["/clock"] - rec["/clock"] <= 0.01 * pub["/clock"], (pub["/clock"], rec["/clock"])

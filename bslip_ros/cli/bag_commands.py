@@ -182,8 +182,8 @@ def _replay(reader, args: argparse.Namespace) -> int:  # noqa: ANN001
     node = rclpy.create_node("bslip_replay")
     data_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                           reliability=ReliabilityPolicy.RELIABLE)
-    clock_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
-                           reliability=ReliabilityPolicy.BEST_EFFORT)
+    clock_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                           reliability=ReliabilityPolicy.RELIABLE)
     pubs = {}
     for c in conns:
         if c.topic not in pubs:

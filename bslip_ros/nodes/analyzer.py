@@ -5,9 +5,10 @@ Recording
     topics with their known types (no graph polling) and writes every message into a rosbag2
     v9 directory ``output_dir/<bag_name or UTC start time>/`` (metadata.yaml + .mcap) with the
     message's header stamp (sim time) as bag timestamp (:mod:`bslip_ros.bags.recorder`).
-    Data topics use RELIABLE, KEEP_LAST ``qos_depth`` (default 1000 = 1 s of slack per topic at
-    1 kHz); ``/clock`` BEST_EFFORT. Messages are written in the subscription callback (a
-    pre-serialized write costs ~10 us); each callback also drains its subscription's queue
+    All topics, ``/clock`` included, use RELIABLE, KEEP_LAST ``qos_depth`` (default 5000 = 5 s
+    of slack per topic at 1 kHz; 1000 lost samples in a 10-min soak on a loaded machine).
+    Messages are written in the subscription callback (a pre-serialized write costs ~10 us);
+    each callback also drains its subscription's queue
     (SingleThreadedExecutor), lossless to ~2.4 kHz per topic on the five streaming topics
     (bench/bench_recorder.py). MCAP chunks are closed every ``chunk_seconds`` (wall) or
     ``chunk_bytes``, so a ``kill -9`` loses at most that much.
@@ -97,7 +98,10 @@ NODE_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("output_dir", "bags", "directory that receives one bag directory per recording"),
     ParamSpec("bag_name", "", "name of the next bag directory ('' = UTC start time "
               "YYYY-MM-DDTHH-MM-SS); one plain name, no '/' or '..'; _1, _2 .. added if taken"),
-    ParamSpec("qos_depth", 1000, "KEEP_LAST depth of the recording subscriptions",
+    ParamSpec("clock_best_effort", False, "record /clock BEST_EFFORT (for a best-effort "
+              "/clock publisher; then /clock is outside the zero-loss guarantee)",
+              read_only=True),
+    ParamSpec("qos_depth", 5000, "KEEP_LAST depth of the recording subscriptions",
               low=1, high=100000, read_only=True),
     ParamSpec("chunk_bytes", 131072, "close an MCAP chunk at this size [bytes]",
               low=4096, high=1 << 24),
@@ -178,8 +182,13 @@ class AnalyzerNode(Node):
         data_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
                               reliability=ReliabilityPolicy.RELIABLE,
                               durability=DurabilityPolicy.VOLATILE)
+        # /clock too is recorded RELIABLE (the simulator and `bslip replay` publish it
+        # reliably), so it is covered by the zero-loss guarantee like every other topic. A
+        # best-effort /clock publisher does not match: set clock_best_effort for one.
         clock_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
-                               reliability=ReliabilityPolicy.BEST_EFFORT)
+                               reliability=ReliabilityPolicy.BEST_EFFORT
+                               if self.values["clock_best_effort"]
+                               else ReliabilityPolicy.RELIABLE)
         self.subs = []
         self.topic_types: dict[str, str] = {}
         for name, msgtype in self.topic_specs:

@@ -120,7 +120,7 @@ SIMULATOR_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("markers_rate", 30.0, "marker rate [Hz of model time]; 0 = no markers",
               low=0.0, high=1000.0),
     ParamSpec("trail_length", 400, "CoM trail points in the markers", low=0, high=100000),
-    ParamSpec("qos_depth", 1000, "KEEP_LAST depth of the streaming topics (reliable)",
+    ParamSpec("qos_depth", 5000, "KEEP_LAST depth of the streaming topics (reliable)",
               low=1, high=100000, read_only=True),
     ParamSpec("wait_for_subscribers", 0, "before the first sample (and after ~/reset), wait "
               "until odom has this many subscribers (0 = start at once)", low=0, high=1000),
@@ -217,8 +217,9 @@ class SimulatorNode(Node):
         # on a loaded machine must not lose them (depth 10 lost markers in the 10-min soak)
         self.pub_markers = self.create_publisher(MarkerArray, "markers", events)
         self.pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", events)
-        # /clock: reliable publisher, compatible with rclpy's best-effort depth-1 subscriber
-        self.pub_clock = self.create_publisher(ClockMsg, "/clock", QoSProfile(depth=10))
+        # /clock: reliable with the streaming depth, so a reliable recorder gets every tick;
+        # still compatible with rclpy's best-effort depth-1 time-source subscriber
+        self.pub_clock = self.create_publisher(ClockMsg, "/clock", stream)
         cmd_qos = QoSProfile(depth=64, reliability=ReliabilityPolicy.RELIABLE)
         for leg in (1, 2):
             self.create_subscription(Vector3Stamped, f"leg{leg}/command",
