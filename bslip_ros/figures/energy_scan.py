@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from bslip_ros.figures.radius_map import predictor_seeds, row_xc, solution_row
+from bslip_ros.figures.radius_map import predictor_seeds, row_xc, solution_row, solve_seeded
 
 COLUMNS: list[tuple[str, type]] = [
     ("i", int), ("energy", float),
@@ -67,23 +67,12 @@ class EnergySpec:
 def solve_energy(spec: EnergySpec, i: int, seeds: list[np.ndarray] | None) -> dict[str, Any]:
     """Periodic solution at energy grid point i: Newton from each of ``seeds`` in turn, or
     (None) continuation from the built-in reference gait."""
-    from bslip_ros.model import NoSolutionError, ParameterError, find_periodic, solve_from
+    from bslip_ros.model import ParameterError
 
     energy = float(spec.energies()[i])
     sol, status = None, "no_solution"
     try:
-        params = spec.params(energy)
-        if seeds is None:
-            sol = find_periodic(params)
-        else:
-            for seed in seeds:
-                try:
-                    sol = solve_from(params, np.asarray(seed))
-                    break
-                except NoSolutionError:
-                    continue
-    except NoSolutionError:
-        sol = None
+        sol = solve_seeded(spec.params(energy), seeds)
     except ParameterError:
         status = "invalid"
     if sol is None:

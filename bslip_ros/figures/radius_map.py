@@ -92,6 +92,27 @@ def _nan_point(spec: MapSpec, ia: int, ik: int, status: str) -> dict[str, Any]:
     return row
 
 
+def solve_seeded(params, seeds: list[np.ndarray] | None):
+    """The periodic gait of ``params``, or None when none is found.
+
+    ``seeds``: starting guesses (x_c) tried in order, each by Newton alone
+    (:func:`~bslip_ros.model.solve_from`); None: :func:`~bslip_ros.model.find_periodic`
+    without a guess (continuation from the built-in reference gait)."""
+    from bslip_ros.model import NoSolutionError, find_periodic, solve_from
+
+    try:
+        if seeds is None:
+            return find_periodic(params)
+        for seed in seeds:
+            try:
+                return solve_from(params, np.asarray(seed))
+            except NoSolutionError:
+                continue
+    except NoSolutionError:
+        pass
+    return None
+
+
 def solve_point(spec: MapSpec, ia: int, ik: int, seeds: list[np.ndarray] | None
                 ) -> dict[str, Any]:
     """Periodic solution at grid point (ia, ik).
@@ -100,25 +121,13 @@ def solve_point(spec: MapSpec, ia: int, ik: int, seeds: list[np.ndarray] | None
     (:func:`~bslip_ros.model.solve_from`); None: :func:`~bslip_ros.model.find_periodic`
     without a guess (continuation from the built-in reference gait, used for the origin).
     """
-    from bslip_ros.model import NoSolutionError, ParameterError, find_periodic, solve_from
+    from bslip_ros.model import ParameterError
 
     try:
         params = spec.params(ia, ik)
     except ParameterError:
         return _nan_point(spec, ia, ik, "invalid")
-    sol = None
-    try:
-        if seeds is None:
-            sol = find_periodic(params)
-        else:
-            for seed in seeds:
-                try:
-                    sol = solve_from(params, np.asarray(seed))
-                    break
-                except NoSolutionError:
-                    continue
-    except NoSolutionError:
-        sol = None
+    sol = solve_seeded(params, seeds)
     if sol is None:
         return _nan_point(spec, ia, ik, "no_solution")
     return solution_row(sol, ia=ia, ik=ik, dalpha_deg=ia * spec.dalpha_step_deg,

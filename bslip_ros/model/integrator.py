@@ -145,6 +145,17 @@ def _dense_eval(y_old, F, x, out):
 
 
 @njit(cache=True)
+def _stage(s, y, h, K, tmp, feet, active, k, l0, m, g):
+    """Runge–Kutta stage s: K[s] = f(y + h Σ_q<s A[s, q] K[q]) (``tmp`` is scratch)."""
+    for j in range(y.shape[0]):
+        acc = 0.0
+        for q in range(s):
+            acc += _A[s, q] * K[q, j]
+        tmp[j] = y[j] + h * acc
+    rhs(tmp, feet, active, k, l0, m, g, K[s])
+
+
+@njit(cache=True)
 def integrate_phase(
     y0,
     t0,
@@ -213,12 +224,7 @@ def integrate_phase(
 
         # --- one DOP853 step -----------------------------------------------------------
         for s in range(1, N_STAGES):
-            for j in range(n):
-                acc = 0.0
-                for q in range(s):
-                    acc += _A[s, q] * K[q, j]
-                tmp[j] = y[j] + h * acc
-            rhs(tmp, feet, active, k, l0, m, g, K[s])
+            _stage(s, y, h, K, tmp, feet, active, k, l0, m, g)
         for j in range(n):
             acc = 0.0
             for q in range(N_STAGES):
@@ -252,12 +258,7 @@ def integrate_phase(
 
         # --- accepted: dense output coefficients ------------------------------------------
         for s in range(N_STAGES + 1, 16):
-            for j in range(n):
-                acc = 0.0
-                for q in range(s):
-                    acc += _A[s, q] * K[q, j]
-                tmp[j] = y[j] + h * acc
-            rhs(tmp, feet, active, k, l0, m, g, K[s])
+            _stage(s, y, h, K, tmp, feet, active, k, l0, m, g)
         n_rhs += 3
         for j in range(n):
             dy = y_new[j] - y[j]
