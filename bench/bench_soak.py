@@ -169,7 +169,7 @@ def count_bag(bag: Path, rate: float) -> tuple[dict[str, int], list[tuple[float,
 
 
 def run_soak(duration: float, rate: float = 1000.0, executor: str = "single",
-             qos_depth: int = 1000, workdir: Path | None = None,
+             qos_depth: int = 5000, workdir: Path | None = None,
              env: dict[str, str] | None = None) -> dict:
     """Walk ``duration`` s (rounded up to whole strides) at ``rate`` Hz into the analyzer.
 
@@ -273,7 +273,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--rate", type=float, default=1000.0, help="publish rate [Hz] (1000)")
     ap.add_argument("--executor", default="single", choices=("single", "events"),
                     help="analyzer executor (single = the analyzer's default)")
-    ap.add_argument("--qos-depth", type=int, default=1000, help="KEEP_LAST depth (1000)")
+    ap.add_argument("--qos-depth", type=int, default=5000,
+                    help="KEEP_LAST depth (5000, the nodes' default)")
     ap.add_argument("--sweep", default="", help="comma-separated rates: run each (after the "
                     "main run, or instead of it with --sweep-only)")
     ap.add_argument("--executors", default="", help="comma-separated executors for the sweep "
