@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
@@ -129,3 +130,16 @@ def bslip_json(*args: str) -> dict:
     r = bslip(*args, "--json")
     assert r.returncode == 0, r.stderr
     return json.loads(r.stdout)
+
+
+def wait_radius(ros_node, n_strides: int, node: str = "/bslip_analyzer",
+                timeout: float = 30.0) -> dict:
+    """The analyzer's ``~/walking_radius`` answer once it covers ``n_strides`` (the analyzer
+    may lag behind the walk under load)."""
+    deadline = time.monotonic() + timeout
+    while True:
+        ok, msg = call_trigger(ros_node, f"{node}/walking_radius")
+        if ok and json.loads(msg)["n_strides"] >= n_strides:
+            return json.loads(msg)
+        assert time.monotonic() < deadline, msg
+        time.sleep(0.2)

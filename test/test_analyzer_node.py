@@ -21,7 +21,14 @@ from pathlib import Path
 
 import pytest
 import yaml
-from bag_checks import bslip, bslip_json, call_trigger, check_bag, set_parameter
+from bag_checks import (
+    bslip,
+    bslip_json,
+    call_trigger,
+    check_bag,
+    set_parameter,
+    wait_radius,
+)
 from ros_helpers import node_output, spin_until, stop
 from std_msgs.msg import Float64MultiArray
 
@@ -52,17 +59,6 @@ def _wait_text(proc, text: str, timeout: float = 30.0) -> bool:
             return False
         time.sleep(0.05)
     return False
-
-
-def wait_radius(ros_node, n_strides: int, timeout: float = 30.0) -> dict:
-    """``~/walking_radius`` once it covers ``n_strides`` (the recorder may lag under load)."""
-    deadline = time.monotonic() + timeout
-    while True:
-        ok, msg = call_trigger(ros_node, f"{NODE}/walking_radius")
-        if ok and json.loads(msg)["n_strides"] >= n_strides:
-            return json.loads(msg)
-        assert time.monotonic() < deadline, msg
-        time.sleep(0.2)
 
 
 def _json_lines(proc) -> list[dict]:

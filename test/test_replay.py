@@ -9,14 +9,13 @@ message, and /clock follows the bag's stamps at twice the recorded pace.
 
 from __future__ import annotations
 
-import json
 import signal
 import time
 from pathlib import Path
 
 import pytest
 import yaml
-from bag_checks import BIN, call_trigger, check_bag
+from bag_checks import BIN, call_trigger, check_bag, wait_radius
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from ros_helpers import node_output, spin_until, stop
 from rosgraph_msgs.msg import Clock
@@ -25,17 +24,6 @@ pytestmark = pytest.mark.ros
 
 REPO = Path(__file__).resolve().parents[1]
 NODE = "/bslip_analyzer"
-
-
-def wait_radius(ros_node, n_strides: int, timeout: float = 30.0) -> dict:
-    """``~/walking_radius`` once it covers ``n_strides`` (the analyzer may lag under load)."""
-    deadline = time.monotonic() + timeout
-    while True:
-        ok, msg = call_trigger(ros_node, f"{NODE}/walking_radius")
-        if ok and json.loads(msg)["n_strides"] >= n_strides:
-            return json.loads(msg)
-        assert time.monotonic() < deadline, msg
-        time.sleep(0.2)
 
 
 def _wait_text(proc, text: str, timeout: float = 30.0) -> bool:
