@@ -16,7 +16,7 @@ from pathlib import Path
 
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
-from ros_helpers import spin_until
+from ros_helpers import call_service
 from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import Reader
 from std_srvs.srv import Trigger
@@ -84,16 +84,8 @@ def check_bag(bag: Path, expected_types: dict[str, str] | None = None) -> dict[s
 
 def call_trigger(ros_node, name: str, timeout: float = 60.0) -> tuple[bool, str]:
     """Call a std_srvs/Trigger service from the test node; returns (success, message)."""
-    client = ros_node.node.create_client(Trigger, name)
-    try:
-        assert spin_until(ros_node.executor, client.service_is_ready, timeout), \
-            f"service {name} not available"
-        future = client.call_async(Trigger.Request())
-        assert spin_until(ros_node.executor, future.done, timeout), f"{name}: no answer"
-        result = future.result()
-        return result.success, result.message
-    finally:
-        ros_node.node.destroy_client(client)
+    result = call_service(ros_node, Trigger, name, Trigger.Request(), timeout)
+    return result.success, result.message
 
 
 def set_parameter(ros_node, node_name: str, name: str, value: object,
@@ -108,16 +100,10 @@ def set_parameter(ros_node, node_name: str, name: str, value: object,
         pv.type, pv.double_value = ParameterType.PARAMETER_DOUBLE, value
     else:
         pv.type, pv.string_value = ParameterType.PARAMETER_STRING, str(value)
-    client = ros_node.node.create_client(SetParameters, f"{node_name}/set_parameters")
-    try:
-        assert spin_until(ros_node.executor, client.service_is_ready, timeout)
-        future = client.call_async(SetParameters.Request(parameters=[Parameter(name=name,
-                                                                               value=pv)]))
-        assert spin_until(ros_node.executor, future.done, timeout)
-        r = future.result().results[0]
-        return r.successful, r.reason
-    finally:
-        ros_node.node.destroy_client(client)
+    request = SetParameters.Request(parameters=[Parameter(name=name, value=pv)])
+    r = call_service(ros_node, SetParameters, f"{node_name}/set_parameters", request, timeout,
+                     idempotent=True).results[0]
+    return r.successful, r.reason
 
 
 def bslip(*args: str, timeout: float = 120.0) -> subprocess.CompletedProcess:

@@ -162,6 +162,38 @@ def spin_until(
     return True
 
 
+#: After a service reports ready (its request reader matched our writer), the server may not
+#: have matched our *response* reader yet; a request answered in that window is lost
+#: (rmw_fastrtps: "failed to send response (timeout)"). Settle this long before calling.
+SERVICE_SETTLE_SECONDS = 0.5
+
+
+def call_service(handle: RosTestNode, srv_type, name: str, request, timeout: float = 20.0,
+                 idempotent: bool = False, answer_timeout: float = 5.0):
+    """Call service ``name`` from the test node and return its response.
+
+    Waits until the service is ready, settles (SERVICE_SETTLE_SECONDS), calls, and waits up to
+    ``timeout`` s for the answer. An ``idempotent`` request (parameters, queries) is re-sent
+    every ``answer_timeout`` s without an answer, which recovers from a response lost in the
+    discovery race above; others are sent once."""
+    client = handle.node.create_client(srv_type, name)
+    try:
+        assert spin_until(handle.executor, client.service_is_ready, timeout), \
+            f"service {name} not available within {timeout} s"
+        spin_until(handle.executor, lambda: False, SERVICE_SETTLE_SECONDS)
+        deadline = time.monotonic() + timeout
+        while True:
+            future = client.call_async(request)
+            wait = min(answer_timeout if idempotent else timeout,
+                       max(deadline - time.monotonic(), 0.1))
+            if spin_until(handle.executor, future.done, wait):
+                return future.result()
+            client.remove_pending_request(future)
+            assert idempotent and time.monotonic() < deadline, f"{name}: no answer in {timeout} s"
+    finally:
+        handle.node.destroy_client(client)
+
+
 @pytest.fixture
 def ros_node() -> Iterator[RosTestNode]:
     """An rclpy node + executor in the test process (private Context), for one test."""

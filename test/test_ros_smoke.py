@@ -9,7 +9,7 @@ import os
 import signal
 
 import pytest
-from ros_helpers import node_output, spin_until, stop
+from ros_helpers import call_service, node_output, spin_until, stop
 from std_msgs.msg import Header
 
 pytestmark = pytest.mark.ros
@@ -68,8 +68,6 @@ def test_heartbeat_rejects_out_of_range_rate_and_keeps_running(launch, ros_node)
     from rcl_interfaces.srv import SetParameters
 
     proc = launch(["bslip-heartbeat", "--ros-args", "-p", "rate:=50.0"], "heartbeat")
-    client = ros_node.node.create_client(SetParameters, "/bslip_heartbeat/set_parameters")
-    assert spin_until(ros_node.executor, client.service_is_ready, timeout=20.0), node_output(proc)
 
     def set_rate(value: float):
         request = SetParameters.Request(
@@ -80,9 +78,9 @@ def test_heartbeat_rejects_out_of_range_rate_and_keeps_running(launch, ros_node)
                 )
             ]
         )
-        future = client.call_async(request)
-        assert spin_until(ros_node.executor, future.done, timeout=10.0), node_output(proc)
-        return future.result().results[0]
+        response = call_service(ros_node, SetParameters, "/bslip_heartbeat/set_parameters",
+                                request, timeout=20.0, idempotent=True)
+        return response.results[0]
 
     refused = set_rate(0.0)
     assert not refused.successful and "rate" in refused.reason

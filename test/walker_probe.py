@@ -22,7 +22,7 @@ from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.msg import ParameterType, ParameterValue
 from rcl_interfaces.srv import DescribeParameters, GetParameters, SetParameters
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from ros_helpers import RosTestNode, spin_until
+from ros_helpers import RosTestNode, call_service, spin_until
 from visualization_msgs.msg import MarkerArray
 
 from bslip_ros.model import state_to_xc
@@ -160,30 +160,27 @@ def parameter_value(value: object) -> ParameterValue:
     raise TypeError(value)
 
 
-def call(handle: RosTestNode, srv_type, name: str, request, timeout: float = 10.0):
-    client = handle.node.create_client(srv_type, name)
-    try:
-        assert spin_until(handle.executor, client.service_is_ready, timeout), \
-            f"service {name} not available"
-        future = client.call_async(request)
-        assert spin_until(handle.executor, future.done, timeout), f"{name}: no answer"
-        return future.result()
-    finally:
-        handle.node.destroy_client(client)
+def call(handle: RosTestNode, srv_type, name: str, request, timeout: float = 10.0,
+         idempotent: bool = False):
+    """A service call from the test node (see ros_helpers.call_service)."""
+    return call_service(handle, srv_type, name, request, timeout, idempotent=idempotent)
 
 
 def set_parameters(handle: RosTestNode, node: str, **values: object):
     """Set each parameter in its own request item; returns the SetParametersResult list."""
     request = SetParameters.Request(parameters=[
         ParameterMsg(name=k, value=parameter_value(v)) for k, v in values.items()])
-    return call(handle, SetParameters, f"/{node}/set_parameters", request).results
+    return call(handle, SetParameters, f"/{node}/set_parameters", request,
+                idempotent=True).results
 
 
 def get_parameters(handle: RosTestNode, node: str, *names: str) -> list[ParameterValue]:
     request = GetParameters.Request(names=list(names))
-    return call(handle, GetParameters, f"/{node}/get_parameters", request).values
+    return call(handle, GetParameters, f"/{node}/get_parameters", request,
+                idempotent=True).values
 
 
 def describe_parameters(handle: RosTestNode, node: str, *names: str) -> list:
     request = DescribeParameters.Request(names=list(names))
-    return call(handle, DescribeParameters, f"/{node}/describe_parameters", request).descriptors
+    return call(handle, DescribeParameters, f"/{node}/describe_parameters", request,
+                idempotent=True).descriptors
