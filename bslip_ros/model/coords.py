@@ -54,11 +54,17 @@ def xc_to_state(xc: Sequence[float], heading: float = 0.0,
     return y, foot1
 
 
+def section_kinetic_energy(z: float, l1: float, params: WalkerParams) -> float:
+    """E - m g z - ½ k1 (l01 - l1)²: the kinetic energy at the section (SS on leg 1) for CoM
+    height ``z`` and leg-1 length ``l1`` (J; not positive when E cannot reach that state)."""
+    return params.energy - params.m * params.g * z - 0.5 * params.k1 * (params.l01 - l1) ** 2
+
+
 def speed_from_energy(z: float, l1: float, params: WalkerParams) -> float:
     """|v| at the section (SS on leg 1) for the walker's energy E (m/s).
 
     Raises ParameterError("energy") when E is too low for this height and leg length."""
-    kinetic = params.energy - params.m * params.g * z - 0.5 * params.k1 * (params.l01 - l1) ** 2
+    kinetic = section_kinetic_energy(z, l1, params)
     if not kinetic > 0.0:
         raise ParameterError(
             "energy", f"energy = {params.energy:g} J is too low to move at z = {z:.4f} m "

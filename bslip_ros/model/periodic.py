@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .coords import reduced, state_to_xc, xc_to_state
+from .coords import reduced, section_kinetic_energy, state_to_xc, xc_to_state
 from .gait import GaitMetrics, gait_metrics
 from .params import BETA0_VALUES, CONFIGS, ParameterError, WalkerParams, reference_walker
 from .policies import BO, WO
@@ -116,7 +116,7 @@ class ReducedMap:
         """x_c for the free coordinates, or None when E cannot reach that state."""
         p = self.params
         z, zd, l1, zeta = x4
-        kinetic = p.energy - p.m * p.g * z - 0.5 * p.k1 * (p.l01 - l1) ** 2
+        kinetic = section_kinetic_energy(z, l1, p)
         if not kinetic > 0.5 * p.m * zd * zd or not (l1 > z > 0.0):
             return None
         return np.array([z, zd, math.sqrt(2.0 * kinetic / p.m), l1, zeta])
