@@ -2,16 +2,17 @@
 
 A stand-in walker (test/fake_walker.py: odom, com_pose, leg1/wrench, leg2/wrench and /clock
 at ``rate`` Hz each, plus strides, touchdowns, takeoffs, markers, diagnostics; RELIABLE,
-KEEP_LAST 1000) publishes for ``--duration`` s into a recording analyzer (separate processes,
-real DDS). Per run: messages published vs recorded per topic (from the bag's metadata.yaml,
-cross-checked with rosbags' AnyReader), the achieved publish rate, the recorder's write call
-latency (mean / max, from the analyzer's "bag closed" report) and the analyzer's CPU use.
+KEEP_LAST ``--qos-depth`` on both sides, default 5000 as the nodes') publishes for
+``--duration`` s into a recording analyzer (separate processes, real DDS). Per run: messages
+published vs recorded per topic (from the bag's metadata.yaml, cross-checked with rosbags'
+AnyReader), the achieved publish rate, the recorder's write call latency (mean / max, from
+the analyzer's "bag closed" report) and the analyzer's CPU use.
 Runs every executor (``events``: rclpy EventsExecutor, ``single``: SingleThreadedExecutor)
 over a ladder of rates; the "max lossless rate" is the highest rate with zero loss on every
 topic.
 
     .venv/bin/python bench/bench_recorder.py [--duration 10] [--rates 1000 2000 3000 4000]
-                                             [--executors single events] [--json]
+                                             [--executors single events] [--qos-depth N] [--json]
 """
 
 from __future__ import annotations
@@ -42,13 +43,14 @@ def _env(tmp: Path) -> dict[str, str]:
     return env
 
 
-def run_once(rate: float, duration: float, executor: str, tmp: Path, env: dict) -> dict:
+def run_once(rate: float, duration: float, executor: str, tmp: Path, env: dict,
+             qos_depth: int = 5000) -> dict:
     """One recording at ``rate`` Hz for ``duration`` s; returns the figures."""
     out = tmp / f"bags_{executor}_{int(rate)}"
     err = open(tmp / f"analyzer_{executor}_{int(rate)}.err", "w+")  # noqa: SIM115
     analyzer = subprocess.Popen(
         [str(BIN / "bslip-analyzer"), "--ros-args", "-p", f"output_dir:={out}",
-         "-p", "bag_name:=bench", "-p", f"executor:={executor}"],
+         "-p", "bag_name:=bench", "-p", f"executor:={executor}", "-p", f"qos_depth:={qos_depth}"],
         stdout=subprocess.DEVNULL, stderr=err, env=env)
     try:
         deadline = time.monotonic() + 60
@@ -60,7 +62,8 @@ def run_once(rate: float, duration: float, executor: str, tmp: Path, env: dict) 
         cpu0 = sum(proc.cpu_times()[:2])
         t0 = time.monotonic()
         fake = subprocess.run([sys.executable, str(REPO / "test" / "fake_walker.py"),
-                               "--rate", str(rate), "--duration", str(duration)],
+                               "--rate", str(rate), "--duration", str(duration),
+                               "--qos-depth", str(qos_depth)],
                               capture_output=True, text=True, env=env, timeout=600)
         wall = time.monotonic() - t0
         cpu1 = sum(proc.cpu_times()[:2])
@@ -105,6 +108,8 @@ def main() -> int:
     ap.add_argument("--rates", type=float, nargs="+", default=[1000.0, 2000.0, 3000.0])
     ap.add_argument("--executors", nargs="+", default=["single", "events"],
                     choices=["single", "events"])
+    ap.add_argument("--qos-depth", type=int, default=5000,
+                    help="KEEP_LAST depth of publisher and recorder (default 5000, the nodes')")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
     results = []
@@ -114,7 +119,7 @@ def main() -> int:
         env = _env(tmp)
         for executor in args.executors:
             for rate in args.rates:
-                r = run_once(rate, args.duration, executor, tmp, env)
+                r = run_once(rate, args.duration, executor, tmp, env, args.qos_depth)
                 results.append(r)
                 if not args.json:
                     print(f"{executor:6s} {rate:6.0f} Hz/topic (achieved {r['achieved_rate']:6.0f}"

@@ -4,7 +4,8 @@ Publishes with the simulator's topic names and types, header stamps on a synthet
 (t = i / rate): at ``--rate`` Hz odom, com_pose, leg1/wrench, leg2/wrench, /clock; every
 ``--stride-period`` s of sim time a ``stride`` pose on a circle of radius ``--radius`` m
 (CoM position and heading, as the simulator's stride events), two touchdowns and two takeoffs;
-markers and diagnostics at 10 Hz. QoS: RELIABLE, KEEP_LAST 1000 (/clock BEST_EFFORT).
+markers and diagnostics at 10 Hz. QoS: RELIABLE, KEEP_LAST ``--qos-depth`` (default 5000, the
+simulator's default: at 1 kHz the writer can repair a lost sample for 5 s), /clock included.
 
 Waits until every topic has ``--wait-for`` matched subscriptions (the recorder), publishes for
 ``--duration`` s of sim time at real time x ``--speed``, waits until every reliable sample
@@ -45,11 +46,13 @@ def main() -> int:
     ap.add_argument("--step-width", type=float, default=0.08)
     ap.add_argument("--wait-for", type=int, default=1)
     ap.add_argument("--no-clock", action="store_true")
+    ap.add_argument("--qos-depth", type=int, default=5000,
+                    help="KEEP_LAST depth of every topic (default: the simulator's qos_depth)")
     args = ap.parse_args(rclpy.utilities.remove_ros_args(sys.argv)[1:])
 
     rclpy.init(args=sys.argv)
     node = rclpy.create_node("fake_walker")
-    qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+    qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=args.qos_depth,
                      reliability=ReliabilityPolicy.RELIABLE)
     clock_qos = qos  # /clock reliable like the simulator's
     pubs = {

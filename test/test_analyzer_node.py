@@ -117,7 +117,10 @@ def test_sigkill_then_reindex_and_restarted_analyzer_records_again(launch, ros_n
     out = tmp_path / "bags"
     first = _analyzer(launch, out, "bag_name:=run", "chunk_seconds:=0.25", name="first")
     assert _wait_text(first, "recording"), node_output(first)
-    fake = launch([*FAKE, "--rate", "1000", "--duration", "8"], "fake")
+    # the fake's KEEP_LAST 5000 (the simulator's default) lets its writer repair samples the
+    # late-joining second analyzer missed while matching; with 1000 (a 1 s repair window at
+    # 1 kHz) ~1 in 8 rejoins after a SIGKILL lost samples in its first ~0.6 s (measured)
+    fake = launch([*FAKE, "--rate", "1000", "--duration", "10"], "fake")
     assert _wait_text(fake, "start_wall"), node_output(fake)
     start_wall = _json_lines(fake)[0]["start_wall"]
     time.sleep(2.0)
@@ -144,8 +147,10 @@ def test_sigkill_then_reindex_and_restarted_analyzer_records_again(launch, ros_n
     later = check_bag(again, ALL_TYPES)
     with AnyReader([again]) as reader:
         odom = [t for c, t, _ in reader.messages() if c.topic == "/odom"]
-    assert len(odom) > 500 and odom[-1] == 8_000_000_000  # up to the publisher's last sample
-    assert odom == list(range(odom[0], odom[-1] + 1, 1_000_000))  # and nothing missing
+    assert len(odom) > 500 and odom[-1] == 10_000_000_000  # up to the publisher's last sample
+    missing = sorted(set(range(odom[0], odom[-1] + 1, 1_000_000)) - set(odom))
+    ms = [(t - odom[0]) // 1_000_000 for t in missing]
+    assert not missing, f"{len(missing)} missing, ms after the first: {ms[:5]} .. {ms[-5:]}"
     assert later["/stride"] >= 2
 
 
