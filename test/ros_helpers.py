@@ -5,6 +5,8 @@
   with the session's isolated environment (see conftest.py); its stdout/stderr go to files.
   :func:`stop` always reaps the process (SIGKILL after ``timeout``).
 - :func:`node_output`: the child's stdout + stderr, for assertion messages.
+- :func:`published_per_topic`: the ``published per topic: {...}`` counts a node (the
+  simulator) prints on stderr at exit.
 - :func:`ros_context`: an rclpy node + SingleThreadedExecutor in a private ``Context`` of the
   test process, shut down in ``finally``.
 - :func:`spin_until`: spin an executor until a predicate holds or a timeout passes.
@@ -23,6 +25,7 @@ Typical use::
 from __future__ import annotations
 
 import contextlib
+import json
 import os
 import shutil
 import signal
@@ -113,6 +116,16 @@ def node_output(proc: subprocess.Popen) -> str:
         text = path.read_text(errors="replace") if path and path.exists() else "<none>"
         parts.append(f"--- {label}:\n{text}")
     return "\n".join(parts)
+
+
+def published_per_topic(proc: subprocess.Popen) -> dict[str, int]:
+    """The per-topic publication counts an exited node printed on stderr (the simulator's
+    ``[name] published per topic: {"/odom": n, ...}`` line at exit)."""
+    marker = "published per topic:"
+    for line in proc.stderr_path.read_text(errors="replace").splitlines():
+        if marker in line:
+            return json.loads(line.split(marker, 1)[1])
+    raise AssertionError("no publication counts printed\n" + node_output(proc))
 
 
 @dataclass

@@ -71,9 +71,11 @@ def test_replay_into_fresh_analyzer_gives_the_live_radius(launch, ros_node, tmp_
         clocks.append(m.clock.sec * 1_000_000_000 + m.clock.nanosec)
         arrivals.append(time.monotonic())
 
+    # RELIABLE as the replay publishes it, and deeper than the whole replay (~1000 ticks per
+    # second at --rate 2): a test process stalled for a second drops none of the oldest
     ros_node.node.create_subscription(
-        Clock, "/clock", on_clock, QoSProfile(depth=1000,
-                                              reliability=ReliabilityPolicy.BEST_EFFORT))
+        Clock, "/clock", on_clock, QoSProfile(depth=50_000,
+                                              reliability=ReliabilityPolicy.RELIABLE))
     replay = launch([str(BIN / "bslip"), "replay", str(bag), "--rate", "2",
                      "--wait-subscribers", "1", "--delay", "0.5"], "replay")
     assert spin_until(ros_node.executor, lambda: replay.poll() is not None, timeout=90)

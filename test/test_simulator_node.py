@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from rclpy.parameter import Parameter
-from ros_helpers import node_output, stop
+from ros_helpers import node_output, published_per_topic, stop
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker
 from walker_probe import (
@@ -55,9 +55,10 @@ def _ctrl(config: str, **params: object) -> list[str]:
 
 
 def _wait_exit(proc, probe: WalkerProbe, timeout: float) -> None:
+    """Wait for the simulator to exit (0), then until the probe has taken all it published."""
     probe.spin_until(lambda: proc.poll() is not None, timeout)
     assert proc.poll() == 0, node_output(proc)
-    probe.drain(0.5)
+    probe.receive_all(published_per_topic(proc))
 
 
 def test_free_run_events_forces_energy_and_bo_stays_periodic(launch, ros_node):
@@ -249,11 +250,21 @@ def test_real_time_rate_and_bad_parameter_updates(launch, ros_node):
     grid = [ns(o.header.stamp) for o in got if ns(o.header.stamp) % DT_NS == 0]
     assert len(grid) == pytest.approx(500.0 * model, abs=2)
     assert np.all(np.diff(grid) == DT_NS)
-    # /clock (model time) drives a node with use_sim_time (rclpy's best-effort subscriber)
+    # /clock (model time) drives a node with use_sim_time (rclpy's best-effort subscriber):
+    # once it is live, the node's clock advances with the model time of the odom received
     ros_node.node.set_parameters([Parameter("use_sim_time", value=True)])
-    probe.spin_until(lambda: False, 0.5)
-    now = ros_node.node.get_clock().now().nanoseconds
-    assert abs(now - ns(probe.odom[-1].header.stamp)) < 500_000_000  # (the probe may lag)
+    clock = ros_node.node.get_clock()
+    assert probe.spin_until(lambda: clock.now().nanoseconds > 0, 10.0), "no /clock in 10 s"
+    live, n = clock.now().nanoseconds, len(probe.odom)
+
+    def clock_at_odom() -> bool:  # a fresh odom 0.5 s of model time on, within 0.1 s of now
+        if len(probe.odom) == n:
+            return False
+        stamp = ns(probe.odom[-1].header.stamp)
+        return stamp > live + 500_000_000 and abs(clock.now().nanoseconds - stamp) < 100_000_000
+
+    assert probe.spin_until(clock_at_odom, 20.0), \
+        (live, clock.now().nanoseconds, ns(probe.odom[-1].header.stamp))
 
     # every parameter is described, with its range
     names = ("dk", "publish_rate", "max_strides", "leg_placement", "k1")

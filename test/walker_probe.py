@@ -82,16 +82,22 @@ class WalkerProbe:
         self.markers: list[MarkerArray] = []
         self.diagnostics: list[DiagnosticArray] = []
         self.odom_arrival: list[float] = []  # time.monotonic() when each odom was taken
-        node.create_subscription(Odometry, "odom", self._on_odom, qos)
+        #: resolved topic name -> the list its messages go to (see :meth:`receive_all`)
+        self.received: dict[str, list] = {}
+
+        def subscribe(msg_type, topic: str, kept: list, callback=None) -> None:
+            sub = node.create_subscription(msg_type, topic, callback or kept.append, qos)
+            self.received[sub.topic_name] = kept
+
+        subscribe(Odometry, "odom", self.odom, self._on_odom)
         for leg in (1, 2):
-            node.create_subscription(WrenchStamped, f"leg{leg}/wrench",
-                                     self.wrench[leg].append, qos)
+            subscribe(WrenchStamped, f"leg{leg}/wrench", self.wrench[leg])
         for topic in self.EVENT_TOPICS:
-            node.create_subscription(PointStamped, topic, self.events[topic].append, qos)
-        node.create_subscription(PoseStamped, "stride", self.strides.append, qos)
-        node.create_subscription(PoseStamped, "com_pose", self.com_pose.append, qos)
-        node.create_subscription(MarkerArray, "markers", self.markers.append, qos)
-        node.create_subscription(DiagnosticArray, "diagnostics", self.diagnostics.append, qos)
+            subscribe(PointStamped, topic, self.events[topic])
+        subscribe(PoseStamped, "stride", self.strides)
+        subscribe(PoseStamped, "com_pose", self.com_pose)
+        subscribe(MarkerArray, "markers", self.markers)
+        subscribe(DiagnosticArray, "diagnostics", self.diagnostics)
 
     def _on_odom(self, msg: Odometry) -> None:
         self.odom.append(msg)
@@ -103,6 +109,25 @@ class WalkerProbe:
     def drain(self, seconds: float = 0.5) -> None:
         """Spin a little longer so queued messages are taken."""
         spin_until(self.handle.executor, lambda: False, seconds)
+
+    def receive_all(self, published: dict[str, int], timeout: float = 30.0) -> None:
+        """Spin until each topic of the probe has received as many messages as ``published``
+        (the simulator's own counts, :func:`ros_helpers.published_per_topic`) says went out.
+
+        ``/diagnostics`` is not waited for: the simulator publishes it from its start, before
+        this probe's subscription may have matched (VOLATILE), so the first ones can be
+        missed without any loss in delivery."""
+        wanted = {t: n for t, n in published.items() if t in self.received}
+        unknown = set(self.received) - set(wanted) - {"/diagnostics"}
+        assert not unknown, f"no publication counts for {sorted(unknown)}: {published}"
+        wanted.pop("/diagnostics", None)
+
+        def behind() -> dict[str, tuple[int, int]]:  # topic: (received, published)
+            return {t: (len(self.received[t]), n) for t, n in wanted.items()
+                    if len(self.received[t]) < n}
+
+        assert self.spin_until(lambda: not behind(), timeout), \
+            f"probe still behind after {timeout} s, topic: (received, published): {behind()}"
 
     def drain_until_quiet(self, quiet: float = 1.0, timeout: float = 30.0) -> None:
         """Spin until no odom arrived for ``quiet`` s (the queues are empty)."""

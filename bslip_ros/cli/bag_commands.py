@@ -2,12 +2,13 @@
 
 - ``replay BAG [--rate R] [--topics T ...] [--delay S]``: publish the bag's messages with their
   recorded timing scaled by R (R = 2: twice as fast), and ``/clock`` (rosgraph_msgs/Clock,
-  BEST_EFFORT, matching rclpy's /clock subscription) at every recorded stamp, so nodes with
-  ``use_sim_time`` follow the replayed run. A recorded ``/clock`` is not replayed (it is
-  regenerated), nor ``/bslip/walker`` unless asked for with ``--topics``. Data topics:
-  RELIABLE, KEEP_LAST 1000 (VOLATILE: a subscriber that matches late misses the start, hence
-  ``--wait-subscribers N`` and ``--delay``); before exiting it waits (<= 30 s) until every
-  subscriber has acknowledged every message.
+  RELIABLE, KEEP_LAST 1000; rclpy's best-effort /clock subscription matches it) at every
+  recorded stamp, so nodes with ``use_sim_time`` follow the replayed run. A recorded
+  ``/clock`` is not replayed (it is regenerated), nor ``/bslip/walker`` unless asked for with
+  ``--topics``. Data topics: RELIABLE, KEEP_LAST 1000 (VOLATILE: a subscriber that matches late
+  misses the start, hence ``--wait-subscribers N``, which counts ``/clock`` too, and
+  ``--delay``); before exiting it waits (<= 30 s) until every subscriber has acknowledged
+  every message.
 - ``analyze-bag BAG [--json] [--plot DIR]``: offline gait report, no ROS graph
   (:func:`bslip_ros.bags.analysis.analyze`); PNGs of the top-view path and the leg forces.
 - ``bag-reindex BAG``: rebuild the MCAP summary and metadata.yaml of a bag whose recorder was
@@ -36,7 +37,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--delay", type=float, default=1.0,
                    help="seconds to wait for subscribers before the first message (>= 0)")
     p.add_argument("--wait-subscribers", type=int, default=0, metavar="N",
-                   help="first wait (up to 30 s) until every replayed topic has N subscribers")
+                   help="first wait (up to 30 s) until every replayed topic and /clock "
+                        "has N subscribers")
     p.add_argument("--no-clock", action="store_true", help="do not publish /clock")
     p.set_defaults(func=cmd_replay)
 
@@ -191,12 +193,13 @@ def _replay(reader, args: argparse.Namespace) -> int:  # noqa: ANN001
             cls = getattr(importlib.import_module(f"{pkg}.{kind}"), name)
             pubs[c.topic] = node.create_publisher(cls, c.topic, data_qos)
     clock_pub = None if args.no_clock else node.create_publisher(Clock, "/clock", clock_qos)
+    waited = dict(pubs) if clock_pub is None else {**pubs, "/clock": clock_pub}
     count = 0
     try:
         if args.wait_subscribers > 0:
             deadline = time.monotonic() + 30.0
             while True:
-                missing = [t for t, p in pubs.items()
+                missing = [t for t, p in waited.items()
                            if p.get_subscription_count() < args.wait_subscribers]
                 if not missing or time.monotonic() > deadline:
                     break
@@ -227,7 +230,7 @@ def _replay(reader, args: argparse.Namespace) -> int:  # noqa: ANN001
         # a reliable writer that goes away drops what its readers have not acknowledged yet
         from rclpy.duration import Duration
 
-        for pub in pubs.values():
+        for pub in waited.values():  # /clock included
             pub.wait_for_all_acked(Duration(seconds=30.0))
     except (KeyboardInterrupt, ExternalShutdownException):
         print(f"bslip replay: interrupted after {count} messages", file=sys.stderr)
