@@ -75,6 +75,7 @@ bslip_simulator:
     publish_clock: true
     max_strides: {strides}
     wait_for_subscribers: 1
+    wait_for_all_topics: true
     diagnostics_period: 3600.0
     qos_depth: {qos_depth}
 bslip_analyzer:
@@ -91,12 +92,12 @@ _DOMAIN: tuple[int, object] | None = None  # (id, its flock'ed lock file), for t
 
 
 def _own_domain_id() -> int:
-    """A ROS_DOMAIN_ID in 1..200 that no test session holds (flock on the lock file that
-    test/conftest.py uses), kept for the life of this process."""
+    """A ROS_DOMAIN_ID in 1..101 that no test session holds (flock on the lock file that
+    test/conftest.py uses; its range, too), kept for the life of this process."""
     global _DOMAIN
     if _DOMAIN is not None:
         return _DOMAIN[0]
-    ids = list(range(1, 201))
+    ids = list(range(1, 102))
     random.SystemRandom().shuffle(ids)
     for domain_id in ids:
         fh = open(f"/tmp/bslip_ros_domain_{domain_id}.lock", "a+")  # noqa: SIM115
@@ -107,7 +108,7 @@ def _own_domain_id() -> int:
             continue
         _DOMAIN = (domain_id, fh)
         return domain_id
-    raise RuntimeError("no free ROS_DOMAIN_ID in 1..200")
+    raise RuntimeError("no free ROS_DOMAIN_ID in 1..101")
 
 
 def _env(tmp: Path) -> dict[str, str]:

@@ -82,9 +82,34 @@ def check_bag(bag: Path, expected_types: dict[str, str] | None = None) -> dict[s
     return {t: n for t, (_, n) in meta.items()}
 
 
+def assert_diagnostics_complete_after_start(bag: Path, published: int) -> None:
+    """Every simulator ``/diagnostics`` message from the start of the walk on is in ``bag``.
+
+    Each message carries its own sequence number (``published /diagnostics``, itself
+    included) and the odom count so far. The ones published while the simulator still waited
+    for its subscribers (``published /odom`` = 0) may precede the recorder's match
+    (VOLATILE): a start-up race of the publisher, not a recorder loss. So: the recorded
+    sequence is contiguous, ends at ``published``, and starts before the first odom sample.
+    """
+    with AnyReader([bag]) as reader:
+        conns = [c for c in reader.connections if c.topic == "/diagnostics"]
+        values = [dict((kv.key, kv.value) for kv in reader.deserialize(raw, c.msgtype)
+                       .status[0].values) for c, _, raw in reader.messages(connections=conns)]
+    seq = [int(v["published /diagnostics"]) for v in values]
+    assert seq and seq == list(range(seq[0], published + 1)), (seq, published)
+    assert seq[0] == 1 or int(values[0]["published /odom"]) == 0, \
+        f"diagnostics {seq[0] - 1} published after the walk started are missing: {values[0]}"
+
+
+#: Trigger services that only answer a query: safe to re-send (see ``call_service``)
+QUERY_SERVICES = ("walking_radius", "find_periodic_solution")
+
+
 def call_trigger(ros_node, name: str, timeout: float = 60.0) -> tuple[bool, str]:
-    """Call a std_srvs/Trigger service from the test node; returns (success, message)."""
-    result = call_service(ros_node, Trigger, name, Trigger.Request(), timeout)
+    """Call a std_srvs/Trigger service from the test node; returns (success, message).
+    Queries (:data:`QUERY_SERVICES`) are re-sent if an answer is lost; others sent once."""
+    idempotent = name.rsplit("/", 1)[-1] in QUERY_SERVICES
+    result = call_service(ros_node, Trigger, name, Trigger.Request(), timeout, idempotent)
     return result.success, result.message
 
 

@@ -3,7 +3,7 @@
 When this conftest is imported (before collection, so before any rclpy init or child
 process), every pytest session gets, in ``os.environ`` so that child processes inherit it:
 
-- its own ``ROS_DOMAIN_ID``: an id in 1..200 tried in random order, taken only if this
+- its own ``ROS_DOMAIN_ID``: an id in 1..101 tried in random order, taken only if this
   session can hold an exclusive lock on ``/tmp/bslip_ros_domain_<id>.lock``; the lock is held
   until the session ends, so concurrent sessions on one machine never share a domain;
 - ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` (no traffic to or from other hosts);
@@ -27,7 +27,9 @@ from pathlib import Path
 
 import pytest
 
-DOMAIN_ID_RANGE = range(1, 201)
+#: 1..101: above 101 Fast DDS's ports (7400 + 250 d + ...) fall into Linux's ephemeral port
+#: range (32768-60999), where they can collide with other sockets (the ROS 2 docs' advice)
+DOMAIN_ID_RANGE = range(1, 102)
 LOCK_PATTERN = "/tmp/bslip_ros_domain_{}.lock"
 
 _domain_lock = None  # the open, flock'ed file of this session's ROS_DOMAIN_ID

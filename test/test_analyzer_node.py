@@ -22,6 +22,7 @@ from pathlib import Path
 import pytest
 import yaml
 from bag_checks import (
+    assert_diagnostics_complete_after_start,
     bslip,
     bslip_json,
     call_trigger,
@@ -29,7 +30,7 @@ from bag_checks import (
     set_parameter,
     wait_radius,
 )
-from ros_helpers import node_output, spin_until, stop
+from ros_helpers import node_output, published_per_topic, spin_until, stop
 from std_msgs.msg import Float64MultiArray
 
 from bslip_ros.bags.recorder import WALKER_INFO_TOPIC, WALKER_TOPIC_TYPES
@@ -66,16 +67,16 @@ def _json_lines(proc) -> list[dict]:
             if line.startswith("{")]
 
 
-def assert_no_loss(published: dict[str, int], recorded: dict[str, int]) -> None:
+def assert_no_loss(published: dict[str, int], recorded: dict[str, int],
+                   bag: Path | None = None) -> None:
     """Every topic complete, /clock included (recorded RELIABLE).
 
-    The simulator publishes ``diagnostics`` from its start, also while it waits for the
-    recorder's odom subscription: the first few may precede the match (VOLATILE), a
-    publisher-side start-up race, not a recorder loss; up to 3 are allowed to be missing.
+    With ``bag`` (a simulator's run) ``/diagnostics`` is checked by its sequence numbers:
+    complete from the start of the walk (see :func:`assert_diagnostics_complete_after_start`).
     """
     for topic, n in published.items():
-        if topic == "/diagnostics":
-            assert n >= recorded[topic] >= n - 3, (topic, n, recorded[topic])
+        if topic == "/diagnostics" and bag is not None:
+            assert_diagnostics_complete_after_start(bag, n)
         else:
             assert recorded[topic] == n, f"{topic}: published {n}, recorded {recorded[topic]}"
 
@@ -95,6 +96,7 @@ def test_records_1khz_without_loss_and_closes_on_signal(launch, ros_node, tmp_pa
     fake = launch([*FAKE, "--rate", "1000", "--duration", str(seconds), "--radius", "20"],
                   "fake")
     assert fake.wait(timeout=60) == 0, node_output(fake)
+    assert _json_lines(fake)[-1]["acked"], node_output(fake)  # the recorder acked all
     published = _json_lines(fake)[-1]["counts"]
 
     radius = wait_radius(ros_node, min(4, published["/stride"] - 1))
@@ -142,7 +144,8 @@ def test_sigkill_then_reindex_and_restarted_analyzer_records_again(launch, ros_n
     with AnyReader([torn]) as reader:
         odom = [t for c, t, _ in reader.messages() if c.topic == "/odom"]
     assert odom == [i * 1_000_000 for i in range(len(odom))]
-    assert counts["/odom"] * 1e-3 > killed_at - 1.0, (counts["/odom"], killed_at)
+    # lost: the chunk in flight (0.25 s) + the recorder's lag behind the publisher at the kill
+    assert counts["/odom"] * 1e-3 > killed_at - 2.0, (counts["/odom"], killed_at)
     # the restarted analyzer recorded the rest of the run without restarting the publisher
     later = check_bag(again, ALL_TYPES)
     with AnyReader([again]) as reader:
@@ -289,19 +292,20 @@ def test_end_to_end_simulator_controller_analyzer(launch, ros_node, tmp_path):
     cfg = yaml.safe_load(CIRCLE.read_text())
     cfg["bslip_simulator"]["ros__parameters"].update(
         max_strides=n_strides, shutdown_on_done=True, real_time_factor=1.0,
-        wait_for_subscribers=2)
+        wait_for_subscribers=2, wait_for_all_topics=True)
     run_yaml = tmp_path / "run.yaml"
     run_yaml.write_text(yaml.safe_dump(cfg))
     sim = launch(["bslip-simulator", "--ros-args", "--params-file", str(run_yaml)], "simulator")
     assert sim.wait(timeout=90) == 0, node_output(sim)
-    published = _published(sim)
-    time.sleep(0.5)  # the last samples reach the recorder
+    published = published_per_topic(sim)
+    # the simulator exited only after the recorder had acknowledged every sample
+    assert "all acknowledged: true" in sim.stderr_path.read_text(), node_output(sim)
     assert stop(analyzer, signal.SIGINT) == 0, node_output(analyzer)
     stop(controller)
 
     bag = out / "circle"
     counts = check_bag(bag, ALL_TYPES)
-    assert_no_loss(published, counts)
+    assert_no_loss(published, counts, bag)
     assert counts["/stride"] >= n_strides + 1, counts  # start pose + one per stride
     for topic in ("/odom", "/com_pose", "/leg1/wrench", "/leg2/wrench", "/leg1/touchdown",
                   "/leg2/touchdown", "/leg1/command", "/leg2/command", "/markers",
@@ -319,11 +323,3 @@ def test_end_to_end_simulator_controller_analyzer(launch, ros_node, tmp_path):
     assert report["step_width"]["n"] == report["strides"]["n"] - 1
     assert report["step_width"]["mean"] == pytest.approx(solve["step_width"], rel=1e-6)
     assert report["step_width"]["std"] < 1e-6 * solve["step_width"]
-
-
-def _published(sim) -> dict[str, int]:
-    """The simulator's own per-topic publication counts (printed at exit)."""
-    for line in sim.stderr_path.read_text().splitlines():
-        if "published per topic:" in line:
-            return json.loads(line.split("published per topic:", 1)[1])
-    raise AssertionError("simulator printed no publication counts\n" + node_output(sim))

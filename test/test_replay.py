@@ -77,7 +77,9 @@ def test_replay_into_fresh_analyzer_gives_the_live_radius(launch, ros_node, tmp_
         Clock, "/clock", on_clock, QoSProfile(depth=50_000,
                                               reliability=ReliabilityPolicy.RELIABLE))
     replay = launch([str(BIN / "bslip"), "replay", str(bag), "--rate", "2",
-                     "--wait-subscribers", "1", "--delay", "0.5"], "replay")
+                     "--wait-subscribers", "1",
+                     # /clock: the fresh analyzer's time source and recorder, and this test
+                     "--wait-clock-subscribers", "3", "--delay", "0.5"], "replay")
     assert spin_until(ros_node.executor, lambda: replay.poll() is not None, timeout=90)
     assert replay.returncode == 0, node_output(replay)
 

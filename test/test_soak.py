@@ -18,6 +18,7 @@ from pathlib import Path
 
 import pytest
 import yaml
+from bag_checks import assert_diagnostics_complete_after_start
 
 pytestmark = pytest.mark.ros
 
@@ -30,16 +31,6 @@ def _bench():
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
-
-
-def _read(bag: str, topic: str) -> list:
-    from rosbags.highlevel import AnyReader
-    from rosbags.typesys import Stores, get_typestore
-
-    with AnyReader([Path(bag)], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
-        conns = [c for c in reader.connections if c.topic == topic]
-        return [(t, reader.deserialize(raw, c.msgtype))
-                for c, t, raw in reader.messages(connections=conns)]
 
 
 def test_soak_1khz_30s_zero_loss(tmp_path):
@@ -76,10 +67,6 @@ def test_soak_1khz_30s_zero_loss(tmp_path):
     assert not lost, f"published != recorded: {lost}"
     assert all(r["recorder_counts"][t] == in_meta[t] == rec[t] for t in pub), (in_meta, rec)
 
-    # diagnostics (reliable): each message carries its own sequence number ("published
-    # /diagnostics", itself included). All are in the bag, except possibly the very first,
-    # published in the simulator's constructor, before discovery could match the recorder.
-    seq = [int(dict((kv.key, kv.value) for kv in m.status[0].values)["published /diagnostics"])
-           for _, m in _read(r["bag"], "/diagnostics")]
-    assert seq and seq[-1] == pub["/diagnostics"], (seq, pub["/diagnostics"])
-    assert seq == list(range(seq[0], seq[-1] + 1)) and seq[0] in (1, 2), seq
+    # diagnostics (reliable): every one from the start of the walk on is in the bag (by
+    # their own sequence numbers; those before the recorder matched may be missing)
+    assert_diagnostics_complete_after_start(Path(r["bag"]), pub["/diagnostics"])

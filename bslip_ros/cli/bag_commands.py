@@ -2,11 +2,12 @@
 
 - ``replay BAG [--rate R] [--topics T ...] [--delay S]``: publish the bag's messages with their
   recorded timing scaled by R (R = 2: twice as fast), and ``/clock`` (rosgraph_msgs/Clock,
-  RELIABLE, KEEP_LAST 1000; rclpy's best-effort /clock subscription matches it) at every
+  RELIABLE, KEEP_LAST 5000; rclpy's best-effort /clock subscription matches it) at every
   recorded stamp, so nodes with ``use_sim_time`` follow the replayed run. A recorded
   ``/clock`` is not replayed (it is regenerated), nor ``/bslip/walker`` unless asked for with
-  ``--topics``. Data topics: RELIABLE, KEEP_LAST 1000 (VOLATILE: a subscriber that matches late
-  misses the start, hence ``--wait-subscribers N``, which counts ``/clock`` too, and
+  ``--topics``. Data topics: RELIABLE, KEEP_LAST 5000 (VOLATILE: a subscriber that matches late
+  misses the start, hence ``--wait-subscribers N``, which counts ``/clock`` too (or
+  ``--wait-clock-subscribers M`` there), and
   ``--delay``); before exiting it waits (<= 30 s) until every subscriber has acknowledged
   every message.
 - ``analyze-bag BAG [--json] [--plot DIR]``: offline gait report, no ROS graph
@@ -26,6 +27,10 @@ from pathlib import Path
 
 from bslip_ros.cli.errors import UsageError
 
+#: KEEP_LAST depth of the replay's publishers: its reliable writers' repair window (5 s of a
+#: 1 kHz topic at --rate 1), as the simulator's ``qos_depth``
+REPLAY_DEPTH = 5000
+
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("replay", help="publish a recorded bag with its timing and /clock")
@@ -39,6 +44,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--wait-subscribers", type=int, default=0, metavar="N",
                    help="first wait (up to 30 s) until every replayed topic and /clock "
                         "has N subscribers")
+    p.add_argument("--wait-clock-subscribers", type=int, default=None, metavar="M",
+                   help="with --wait-subscribers: wait for M subscribers on /clock instead of N "
+                        "(a use_sim_time node has two: its time source and a recorder)")
     p.add_argument("--no-clock", action="store_true", help="do not publish /clock")
     p.set_defaults(func=cmd_replay)
 
@@ -147,6 +155,9 @@ def cmd_replay(args: argparse.Namespace) -> int:
     if args.wait_subscribers < 0:
         raise UsageError(f"--wait-subscribers = {args.wait_subscribers} is out of range: "
                          "must be an integer >= 0")
+    if args.wait_clock_subscribers is not None and args.wait_clock_subscribers < 0:
+        raise UsageError(f"--wait-clock-subscribers = {args.wait_clock_subscribers} is out of "
+                         "range: must be an integer >= 0")
     from bslip_ros.bags.reader import BagReadError, open_reader
 
     path = Path(args.bag)
@@ -182,9 +193,10 @@ def _replay(reader, args: argparse.Namespace) -> int:  # noqa: ANN001
 
     rclpy.init(args=[sys.argv[0]])
     node = rclpy.create_node("bslip_replay")
-    data_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+    # KEEP_LAST REPLAY_DEPTH: a reliable writer can resend only what its history still holds
+    data_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=REPLAY_DEPTH,
                           reliability=ReliabilityPolicy.RELIABLE)
-    clock_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+    clock_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=REPLAY_DEPTH,
                            reliability=ReliabilityPolicy.RELIABLE)
     pubs = {}
     for c in conns:
@@ -197,10 +209,12 @@ def _replay(reader, args: argparse.Namespace) -> int:  # noqa: ANN001
     count = 0
     try:
         if args.wait_subscribers > 0:
+            wanted = {} if args.wait_clock_subscribers is None else {
+                "/clock": args.wait_clock_subscribers}
             deadline = time.monotonic() + 30.0
             while True:
                 missing = [t for t, p in waited.items()
-                           if p.get_subscription_count() < args.wait_subscribers]
+                           if p.get_subscription_count() < wanted.get(t, args.wait_subscribers)]
                 if not missing or time.monotonic() > deadline:
                     break
                 time.sleep(0.05)

@@ -44,8 +44,13 @@ CONFIG_ERRORS = (
 )
 
 
-#: longest wait for reliable subscribers to acknowledge the last messages at shutdown (s)
-LINGER_SECONDS = 3.0
+#: longest wait for reliable subscribers to acknowledge the last messages when a node has
+#: finished (s): a sample lost in transport is repaired after the writer's next heartbeat,
+#: which can take seconds on a loaded machine; a normal exit waits only as long as it takes
+LINGER_SECONDS = 10.0
+#: the same after SIGINT / SIGTERM: whoever sends it wants the process gone soon (a dead
+#: subscriber, e.g. a killed controller, never acknowledges and would cost the whole budget)
+LINGER_ON_SIGNAL_SECONDS = 3.0
 
 
 class StartupError(Exception):
@@ -61,20 +66,25 @@ def make_executor(kind: str = "events") -> Executor:
     return SingleThreadedExecutor()
 
 
-def linger(executor: Executor, nodes: Sequence[Node], budget: float = LINGER_SECONDS) -> None:
+def linger(executor: Executor, nodes: Sequence[Node], budget: float = LINGER_SECONDS) -> bool:
     """Before tearing down: wait (at most ``budget`` s in all) until every reliable
     subscriber has acknowledged what the nodes published, then spin briefly so subscribers
-    in this process take it. Destroying a publisher drops what was not yet delivered."""
+    in this process take it. Destroying a publisher drops what was not yet delivered.
+
+    Returns whether everything was acknowledged in time; also set as ``node.all_acked`` on
+    every node (the simulator prints it at exit)."""
     deadline = time.monotonic() + budget
+    acked = True
     for node in nodes:
         for pub in node.publishers:
-            remaining = deadline - time.monotonic()
-            if remaining <= 0.0:
-                break
-            pub.wait_for_all_acked(Duration(nanoseconds=int(remaining * 1e9)))
+            remaining = max(0.0, deadline - time.monotonic())
+            acked &= pub.wait_for_all_acked(Duration(nanoseconds=int(remaining * 1e9)))
     end = time.monotonic() + 0.3
     while time.monotonic() < end and rclpy.ok():
         executor.spin_once(timeout_sec=0.05)
+    for node in nodes:
+        node.all_acked = acked
+    return acked
 
 
 def run_nodes(
@@ -129,7 +139,7 @@ def run_nodes(
                 break
         else:
             if stop.is_set() and rclpy.ok():  # SIGINT / SIGTERM: deliver what was published
-                linger(executor, nodes)
+                linger(executor, nodes, LINGER_ON_SIGNAL_SECONDS)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except CONFIG_ERRORS + (StartupError,) as exc:

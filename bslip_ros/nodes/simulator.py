@@ -124,6 +124,8 @@ SIMULATOR_SPECS: tuple[ParamSpec, ...] = (
               low=1, high=100000, read_only=True),
     ParamSpec("wait_for_subscribers", 0, "before the first sample (and after ~/reset), wait "
               "until odom has this many subscribers (0 = start at once)", low=0, high=1000),
+    ParamSpec("wait_for_all_topics", False, "before the first sample (and after ~/reset), "
+              "also wait until every topic of this node has a subscriber (a recorder)"),
     ParamSpec("free_run_batch", 20, "real_time_factor 0: samples published per executor "
               "turn (use 1 if a SingleThreadedExecutor spins subscribers in the same "
               "process: it takes one message per subscription per turn)", low=1, high=100000),
@@ -138,8 +140,11 @@ FREE_RUN_SLICE = 0.02
 MIN_TICK = 0.002
 #: lag (model s, times max(1, real_time_factor)) after which pacing re-anchors, not catches up
 MAX_LAG = 0.2
-#: wall seconds between seeing the odom subscribers and starting (their other topics match)
+#: once odom has its subscribers: start when no publisher's subscriber count has changed for
+#: this many wall seconds (their other endpoints match in the same discovery burst) ...
 SUBSCRIBER_SETTLE = 0.3
+#: ... but at the latest this long after odom had them (a topic nobody subscribes to)
+SUBSCRIBER_SETTLE_MAX = 3.0
 #: commands remembered per leg for stamp matching
 COMMAND_MEMORY = 256
 
@@ -281,8 +286,11 @@ class SimulatorNode(Node):
         self.reason = ""
         self._anchor = None
         self._last_ns = 0
-        self._hold_for_subscribers = int(self.cfg["wait_for_subscribers"]) > 0
+        self._hold_for_subscribers = (int(self.cfg["wait_for_subscribers"]) > 0
+                                      or bool(self.cfg["wait_for_all_topics"]))
         self._subscribers_seen: float | None = None
+        self._matched: tuple[int, ...] = ()  # subscriber count per publisher, and since when
+        self._matched_since = 0.0
         self._feet_now = {leg: p.copy() for leg, p in walker.feet.items()}
         forces = walker.forces()
         self._queue.append(_Item(walker.t, "sample", (walker.y.copy(), forces, True)))
@@ -361,18 +369,40 @@ class SimulatorNode(Node):
         self._latest[leg] = u
 
     # --- the loop -------------------------------------------------------------------------
+    def _missing_subscribers(self) -> str:
+        """Why the start is still held ("" = not held): odom short of ``wait_for_subscribers``
+        subscribers, or (``wait_for_all_topics``) the topics nobody subscribes to yet."""
+        wanted = int(self.cfg["wait_for_subscribers"])
+        have = self.pub_odom.get_subscription_count()
+        if have < wanted:
+            return f"odom has {have} of {wanted} subscribers"
+        if self.cfg["wait_for_all_topics"]:
+            lonely = [p.topic_name for p in self.publishers
+                      if p.topic_name not in ("/rosout", "/parameter_events")
+                      and p.get_subscription_count() == 0]
+            if lonely:
+                return "no subscriber yet on " + ", ".join(lonely)
+        return ""
+
     def _tick(self) -> None:
         if self.state != "running":
             return
         if self._hold_for_subscribers:
-            wanted = int(self.cfg["wait_for_subscribers"])
-            if self.pub_odom.get_subscription_count() < wanted:
+            if self._missing_subscribers():
                 return
+            now = time.monotonic()
+            matched = tuple(p.get_subscription_count() for p in self.publishers)
             if self._subscribers_seen is None:  # then a moment for their other endpoints
-                self._subscribers_seen = time.monotonic()
-            if time.monotonic() - self._subscribers_seen < SUBSCRIBER_SETTLE:
+                self._subscribers_seen = now
+            if matched != self._matched:
+                self._matched, self._matched_since = matched, now
+            if (now - self._matched_since < SUBSCRIBER_SETTLE
+                    and now - self._subscribers_seen < SUBSCRIBER_SETTLE_MAX):
                 return
             self._hold_for_subscribers = False
+            # the first message after the hold: everything from here on reaches the matched
+            # subscribers (a recorder can tell what it missed before: published /odom = 0)
+            self._publish_diagnostics()
         rtf = float(self.cfg["real_time_factor"])
         now = time.monotonic()
         budget_end = now + FREE_RUN_SLICE
@@ -573,9 +603,13 @@ class SimulatorNode(Node):
             pub.publish = counted
 
     def destroy_node(self) -> None:
-        """Print the publication counts (one JSON line on stderr), then destroy the node."""
+        """Print the publication counts (one JSON line on stderr) and whether every reliable
+        subscriber acknowledged them (``all_acked``, set by the runner's linger; ``None`` if
+        it did not run), then destroy the node."""
         print(f"[{self.get_name()}] published per topic: "
               f"{json.dumps(self.published, sort_keys=True)}", file=sys.stderr, flush=True)
+        print(f"[{self.get_name()}] all acknowledged: "
+              f"{json.dumps(getattr(self, 'all_acked', None))}", file=sys.stderr, flush=True)
         super().destroy_node()
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response):
@@ -621,6 +655,9 @@ class SimulatorNode(Node):
             self._diag(DiagnosticStatus.ERROR, self.reason)
         elif self.state == "done":
             self._diag(DiagnosticStatus.OK, f"done: {self.reason}")
+        elif self.state == "running" and getattr(self, "_hold_for_subscribers", False):
+            self._diag(DiagnosticStatus.OK, "waiting: " + (self._missing_subscribers()
+                                                           or "subscribers settling"))
         else:
             self._diag(DiagnosticStatus.OK, f"walking, {self.strides} strides")
 
