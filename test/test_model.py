@@ -98,6 +98,24 @@ def test_wo_transfer_reproduces_bo_footholds_and_trajectory(solutions):
     np.testing.assert_allclose(wo.y[2:], tr.y0[2:], atol=1e-8)
 
 
+def test_wo_yaml_holds_the_transfer_of_the_bo_gait(solutions):
+    """config/wo.yaml's pasted numbers (start x_c, heading, WO azimuths) are the core's BO ->
+    WO transfer of A(0.05), to their 12-13 printed digits: they cannot go stale unnoticed."""
+    from pathlib import Path
+
+    import yaml
+
+    cfg = yaml.safe_load((Path(__file__).parents[1] / "config" / "wo.yaml").read_text())
+    walker, sim = cfg["/**"]["ros__parameters"], cfg["bslip_simulator"]["ros__parameters"]
+    sol = solutions[("A", 0.05)]
+    assert (walker["config"], walker["beta0"], walker["energy"]) == ("A", 0.05, sol.params.energy)
+    tr = wo_transfer(sol)
+    np.testing.assert_allclose(sim["start_xc"], sol.xc, rtol=0, atol=5e-12)
+    assert sim["start_heading_deg"] == pytest.approx(math.degrees(tr.theta), abs=5e-12)
+    assert walker["beta1_deg"] == pytest.approx(math.degrees(tr.params.beta[0]), abs=5e-12)
+    assert walker["beta2_deg"] == pytest.approx(math.degrees(tr.params.beta[1]), abs=5e-12)
+
+
 # --- dynamics properties ----------------------------------------------------------------
 def test_energy_conserved_along_a_stride():
     params = reference_walker("A", 0.05, dk=400.0, dalpha=math.radians(0.3))
