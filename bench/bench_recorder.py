@@ -20,7 +20,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import random
 import signal
 import subprocess
 import sys
@@ -29,6 +28,7 @@ import time
 from pathlib import Path
 
 import psutil
+from bench_soak import _own_domain_id
 
 REPO = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
@@ -36,7 +36,7 @@ BIN = Path(sys.executable).parent
 
 def _env(tmp: Path) -> dict[str, str]:
     env = dict(os.environ)
-    env.setdefault("ROS_DOMAIN_ID", str(random.SystemRandom().randint(150, 200)))
+    env.setdefault("ROS_DOMAIN_ID", str(_own_domain_id()))
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env["ROS_LOG_DIR"] = str(tmp / "log")
     env["PYTHONUNBUFFERED"] = "1"
