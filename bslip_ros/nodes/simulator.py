@@ -145,6 +145,8 @@ MAX_LAG = 0.2
 SUBSCRIBER_SETTLE = 0.3
 #: ... but at the latest this long after odom had them (a topic nobody subscribes to)
 SUBSCRIBER_SETTLE_MAX = 3.0
+#: KEEP_LAST depth limit of ``markers`` (MarkerArray with the CoM trail: ~11 KB each)
+MARKERS_DEPTH = 1000
 #: commands remembered per leg for stamp matching
 COMMAND_MEMORY = 256
 
@@ -207,8 +209,15 @@ class SimulatorNode(Node):
         stream = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=int(self.cfg["qos_depth"]),
                             reliability=ReliabilityPolicy.RELIABLE,
                             durability=DurabilityPolicy.VOLATILE)
-        events = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+        # events, strides, diagnostics: small, the streaming depth (the writer's repair window)
+        events = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=int(self.cfg["qos_depth"]),
                             reliability=ReliabilityPolicy.RELIABLE)
+        # markers (~11 KB each): at most MARKERS_DEPTH, 33 s of markers in real time, ~1.7 s
+        # when free-running 20x (depth 100 lost 5 of 169 to a test probe lagging under 2x CPU
+        # overload)
+        markers = QoSProfile(history=HistoryPolicy.KEEP_LAST,
+                             depth=min(int(self.cfg["qos_depth"]), MARKERS_DEPTH),
+                             reliability=ReliabilityPolicy.RELIABLE)
         self.pub_odom = self.create_publisher(Odometry, "odom", stream)
         self.pub_pose = self.create_publisher(PoseStamped, "com_pose", stream)
         self.pub_wrench = {leg: self.create_publisher(WrenchStamped, f"leg{leg}/wrench", stream)
@@ -218,9 +227,8 @@ class SimulatorNode(Node):
         self.pub_to = {leg: self.create_publisher(PointStamped, f"leg{leg}/takeoff", events)
                        for leg in (1, 2)}
         self.pub_stride = self.create_publisher(PoseStamped, "stride", events)
-        # depth 100 (~3 s of markers, 100 s of diagnostics): a recorder stalled for a second
-        # on a loaded machine must not lose them (depth 10 lost markers in the 10-min soak)
-        self.pub_markers = self.create_publisher(MarkerArray, "markers", events)
+        # (depth 10 lost markers in the 10-min soak; 100 was enough in real time)
+        self.pub_markers = self.create_publisher(MarkerArray, "markers", markers)
         self.pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", events)
         # /clock: reliable with the streaming depth, so a reliable recorder gets every tick;
         # still compatible with rclpy's best-effort depth-1 time-source subscriber
