@@ -121,7 +121,7 @@ def test_sigkill_then_reindex_and_restarted_analyzer_records_again(launch, ros_n
     assert _wait_text(first, "recording"), node_output(first)
     # the fake's KEEP_LAST 5000 (the simulator's default) lets its writer repair samples the
     # late-joining second analyzer missed while matching; with 1000 (a 1 s repair window at
-    # 1 kHz) ~1 in 8 rejoins after a SIGKILL lost samples in its first ~0.6 s (measured)
+    # 1 kHz) 5 of 60 rejoins after a SIGKILL lost samples early on (bench/bench_rejoin.py)
     fake = launch([*FAKE, "--rate", "1000", "--duration", "10"], "fake")
     assert _wait_text(fake, "start_wall"), node_output(fake)
     start_wall = _json_lines(fake)[0]["start_wall"]

@@ -35,9 +35,9 @@ def _bench():
 
 def test_soak_1khz_30s_zero_loss(tmp_path):
     bench = _bench()
-    # qos_depth 5000 on both sides (5 s of slack): the setting the README gives for long
-    # recordings; with the default 1000 a recorder descheduled > 1 s on a loaded shared
-    # machine loses samples (measured in the 10-min soak), which would make this test flaky
+    # qos_depth 5000 on both sides (5 s of slack), the nodes' default: with the former
+    # default 1000 a recorder descheduled > 1 s on a loaded shared machine lost samples
+    # (measured in the 10-min soak), which would make this test flaky
     r = bench.run_soak(SOAK_SECONDS, rate=1000.0, qos_depth=5000, workdir=tmp_path,
                        env=dict(os.environ))
     logs = f"\n--- simulator:\n{r.get('simulator_stderr', '')[-3000:]}" \
@@ -56,14 +56,15 @@ def test_soak_1khz_30s_zero_loss(tmp_path):
     for topic in ("/leg1/touchdown", "/leg2/touchdown", "/leg1/takeoff", "/leg2/takeoff"):
         assert pub[topic] == r["strides"], (topic, pub[topic])
 
-    # zero loss, per RELIABLE topic: published (the simulator's counters) == in the bag
+    # zero loss, per topic: published (the simulator's counters) == in the bag
     # (read back with rosbags) == the recorder's count == metadata.yaml's count
     meta = yaml.safe_load((Path(r["bag"]) / "metadata.yaml").read_text())
     info = meta["rosbag2_bagfile_information"]
     in_meta = {t["topic_metadata"]["name"]: t["message_count"]
                for t in info["topics_with_message_count"]}
-    reliable = [t for t in pub if t != "/diagnostics"]
-    lost = {t: (pub[t], rec[t]) for t in reliable if pub[t] != rec[t]}
+    # (every topic but diagnostics: checked by their sequence numbers below)
+    counted = [t for t in pub if t != "/diagnostics"]
+    lost = {t: (pub[t], rec[t]) for t in counted if pub[t] != rec[t]}
     assert not lost, f"published != recorded: {lost}"
     assert all(r["recorder_counts"][t] == in_meta[t] == rec[t] for t in pub), (in_meta, rec)
 

@@ -6,10 +6,9 @@
   recorded stamp, so nodes with ``use_sim_time`` follow the replayed run. A recorded
   ``/clock`` is not replayed (it is regenerated), nor ``/bslip/walker`` unless asked for with
   ``--topics``. Data topics: RELIABLE, KEEP_LAST 5000 (VOLATILE: a subscriber that matches late
-  misses the start, hence ``--wait-subscribers N``, which counts ``/clock`` too (or
-  ``--wait-clock-subscribers M`` there), and
-  ``--delay``); before exiting it waits (<= 30 s) until every subscriber has acknowledged
-  every message.
+  misses the start, hence ``--wait-subscribers N``, which counts ``/clock`` too (M there with
+  ``--wait-clock-subscribers M``), and ``--delay``); before exiting it waits (<= 30 s) until
+  every subscriber has acknowledged every message.
 - ``analyze-bag BAG [--json] [--plot DIR]``: offline gait report, no ROS graph
   (:func:`bslip_ros.bags.analysis.analyze`); PNGs of the top-view path and the leg forces.
 - ``bag-reindex BAG``: rebuild the MCAP summary and metadata.yaml of a bag whose recorder was
@@ -209,12 +208,13 @@ def _replay(reader, args: argparse.Namespace) -> int:  # noqa: ANN001
     count = 0
     try:
         if args.wait_subscribers > 0:
-            wanted = {} if args.wait_clock_subscribers is None else {
-                "/clock": args.wait_clock_subscribers}
+            n_clock = (args.wait_subscribers if args.wait_clock_subscribers is None
+                       else args.wait_clock_subscribers)
+            wanted = {t: n_clock if t == "/clock" else args.wait_subscribers for t in waited}
             deadline = time.monotonic() + 30.0
             while True:
                 missing = [t for t, p in waited.items()
-                           if p.get_subscription_count() < wanted.get(t, args.wait_subscribers)]
+                           if p.get_subscription_count() < wanted[t]]
                 if not missing or time.monotonic() > deadline:
                     break
                 time.sleep(0.05)

@@ -183,6 +183,9 @@ class SimulatorNode(Node):
         self.cfg: dict[str, Value] = declare(self, SIMULATOR_SPECS)
         self.finished = False
         self.state = "idle"
+        #: every reliable subscriber acknowledged everything (set by the runner's linger;
+        #: None if it did not run)
+        self.all_acked: bool | None = None
         self.reason = ""
         self.strides = 0
         self.stride_poses: deque[PoseStamped] = deque(maxlen=100_000)
@@ -209,12 +212,10 @@ class SimulatorNode(Node):
         stream = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=int(self.cfg["qos_depth"]),
                             reliability=ReliabilityPolicy.RELIABLE,
                             durability=DurabilityPolicy.VOLATILE)
-        # events, strides, diagnostics: small, the streaming depth (the writer's repair window)
-        events = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=int(self.cfg["qos_depth"]),
-                            reliability=ReliabilityPolicy.RELIABLE)
-        # markers (~11 KB each): at most MARKERS_DEPTH, 33 s of markers in real time, ~1.7 s
-        # when free-running 20x (depth 100 lost 5 of 169 to a test probe lagging under 2x CPU
-        # overload)
+        # events, strides, diagnostics and /clock use ``stream`` too (the writer's history is
+        # its repair window); markers (~11 KB each) at most MARKERS_DEPTH: 33 s of markers in
+        # real time, ~1.7 s when free-running 20x (depth 100 lost 5 of 169 to a test probe
+        # lagging under 2x CPU overload; depth 10 lost markers in the 10-min soak)
         markers = QoSProfile(history=HistoryPolicy.KEEP_LAST,
                              depth=min(int(self.cfg["qos_depth"]), MARKERS_DEPTH),
                              reliability=ReliabilityPolicy.RELIABLE)
@@ -222,14 +223,13 @@ class SimulatorNode(Node):
         self.pub_pose = self.create_publisher(PoseStamped, "com_pose", stream)
         self.pub_wrench = {leg: self.create_publisher(WrenchStamped, f"leg{leg}/wrench", stream)
                            for leg in (1, 2)}
-        self.pub_td = {leg: self.create_publisher(PointStamped, f"leg{leg}/touchdown", events)
+        self.pub_td = {leg: self.create_publisher(PointStamped, f"leg{leg}/touchdown", stream)
                        for leg in (1, 2)}
-        self.pub_to = {leg: self.create_publisher(PointStamped, f"leg{leg}/takeoff", events)
+        self.pub_to = {leg: self.create_publisher(PointStamped, f"leg{leg}/takeoff", stream)
                        for leg in (1, 2)}
-        self.pub_stride = self.create_publisher(PoseStamped, "stride", events)
-        # (depth 10 lost markers in the 10-min soak; 100 was enough in real time)
+        self.pub_stride = self.create_publisher(PoseStamped, "stride", stream)
         self.pub_markers = self.create_publisher(MarkerArray, "markers", markers)
-        self.pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", events)
+        self.pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", stream)
         # /clock: reliable with the streaming depth, so a reliable recorder gets every tick;
         # still compatible with rclpy's best-effort depth-1 time-source subscriber
         self.pub_clock = self.create_publisher(ClockMsg, "/clock", stream)
@@ -617,7 +617,7 @@ class SimulatorNode(Node):
         print(f"[{self.get_name()}] published per topic: "
               f"{json.dumps(self.published, sort_keys=True)}", file=sys.stderr, flush=True)
         print(f"[{self.get_name()}] all acknowledged: "
-              f"{json.dumps(getattr(self, 'all_acked', None))}", file=sys.stderr, flush=True)
+              f"{json.dumps(self.all_acked)}", file=sys.stderr, flush=True)
         super().destroy_node()
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response):
@@ -663,7 +663,7 @@ class SimulatorNode(Node):
             self._diag(DiagnosticStatus.ERROR, self.reason)
         elif self.state == "done":
             self._diag(DiagnosticStatus.OK, f"done: {self.reason}")
-        elif self.state == "running" and getattr(self, "_hold_for_subscribers", False):
+        elif self.state == "running" and self._hold_for_subscribers:
             self._diag(DiagnosticStatus.OK, "waiting: " + (self._missing_subscribers()
                                                            or "subscribers settling"))
         else:
