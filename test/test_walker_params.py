@@ -11,14 +11,10 @@ from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
 from bslip_ros.model import BO, WO, reference_walker
-from bslip_ros.nodes.parameters import NodeParameterError, ParamSpec
-from bslip_ros.nodes.walker_params import (
-    add_walker_validation,
-    check_walker_values,
-    policy_from_values,
-    walker_from_parameters,
-    walker_from_values,
-)
+from bslip_ros.nodes.parameters import NodeParameterError, declare_node_parameters
+from bslip_ros.nodes.walker_params import walker_from_parameters
+from bslip_ros.spec import Param as ParamSpec
+from bslip_ros.spec.walker import check_walker_values, policy_from_values, walker_from_values
 
 
 def test_defaults_are_the_reference_walker():
@@ -74,10 +70,10 @@ def test_on_a_node_overrides_are_declared_and_bad_updates_refused():
     try:
         node = rclpy.create_node("walker_params_test", context=context, parameter_overrides=[
             Parameter("dk", value=400), Parameter("alpha1_deg", value=70.0)])
+        declare_node_parameters(node, "bslip_controller")
         params = walker_from_parameters(node)
         assert params == reference_walker("A", 0.05, dk=400.0).replace(
             alpha1=math.radians(70.0))
-        add_walker_validation(node)
         for name, value in [("dk", 1.0e6), ("dk", "abc"), ("k1", -1.0), ("policy", "xx"),
                             ("energy", 10.0)]:
             result = node.set_parameters([Parameter(name, value=value)])[0]
@@ -88,8 +84,8 @@ def test_on_a_node_overrides_are_declared_and_bad_updates_refused():
 
         bad = rclpy.create_node("walker_params_bad", context=context,
                                 parameter_overrides=[Parameter("energy", value=100.0)])
-        with pytest.raises(NodeParameterError, match="energy"):
-            walker_from_parameters(bad)
+        with pytest.raises(NodeParameterError, match="energy = 100 J is too low to walk"):
+            declare_node_parameters(bad, "bslip_controller")
         bad.destroy_node()
     finally:
         rclpy.try_shutdown(context=context)

@@ -47,7 +47,6 @@ from pathlib import Path
 
 import rclpy
 from geometry_msgs.msg import PoseStamped
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
@@ -70,14 +69,14 @@ from bslip_ros.bags.recorder import (
     default_bag_name,
     header_stamp_ns,
 )
-from bslip_ros.nodes.parameters import NodeParameterError, ParamSpec, add_validation, declare
+from bslip_ros.nodes.parameters import NodeParameterError, declare_node_parameters
+from bslip_ros.nodes.runner import preflight
 from bslip_ros.nodes.walker_params import (
-    add_walker_validation,
-    declare_walker_parameters,
     policy_from_values,
     walker_from_values,
     walker_values,
 )
+from bslip_ros.spec.nodes import ANALYZER_PARAMS
 
 #: Default recorded topics: every simulator and controller topic (relative names) and /clock.
 DEFAULT_TOPICS: tuple[str, ...] = tuple(WALKER_TOPIC_TYPES)
@@ -93,27 +92,7 @@ SOLUTION_FIELDS: tuple[str, ...] = (
     "stride_duration", "heading_change", "residual",
 )
 
-NODE_SPECS: tuple[ParamSpec, ...] = (
-    ParamSpec("record", True, "record from start-up (else wait for ~/start_recording)"),
-    ParamSpec("output_dir", "bags", "directory that receives one bag directory per recording"),
-    ParamSpec("bag_name", "", "name of the next bag directory ('' = UTC start time "
-              "YYYY-MM-DDTHH-MM-SS); one plain name, no '/' or '..'; _1, _2 .. added if taken"),
-    ParamSpec("clock_best_effort", False, "record /clock BEST_EFFORT (for a best-effort "
-              "/clock publisher; then /clock is outside the zero-loss guarantee)",
-              read_only=True),
-    ParamSpec("qos_depth", 5000, "KEEP_LAST depth of the recording subscriptions",
-              low=1, high=100000, read_only=True),
-    ParamSpec("chunk_bytes", 131072, "close an MCAP chunk at this size [bytes]",
-              low=4096, high=1 << 24),
-    ParamSpec("chunk_seconds", 0.25, "close an MCAP chunk this long after its first message "
-              "[s, wall]: at most this much data is at risk on kill -9", low=0.01, high=10.0),
-    ParamSpec("radius_window", 10, "number N of last strides averaged by ~/walking_radius",
-              low=1, high=100000),
-    ParamSpec("executor", "single", "executor: single (SingleThreadedExecutor + draining "
-              "callbacks; lossless) or events (rclpy.experimental.EventsExecutor; measured to "
-              "drop whole subscriptions intermittently, see README)",
-              choices=("single", "events"), read_only=True),
-)
+NODE_SPECS = ANALYZER_PARAMS  # declared in bslip_ros.spec.nodes (with DEFAULT_TOPICS)
 
 
 def _msg_class(msgtype: str) -> type:
@@ -149,18 +128,9 @@ class AnalyzerNode(Node):
 
     def __init__(self, **kwargs: object) -> None:
         super().__init__("bslip_analyzer", **kwargs)
-        self.values = declare(self, NODE_SPECS)
-        check_bag_name(self.values["bag_name"]) if self.values["bag_name"] else None
-        declare_walker_parameters(self)
-        walker_from_values(walker_values(self))  # start-up check (raises ParameterError)
-        self.declare_parameter(
-            "topics", list(DEFAULT_TOPICS),
-            ParameterDescriptor(description="recorded topics: walker topic names (relative to "
-                                "the namespace) or 'name:pkg/msg/Type'", read_only=True))
-        entries = [str(e) for e in self.get_parameter("topics").value]
-        self.topic_specs = [parse_topic_entry(e) for e in entries]
-        add_validation(self, NODE_SPECS, self._check_node_values)
-        add_walker_validation(self)
+        values = declare_node_parameters(self, "bslip_analyzer", self._check_node_values)
+        self.values = {p.name: values[p.name] for p in NODE_SPECS}
+        self.topic_specs = [parse_topic_entry(str(e)) for e in self.values["topics"]]
         self.add_post_set_parameters_callback(self._after_set)
 
         self.recorder: BagRecorder | None = None
@@ -224,7 +194,8 @@ class AnalyzerNode(Node):
         self.solve_in_background()
 
     # -- parameters ----------------------------------------------------------------------------
-    def _check_node_values(self, values: dict) -> str | None:
+    def _check_node_values(self, values: dict, changed: frozenset = frozenset(),
+                           startup: bool = False) -> str | None:
         name = values.get("bag_name", "")
         if name:
             try:
@@ -524,6 +495,9 @@ class AnalyzerNode(Node):
 def main(args: list[str] | None = None) -> int:
     """Run the analyzer until SIGINT / SIGTERM; the bag is always closed. Returns exit status."""
     argv = sys.argv if args is None else args
+    early = preflight("bslip-analyzer", argv, __doc__.split("\n\n")[0])
+    if early is not None:
+        return early
     try:
         # own SIGINT/SIGTERM handling: stop spinning, then record what is still queued and
         # close the bag while the context is alive (rclpy's handlers would shut it down first)

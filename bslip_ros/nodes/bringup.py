@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import json
 import math
 import sys
 from collections.abc import Callable
@@ -32,7 +33,7 @@ from rclpy.utilities import remove_ros_args
 from bslip_ros.model import curvature_from_sections, radius_from_curvature
 from bslip_ros.nodes import messages as m
 from bslip_ros.nodes.controller import ControllerNode
-from bslip_ros.nodes.runner import run_nodes
+from bslip_ros.nodes.runner import preflight, run_nodes
 from bslip_ros.nodes.simulator import SimulatorNode
 
 PROG = "bslip-bringup"
@@ -67,46 +68,81 @@ def measured_radius(poses: list) -> tuple[float, int]:
     return radius_from_curvature(float(np.mean(kappas))), len(kappas)
 
 
-def report(nodes: list[Node]) -> None:
-    """Print the run's result (see module docstring) on stdout."""
+def recorded_vs_published(sim: SimulatorNode, counts: dict[str, int]) -> str:
+    """``"published == recorded on all N topics"`` or the topics that differ."""
+    differ = [f"{t} {n} published, {counts.get(t, 0)} recorded"
+              for t, n in sorted(sim.published.items()) if counts.get(t, 0) != n]
+    if not differ:
+        return f"published == recorded on all {len(sim.published)} simulator topics"
+    return "MISSING in the bag: " + "; ".join(differ)
+
+
+def result_lines(nodes: list[Node], closed: dict[str, dict]) -> list[str]:
+    """The run's summary (see module docstring): the recording and the simulator's state
+    first, the result (periodic solution, walking radius core vs measured) last."""
     sim = next((n for n in nodes if isinstance(n, SimulatorNode)), None)
     if sim is None:
-        return
+        return []
     p = sim.walker_params
-    print(f"walker: k = {p.k1:g}, {p.k2:g} N/m, l0 = {p.l01:g}, {p.l02:g} m, alpha = "
-          f"{math.degrees(p.alpha1):.4f}, {math.degrees(p.alpha2):.4f} deg, beta = "
-          f"{math.degrees(p.beta1):.4f}, {math.degrees(p.beta2):.4f} deg, E = {p.energy:g} J; "
-          f"leg placement {sim.cfg['leg_placement']}"
-          f"{' (lockstep)' if sim.cfg['lockstep'] else ''}")
-    sol = sim.periodic
-    if sol is not None:
-        print(f"periodic solution (core): x_c = [z, zdot, |v|, l1, zeta] = "
-              f"{np.array2string(sol.xc, precision=10)}, max |eigenvalue| "
-              f"{sol.max_abs_eigenvalue:.4f} ({'stable' if sol.stable else 'unstable'})")
-        print(f"walking radius (core): {sol.metrics.radius:.6g} m")
-    r, n = measured_radius(list(sim.stride_poses))
-    print(f"walking radius measured from {n} stride poses: {r:.6g} m")
+    lines = [f"walker: k = {p.k1:g}, {p.k2:g} N/m, l0 = {p.l01:g}, {p.l02:g} m, alpha = "
+             f"{math.degrees(p.alpha1):.4f}, {math.degrees(p.alpha2):.4f} deg, beta = "
+             f"{math.degrees(p.beta1):.4f}, {math.degrees(p.beta2):.4f} deg, E = {p.energy:g} "
+             f"J; leg placement {sim.cfg['leg_placement']}"
+             f"{' (lockstep)' if sim.cfg['lockstep'] else ''}"]
+    for path, info in closed.items():
+        lines.append(f"bag: {path} ({info.get('messages', 0)} messages; "
+                     f"{recorded_vs_published(sim, info.get('counts', {}))})")
+    lines.append(f"simulator: {sim.state}{': ' + sim.reason if sim.reason else ''}")
     if sim.section_xc:
         xc = sim.section_xc[-1]
         line = f"x_c after stride {len(sim.section_xc)} (from odom + touchdown points): " \
                f"{np.array2string(xc, precision=10)}"
-        if sol is not None:
-            line += f"; max |x_c - periodic| = {np.max(np.abs(xc - sol.xc)):.2e}"
-        print(line)
-    print(f"simulator: {sim.state}{': ' + sim.reason if sim.reason else ''}")
-    for node in nodes:
-        bag = getattr(node, "last_bag", None)
-        if bag is not None:
-            print(f"bag: {bag}")
-    sys.stdout.flush()
+        if sim.periodic is not None:
+            line += f"; max |x_c - periodic| = {np.max(np.abs(xc - sim.periodic.xc)):.2e}"
+        lines.append(line)
+    sol = sim.periodic
+    if sol is not None:
+        lines.append(f"periodic solution (core): x_c = [z, zdot, |v|, l1, zeta] = "
+                     f"{np.array2string(sol.xc, precision=10)}, max |eigenvalue| "
+                     f"{sol.max_abs_eigenvalue:.4f} ({'stable' if sol.stable else 'unstable'})")
+        lines.append(f"walking radius (core): {sol.metrics.radius:.6g} m")
+    r, n = measured_radius(list(sim.stride_poses))
+    lines.append(f"walking radius measured from {n} stride poses: {r:.6g} m")
+    return lines
 
 
-def close(nodes: list[Node]) -> None:
-    """Close what must be closed before the nodes go (the analyzer's bag)."""
-    for node in nodes:
-        if getattr(node, "recorder", None) is not None and hasattr(node, "stop_recording"):
-            ok, msg = node.stop_recording()
-            print(f"{PROG}: bag closed: {msg}", file=sys.stderr)
+class Summary:
+    """Collects the result when the walk is done (``on_finished``) and the closed bags
+    (``on_exit``); :meth:`print` writes it on stdout after the nodes are gone, so the last
+    thing on the console is the result, not the recorder's shutdown."""
+
+    def __init__(self) -> None:
+        self.closed: dict[str, dict] = {}
+        self.lines: list[str] = []
+
+    def finished(self, nodes: list[Node]) -> None:
+        self.nodes = nodes
+
+    def close(self, nodes: list[Node]) -> None:
+        """Close what must be closed before the nodes go (the analyzer's bag)."""
+        for node in nodes:
+            if getattr(node, "recorder", None) is not None and hasattr(node, "stop_recording"):
+                ok, msg = node.stop_recording(log=False)
+                try:
+                    info = json.loads(msg) if ok else {}
+                except ValueError:
+                    info = {}
+                if not ok or "bag" not in info:
+                    print(f"{PROG}: bag not closed cleanly: {msg}", file=sys.stderr)
+                    continue
+                self.closed[info["bag"]] = info
+        if hasattr(self, "nodes"):
+            self.lines = result_lines(self.nodes, self.closed)
+
+    def print(self) -> None:
+        if self.lines:
+            print("\n".join(self.lines))
+            sys.stdout.flush()
 
 
 def main(args: list[str] | None = None) -> int:
@@ -119,6 +155,10 @@ def main(args: list[str] | None = None) -> int:
     parser.add_argument("--no-controller", action="store_true",
                         help="do not start the controller (simulator leg_placement bo|wo)")
     parser.add_argument("--no-analyzer", action="store_true", help="do not start the analyzer")
+    options = parser.format_help().split("options:", 1)[-1]
+    early = preflight(PROG, argv, __doc__.split("\n\n")[0], options)
+    if early is not None:
+        return early
     try:
         own_args = remove_ros_args(args=argv)[1:]
     except RuntimeError as exc:  # RCLInvalidROSArgsError: unreadable --params-file, ...
@@ -140,7 +180,12 @@ def main(args: list[str] | None = None) -> int:
     if not opts.no_controller:
         factories.append(ControllerNode)
     factories.append(lambda: SimulatorNode(parameter_overrides=overrides))
-    return run_nodes(factories, PROG, argv, on_finished=report, on_exit=close)
+    summary = Summary()
+    status = run_nodes(factories, PROG, argv, on_finished=summary.finished,
+                       on_exit=summary.close, description=__doc__.split("\n\n")[0],
+                       options=options)
+    summary.print()
+    return status
 
 
 if __name__ == "__main__":

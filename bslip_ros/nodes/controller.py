@@ -39,14 +39,9 @@ from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 from bslip_ros.nodes import messages as m
+from bslip_ros.nodes.parameters import declare_node_parameters
 from bslip_ros.nodes.runner import run_nodes
-from bslip_ros.nodes.walker_params import (
-    add_walker_validation,
-    policy_from_values,
-    walker_from_parameters,
-    walker_from_values,
-    walker_values,
-)
+from bslip_ros.nodes.walker_params import policy_from_values, walker_from_values, walker_values
 
 
 class ControllerNode(Node):
@@ -54,9 +49,9 @@ class ControllerNode(Node):
 
     def __init__(self, node_name: str = "bslip_controller", **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
-        self.walker_params = walker_from_parameters(self)  # NodeParameterError if invalid
-        self.policy = policy_from_values(walker_values(self))
-        add_walker_validation(self)
+        values = declare_node_parameters(self, "bslip_controller")  # NodeParameterError
+        self.walker_params = walker_from_values(values)
+        self.policy = policy_from_values(values)
         self.add_post_set_parameters_callback(self._after_set)
 
         qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
@@ -98,7 +93,8 @@ class ControllerNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """``bslip-controller`` / ``ros2 run bslip_ros controller``."""
-    return run_nodes([ControllerNode], "bslip-controller", args)
+    return run_nodes([ControllerNode], "bslip-controller", args,
+                     description=__doc__.split("\n\n")[0])
 
 
 if __name__ == "__main__":

@@ -4,12 +4,20 @@
 initialises rclpy with the command line (``--ros-args --params-file FILE -p name:=value``),
 builds the nodes, spins them in one executor until SIGINT / SIGTERM / external shutdown
 or until a node says it is finished (``node.finished`` true), and destroys everything in
-``finally``. Exit status: 0 on a normal stop, 2 with one line on stderr for a
-bad command line, parameter file or parameter value (never a traceback).
+``finally``. Before ``rclpy.init`` (so without touching DDS), :func:`preflight` answers
+``--help`` from the spec and refuses unknown parameters and bad params files
+(:mod:`bslip_ros.spec.ros_args`).
 
-Executor: rclpy's ``EventsExecutor`` by default (one event per message, so a subscriber in
-the same process takes every message of a burst, and a turn costs ~0.13 ms instead of the
-``SingleThreadedExecutor``'s ~0.2 ms, which takes one message per subscription per turn).
+Exit status (:mod:`bslip_ros.exit_codes`): 0 on a normal stop, 2 with one line on stderr for
+a bad command line, parameter file or parameter value (never a traceback), 3 when a node
+finished because its walk failed (``node.failed`` true; the reason is printed).
+
+Signals: the first SIGINT / SIGTERM asks the loop to end (the nodes then deliver what they
+published and close their files); further signals are counted and ignored, so no number of
+them prints a traceback.
+
+Executor: one policy for every executable, :data:`EXECUTOR` (chosen by
+``bench/bench_executor.py``; figures in docs/nodes.md).
 """
 
 from __future__ import annotations
@@ -31,7 +39,17 @@ from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedE
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
+from bslip_ros.exit_codes import EXIT_OK, EXIT_USAGE, EXIT_WALK_FAILED
 from bslip_ros.nodes.parameters import NodeParameterError
+from bslip_ros.spec.help import handle_help
+from bslip_ros.spec.nodes import EXECUTABLES
+from bslip_ros.spec.ros_args import RosArgsError, check_ros_args
+
+#: The executor of every bslip executable: ``"single"`` (rclpy's SingleThreadedExecutor, the
+#: analyzer draining its subscription queues in its callbacks). Measured against the
+#: EventsExecutor by bench/bench_executor.py (published == recorded over repeated runs;
+#: docs/nodes.md).
+EXECUTOR = "single"
 
 NodeFactory = Callable[[], Node]
 
@@ -57,8 +75,21 @@ class StartupError(Exception):
     """A node cannot start with its configuration (e.g. no periodic gait); exit status 2."""
 
 
-def make_executor(kind: str = "events") -> Executor:
-    """``"events"`` (rclpy.experimental.EventsExecutor) or ``"single"``."""
+def preflight(prog: str, argv: Sequence[str], description: str, options: str = "") -> int | None:
+    """``--help`` (print the parameters, return 0) and the ``--ros-args`` check (print why,
+    return 2) for executable ``prog``; None = go on. Touches no DDS."""
+    if handle_help(prog, description, argv, options):
+        return EXIT_OK
+    try:
+        check_ros_args(argv, EXECUTABLES[prog])
+    except RosArgsError as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    return None
+
+
+def make_executor(kind: str = EXECUTOR) -> Executor:
+    """``"single"`` (SingleThreadedExecutor) or ``"events"`` (rclpy.experimental)."""
     if kind == "events":
         from rclpy.experimental import EventsExecutor
 
@@ -93,33 +124,40 @@ def run_nodes(
     args: list[str] | None = None,
     on_finished: Callable[[list[Node]], None] | None = None,
     on_exit: Callable[[list[Node]], None] | None = None,
-    executor: str = "events",
+    executor: str = EXECUTOR,
+    description: str = "",
+    options: str = "",
 ) -> int:
     """Build the nodes from ``factories`` and spin them until shutdown (see module docstring).
 
-    When any node has a true ``finished`` attribute (e.g. the simulator after ``max_strides``
-    with ``shutdown_on_done``), the loop ends and ``on_finished(nodes)`` is called before the
-    nodes are destroyed. ``on_exit(nodes)`` runs in ``finally`` on every exit (close files).
+    ``--help`` and the ``--ros-args`` check come first (:func:`preflight`, with
+    ``description`` and the executable's own ``options`` text for the help). When any node
+    has a true ``finished`` attribute (e.g. the simulator after ``max_strides`` with
+    ``shutdown_on_done``), the loop ends and ``on_finished(nodes)`` is called before the
+    nodes are destroyed; the status is :data:`EXIT_WALK_FAILED` when a node's ``failed``
+    attribute is true (its ``reason`` is printed). ``on_exit(nodes)`` runs in ``finally`` on
+    every exit (close files).
     """
-    argv = sys.argv if args is None else args
+    argv = list(sys.argv if args is None else args)
+    early = preflight(prog, argv, description, options)
+    if early is not None:
+        return early
     stop = threading.Event()
 
     def on_signal(signum: int, _frame: object) -> None:
-        if stop.is_set():  # a second signal: the loop did not end, interrupt it
-            raise KeyboardInterrupt
-        stop.set()
+        stop.set()  # the first asks the loop to end; repeats change nothing (never raise)
 
     try:
         # rclpy's own handlers would raise KeyboardInterrupt inside whatever callback runs
         # (the EventsExecutor then logs it as a FATAL traceback); ours only ask the loop to end
         rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     except RuntimeError as exc:  # RCLError: unreadable --params-file, bad --ros-args
-        print(f"{prog}: error: {exc}", file=sys.stderr)
-        return 2
+        print(f"{prog}: error: {str(exc).splitlines()[0]}", file=sys.stderr)
+        return EXIT_USAGE
     previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
     nodes: list[Node] = []
-    executor = make_executor(executor)
-    status = 0
+    spinner = make_executor(executor)
+    status = EXIT_OK
     try:
         for factory in factories:
             try:
@@ -127,24 +165,27 @@ def run_nodes(
             except CONFIG_ERRORS + (StartupError, ValueError) as exc:
                 # bad parameters, no periodic gait, ... (ValueError: the core's ParameterError)
                 print(f"{prog}: error: {exc}", file=sys.stderr)
-                return 2
+                return EXIT_USAGE
+            if executor == "single" and hasattr(node, "drain"):
+                node.drain = True  # safe: every callback runs in this one thread
             nodes.append(node)
-            executor.add_node(node)
+            spinner.add_node(node)
         while rclpy.ok() and not stop.is_set():
-            executor.spin_once(timeout_sec=0.05)
+            spinner.spin_once(timeout_sec=0.05)
             if any(getattr(node, "finished", False) for node in nodes):
-                linger(executor, nodes)
+                linger(spinner, nodes)
                 if on_finished is not None:
                     on_finished(nodes)
+                status = walk_status(prog, nodes)
                 break
         else:
             if stop.is_set() and rclpy.ok():  # SIGINT / SIGTERM: deliver what was published
-                linger(executor, nodes, LINGER_ON_SIGNAL_SECONDS)
+                linger(spinner, nodes, LINGER_ON_SIGNAL_SECONDS)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except CONFIG_ERRORS + (StartupError,) as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
-        status = 2
+        status = EXIT_USAGE
     except RuntimeError:
         # A signal shuts the context down; if that lands while the executor builds its wait
         # set, rclpy raises RCLError ("context is not valid"): a normal shutdown.
@@ -156,10 +197,27 @@ def run_nodes(
                 on_exit(nodes)
             except Exception as exc:  # noqa: BLE001 - never lose the shutdown below
                 print(f"{prog}: error while closing: {exc}", file=sys.stderr)
-        executor.shutdown(timeout_sec=1.0)
+        spinner.shutdown(timeout_sec=1.0)
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown()
         for sig, handler in previous.items():
-            signal.signal(sig, handler)
+            # an executable keeps ignoring signals until it has exited (a late SIGINT under
+            # Python's default handler would print a KeyboardInterrupt traceback)
+            signal.signal(sig, signal.SIG_IGN if _is_main(argv) else handler)
     return status
+
+
+def _is_main(argv: Sequence[str]) -> bool:
+    """Whether ``argv`` is this process's own command line (an executable, not a test)."""
+    return list(argv) == list(sys.argv)
+
+
+def walk_status(prog: str, nodes: Sequence[Node]) -> int:
+    """:data:`EXIT_WALK_FAILED` (and the reason on stderr) when a node's walk failed."""
+    for node in nodes:
+        if getattr(node, "failed", False):
+            reason = getattr(node, "reason", "") or "unknown reason"
+            print(f"{prog}: the walk failed: {reason}", file=sys.stderr)
+            return EXIT_WALK_FAILED
+    return EXIT_OK

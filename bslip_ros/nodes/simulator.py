@@ -83,55 +83,12 @@ from bslip_ros.model import (
     state_to_xc,
 )
 from bslip_ros.nodes import messages as m
-from bslip_ros.nodes.parameters import ParamSpec, Value, add_validation, current, declare
+from bslip_ros.nodes.parameters import Value, current, declare_node_parameters
 from bslip_ros.nodes.runner import StartupError, run_nodes
-from bslip_ros.nodes.walker_params import (
-    WALKER_SPECS,
-    walker_from_parameters,
-    walker_from_values,
-    walker_values,
-)
+from bslip_ros.nodes.walker_params import WALKER_SPECS, walker_from_values
+from bslip_ros.spec.nodes import SIMULATOR_PARAMS
 
-SIMULATOR_SPECS: tuple[ParamSpec, ...] = (
-    ParamSpec("leg_placement", "bo", "touchdown placement: bo / wo (the core's policies, "
-              "in-process) or external (leg1/command, leg2/command)",
-              choices=("bo", "wo", "external")),
-    ParamSpec("lockstep", True, "external: wait at each touchdown for the command stamped "
-              "with that instant (deterministic); false: use the latest command"),
-    ParamSpec("command_timeout", 1.0, "wall seconds to wait for a leg command before "
-              "reporting it (the simulator then holds and keeps waiting)", low=0.001, high=3600.0),
-    ParamSpec("publish_rate", 500.0, "state publishing rate [Hz of model time]",
-              low=1.0, high=10000.0),
-    ParamSpec("real_time_factor", 1.0, "model seconds per wall second; 0 = as fast as "
-              "possible (use sim time: /clock)", low=0.0, high=1000.0),
-    ParamSpec("publish_clock", True, "publish model time on /clock"),
-    ParamSpec("max_strides", 0, "stop stepping after this many strides (0 = unlimited)",
-              low=0, high=1_000_000_000),
-    ParamSpec("shutdown_on_done", False, "exit the process once max_strides are done"),
-    ParamSpec("start", "periodic", "start state: periodic (the core's periodic solution for "
-              "the configured walker, BO) or xc (start_xc)", choices=("periodic", "xc")),
-    ParamSpec("start_xc", (0.93, 0.44, 1.26, 0.95, 0.11), "x_c = [z (m), zdot (m/s), |v| "
-              "(m/s), l1 (m), zeta (rad)] at the start section (start: xc)", length=5),
-    ParamSpec("start_heading_deg", 0.0, "velocity heading at the start section [deg]",
-              low=-360.0, high=360.0),
-    ParamSpec("time_offset", 0.0, "added to model time in every header.stamp [s]",
-              low=0.0, high=1.0e9),
-    ParamSpec("frame_id", m.WORLD, "fixed frame of every message"),
-    ParamSpec("markers_rate", 30.0, "marker rate [Hz of model time]; 0 = no markers",
-              low=0.0, high=1000.0),
-    ParamSpec("trail_length", 400, "CoM trail points in the markers", low=0, high=100000),
-    ParamSpec("qos_depth", 5000, "KEEP_LAST depth of the streaming topics (reliable)",
-              low=1, high=100000, read_only=True),
-    ParamSpec("wait_for_subscribers", 0, "before the first sample (and after ~/reset), wait "
-              "until odom has this many subscribers (0 = start at once)", low=0, high=1000),
-    ParamSpec("wait_for_all_topics", False, "before the first sample (and after ~/reset), "
-              "also wait until every topic of this node has a subscriber (a recorder)"),
-    ParamSpec("free_run_batch", 20, "real_time_factor 0: samples published per executor "
-              "turn (use 1 if a SingleThreadedExecutor spins subscribers in the same "
-              "process: it takes one message per subscription per turn)", low=1, high=100000),
-    ParamSpec("diagnostics_period", 1.0, "wall seconds between periodic diagnostics",
-              low=0.05, high=3600.0),
-)
+SIMULATOR_SPECS = SIMULATOR_PARAMS  # declared in bslip_ros.spec.nodes
 
 #: wall seconds of work per timer tick when free-running (keeps services responsive)
 FREE_RUN_SLICE = 0.02
@@ -178,10 +135,14 @@ class SimulatorNode(Node):
 
     def __init__(self, node_name: str = "bslip_simulator", **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
-        self.walker_params = walker_from_parameters(self)  # NodeParameterError
-        self._walker_values = walker_values(self)
-        self.cfg: dict[str, Value] = declare(self, SIMULATOR_SPECS)
+        values = declare_node_parameters(self, "bslip_simulator", self._check_update)
+        self._walker_values = {p.name: values[p.name] for p in WALKER_SPECS}
+        self.walker_params = walker_from_values(self._walker_values)
+        self.cfg: dict[str, Value] = {p.name: values[p.name] for p in SIMULATOR_SPECS}
+        #: the process should end (shutdown_on_done after max_strides or a failure) ...
         self.finished = False
+        #: ... because the walk failed (the runner then exits with status 3)
+        self.failed = False
         self.state = "idle"
         #: every reliable subscriber acknowledged everything (set by the runner's linger;
         #: None if it did not run)
@@ -250,8 +211,6 @@ class SimulatorNode(Node):
                                              self._publish_diagnostics, clock=self._steady)
 
         self._start()  # StartupError if the start state cannot be made
-        add_validation(self, WALKER_SPECS, self._check_walker_update)
-        add_validation(self, SIMULATOR_SPECS, self._check_settings_update)
         self.add_post_set_parameters_callback(self._after_set)
 
     # --- configuration --------------------------------------------------------------------
@@ -291,6 +250,7 @@ class SimulatorNode(Node):
         self._pending_params = None
         self.strides = 0
         self.state = "running"
+        self.failed = False
         self.reason = ""
         self._anchor = None
         self._last_ns = 0
@@ -309,11 +269,17 @@ class SimulatorNode(Node):
         """The periodic solution for ``params`` (from the current one if there is one)."""
         return find_periodic(params, guess=None if self.periodic is None else self.periodic.xc)
 
+    def _check_update(self, values: Mapping[str, Value], changed: frozenset,
+                      startup: bool) -> str | None:
+        """Run-time checks beyond the spec and the core (start-up: ``_start`` checks)."""
+        if startup:
+            return None
+        names = {p.name for p in WALKER_SPECS}
+        return (self._check_walker_update(values) if changed & names else None) or \
+            (self._check_settings_update(values) if changed - names else None)
+
     def _check_walker_update(self, values: Mapping[str, Value]) -> str | None:
-        try:
-            params = walker_from_values(values)
-        except ParameterError as exc:
-            return f"invalid walker: {exc}"
+        params = walker_from_values(values)  # valid: the spec's check ran first
         if self.cfg["start"] == "periodic" and params != self.walker_params:
             try:
                 self.periodic = self._solve(params)
@@ -593,6 +559,9 @@ class SimulatorNode(Node):
         self.state = "failed"
         self.reason = f"{reason} at t = {t:.4f} s" + (f": {detail}" if detail else "")
         self.get_logger().error(f"walker failed: {self.reason}; stepping stopped")
+        self.failed = True
+        if self.cfg["shutdown_on_done"]:
+            self.finished = True  # the runner exits with EXIT_WALK_FAILED and the reason
         self._queue.clear()
         self._publish_diagnostics()
 
@@ -672,7 +641,8 @@ class SimulatorNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """``bslip-simulator`` / ``ros2 run bslip_ros simulator``."""
-    return run_nodes([SimulatorNode], "bslip-simulator", args)
+    return run_nodes([SimulatorNode], "bslip-simulator", args,
+                     description=__doc__.split("\n\n")[0])
 
 
 if __name__ == "__main__":
