@@ -12,15 +12,16 @@ from setuptools import find_packages, setup
 
 PACKAGE = "bslip_ros"
 
-#: (function, console-script names). Each node gets a ``bslip-*`` name for the venv's PATH
+#: (function, console-script names). The nodes' entries (bslip_ros.spec.entry) answer --help
+#: before importing rclpy. Each node gets a ``bslip-*`` name for the venv's PATH
 #: and a short name for ``ros2 run bslip_ros <name>``.
 ENTRY_POINTS = {
     "bslip_ros.cli.main:main": ["bslip"],
-    "bslip_ros.nodes.simulator:main": ["bslip-simulator", "simulator"],
-    "bslip_ros.nodes.controller:main": ["bslip-controller", "controller"],
-    "bslip_ros.nodes.analyzer:main": ["bslip-analyzer", "analyzer"],
-    "bslip_ros.nodes.bringup:main": ["bslip-bringup", "bringup"],
-    "bslip_ros.nodes.heartbeat:main": ["bslip-heartbeat", "heartbeat"],
+    "bslip_ros.spec.entry:simulator": ["bslip-simulator", "simulator"],
+    "bslip_ros.spec.entry:controller": ["bslip-controller", "controller"],
+    "bslip_ros.spec.entry:analyzer": ["bslip-analyzer", "analyzer"],
+    "bslip_ros.spec.entry:bringup": ["bslip-bringup", "bringup"],
+    "bslip_ros.spec.entry:heartbeat": ["bslip-heartbeat", "heartbeat"],
 }
 
 setup(

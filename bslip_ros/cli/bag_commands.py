@@ -18,13 +18,13 @@
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 import time
 from pathlib import Path
 
 from bslip_ros.cli.errors import UsageError
+from bslip_ros.cli.jsonout import dumps
 
 #: KEEP_LAST depth of the replay's publishers: its reliable writers' repair window (5 s of a
 #: 1 kHz topic at --rate 1), as the simulator's ``qos_depth``
@@ -75,7 +75,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     if args.plot:
         report["plots"] = plot(bag, args.plot)
     if args.json:
-        print(json.dumps(report, indent=2))
+        print(dumps(report, indent=2))
     else:
         print(format_report(report))
     return 0

@@ -9,7 +9,6 @@ above = to the left = positive), except in Table 1, which is printed in the pape
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 import time
@@ -17,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from bslip_ros.cli.jsonout import dumps
 from bslip_ros.cli.main import UsageError
 from bslip_ros.model import (
     NoSolutionError,
@@ -24,77 +24,18 @@ from bslip_ros.model import (
     PeriodicSolution,
     WalkerParams,
     find_periodic,
-    reference_walker,
     stability_6d,
 )
-
-CLI_NAMES = {  # core parameter -> the option that sets it
-    "k1": "--k1", "k2": "--k2", "l01": "--l01", "l02": "--l02", "alpha1": "--alpha1",
-    "alpha2": "--alpha2", "beta1": "--beta1", "beta2": "--beta2", "energy": "--energy",
-    "beta0": "--beta0", "dk": "--dk", "dalpha": "--dalpha", "dbeta": "--dbeta", "dl0": "--dl0",
-    "config": "--config",
-}
-
-
-def finite_float(text: str) -> float:
-    """argparse type: a finite float ("nan", "inf" and words are refused)."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
-    return value
-
-
-def add_walker_arguments(parser: argparse.ArgumentParser) -> None:
-    """The walker options shared by every sub-command that takes a walker."""
-    g = parser.add_argument_group("walker (reference configuration + difference parameters)")
-    g.add_argument("--config", default="A", help="reference configuration A, B or C "
-                   "(default A)")
-    g.add_argument("--beta0", type=finite_float, default=0.05,
-                   help="antisymmetric leg azimuth beta0 (rad, default 0.05)")
-    g.add_argument("--dk", type=finite_float, default=0.0, help="stiffness difference k1-k2 "
-                   "(N/m)")
-    g.add_argument("--dalpha", type=finite_float, default=0.0,
-                   help="angle-of-attack difference alpha1-alpha2 (deg)")
-    g.add_argument("--dbeta", type=finite_float, default=0.0,
-                   help="azimuth offset beta1+beta2 (deg)")
-    g.add_argument("--dl0", type=finite_float, default=0.0,
-                   help="rest-length difference l01-l02 (m)")
-    g.add_argument("--energy", type=finite_float, default=816.0, help="system energy E (J)")
-    c = parser.add_argument_group("custom legs (override the values derived above)")
-    for name, unit in (("k1", "N/m"), ("k2", "N/m"), ("alpha1", "deg"), ("alpha2", "deg"),
-                       ("beta1", "deg"), ("beta2", "deg"), ("l01", "m"), ("l02", "m")):
-        c.add_argument(f"--{name}", type=finite_float, default=None, help=f"{name} ({unit})")
+from bslip_ros.spec import cli as spec_cli
+from bslip_ros.spec.cli import finite_float
 
 
 def walker_from_args(args: argparse.Namespace) -> WalkerParams:
     """Build the walker; a ParameterError becomes a UsageError naming the option."""
     try:
-        params = reference_walker(args.config, args.beta0, args.dk, math.radians(args.dalpha),
-                                  math.radians(args.dbeta), args.dl0, args.energy)
-        overrides: dict[str, float] = {}
-        for name in ("k1", "k2", "l01", "l02"):
-            if getattr(args, name) is not None:
-                overrides[name] = getattr(args, name)
-        for name in ("alpha1", "alpha2", "beta1", "beta2"):
-            if getattr(args, name) is not None:
-                overrides[name] = math.radians(getattr(args, name))
-        return params.replace(**overrides) if overrides else params
-    except ParameterError as exc:
-        option = CLI_NAMES.get(exc.parameter, exc.parameter)
-        if exc.parameter in DERIVED_FROM and getattr(args, exc.parameter, None) is None:
-            option = DERIVED_FROM[exc.parameter]  # a per-leg value the user did not give
-        raise UsageError(f"{option}: {exc}") from None
-
-
-#: per-leg value -> the options it is derived from when not given explicitly
-DERIVED_FROM = {
-    "k1": "--config/--dk", "k2": "--config/--dk", "l01": "--dl0", "l02": "--dl0",
-    "alpha1": "--config/--dalpha", "alpha2": "--config/--dalpha",
-    "beta1": "--beta0/--dbeta", "beta2": "--beta0/--dbeta",
-}
+        return spec_cli.walker_from_args(args)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
 
 
 def solve_walker(params: WalkerParams) -> PeriodicSolution:
@@ -105,8 +46,7 @@ def solve_walker(params: WalkerParams) -> PeriodicSolution:
         print(f"bslip: {exc}", file=sys.stderr)
         raise SystemExit(1) from None
     except ParameterError as exc:
-        option = CLI_NAMES.get(exc.parameter, exc.parameter)
-        raise UsageError(f"{option}: {exc}") from None
+        raise UsageError(f"{spec_cli.core_option(exc.parameter)}: {exc}") from None
 
 
 def _eig_pairs(eig: np.ndarray) -> list[list[float]]:
@@ -155,7 +95,7 @@ def format_solution(sol: PeriodicSolution) -> str:
 def cmd_solve(args: argparse.Namespace) -> int:
     sol = solve_walker(walker_from_args(args))
     if args.json:
-        print(json.dumps(sol.as_dict()))
+        print(dumps(sol.as_dict()))
     else:
         print(format_solution(sol))
     return 0
@@ -179,7 +119,7 @@ def cmd_stability(args: argparse.Namespace) -> int:
     sol = solve_walker(walker_from_args(args))
     rep = stability_report(sol)
     if args.json:
-        print(json.dumps(rep))
+        print(dumps(rep))
         return 0
     full = stability_6d(sol)
     print(format_solution(sol))
@@ -223,7 +163,7 @@ def cmd_table1(args: argparse.Namespace) -> int:
     for (cfg, b0, par), v in zip(tasks, values, strict=True):
         table.setdefault(case_name(cfg, b0), {})[par] = float(v)
     if args.json:
-        print(json.dumps(table))
+        print(dumps(table))
         return 0
     units = {"dk": "1/km per kN/m", "dalpha": "1/km per deg", "dbeta": "1/km per deg",
              "dl0": "1/km per mm"}
@@ -254,7 +194,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
         print(f"bslip bench: {exc}", file=sys.stderr)
         return 1
     if args.json:
-        print(json.dumps(rep))
+        print(dumps(rep))
         return 0
     print(f"engine (Numba DOP853, rtol={rep['engine_rtol']:g}): "
           f"{rep['engine_strides_per_s']:.0f} strides/s "
@@ -273,14 +213,14 @@ def register(sub: argparse._SubParsersAction) -> None:
                        description="Find the relative periodic gait of a walker (Newton + "
                        "continuation from the built-in symmetric gait) and report x_c, "
                        "eigenvalues of the 4D reduced map, curvature and radius.")
-    add_walker_arguments(p)
+    spec_cli.add_walker_options(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_solve)
 
     p = sub.add_parser("stability", help="4D and 6D (BO and WO) eigenvalues",
                        description="Eigenvalues of the 4D reduced map and of the 6D full-state"
                        " map under BO and, after the BO->WO transfer, WO.")
-    add_walker_arguments(p)
+    spec_cli.add_walker_options(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_stability)
 

@@ -13,6 +13,7 @@ import sys
 from pathlib import Path
 
 from bslip_ros.cli.main import UsageError
+from bslip_ros.spec.cli import add_walker_options
 
 
 def _finite(name: str, value: float, positive: bool = False, nonneg: bool = False) -> float:
@@ -79,14 +80,9 @@ def _out_dir(args: argparse.Namespace) -> Path:
 
 
 def _walker_args(p: argparse.ArgumentParser, diffs: bool = True) -> None:
-    p.add_argument("--config", default="A", help="reference configuration A, B or C (default A)")
-    p.add_argument("--beta0", type=float, default=0.05,
-                   help="antisymmetric leg azimuth beta0 [rad] (default 0.05)")
-    if diffs:
-        p.add_argument("--dk", type=float, default=0.0, help="Δk = k1 - k2 [N/m]")
-        p.add_argument("--dalpha", type=float, default=0.0, help="Δα = α1 - α2 [deg]")
-    p.add_argument("--dbeta", type=float, default=0.0, help="Δβ [deg]")
-    p.add_argument("--dl0", type=float, default=0.0, help="Δl0 = l01 - l02 [m]")
+    """The walker options of the spec (:mod:`bslip_ros.spec.cli`); map sweeps dk, dalpha."""
+    names = ["config", "beta0", "dbeta_deg", "dl0"] + (["dk", "dalpha_deg"] if diffs else [])
+    add_walker_options(p, names, overrides=False)
 
 
 def _engine_args(p: argparse.ArgumentParser) -> None:

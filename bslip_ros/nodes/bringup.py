@@ -18,7 +18,6 @@ simulator published (stride poses, odometry, touchdown points).
 
 from __future__ import annotations
 
-import argparse
 import importlib
 import json
 import math
@@ -35,6 +34,7 @@ from bslip_ros.nodes import messages as m
 from bslip_ros.nodes.controller import ControllerNode
 from bslip_ros.nodes.runner import preflight, run_nodes
 from bslip_ros.nodes.simulator import SimulatorNode
+from bslip_ros.spec.entry import bringup_parser, options_text
 
 PROG = "bslip-bringup"
 
@@ -148,14 +148,8 @@ class Summary:
 def main(args: list[str] | None = None) -> int:
     """``bslip-bringup`` / ``ros2 run bslip_ros bringup``; returns the exit status."""
     argv = list(sys.argv if args is None else args)
-    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0],
-                                     epilog="ROS arguments follow --ros-args")
-    parser.add_argument("--strides", type=int, default=0, metavar="N",
-                        help="walk N strides (N > 0), print the result and exit")
-    parser.add_argument("--no-controller", action="store_true",
-                        help="do not start the controller (simulator leg_placement bo|wo)")
-    parser.add_argument("--no-analyzer", action="store_true", help="do not start the analyzer")
-    options = parser.format_help().split("options:", 1)[-1]
+    parser = bringup_parser()
+    options = options_text(PROG)
     early = preflight(PROG, argv, __doc__.split("\n\n")[0], options)
     if early is not None:
         return early

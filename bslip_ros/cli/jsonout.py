@@ -1,0 +1,35 @@
+"""Strict JSON for every ``--json`` output: NaN and infinities become ``null``.
+
+Python's ``json.dumps`` writes ``NaN`` / ``Infinity``, which strict parsers (``jq``,
+JavaScript, ``json.loads(..., parse_constant=...)``) reject. :func:`dumps` replaces every
+non-finite float (also numpy scalars and arrays) by ``None`` and then serialises with
+``allow_nan=False``, so a forgotten case fails loudly instead of printing ``NaN``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from typing import Any
+
+import numpy as np
+
+
+def strict(obj: Any) -> Any:
+    """``obj`` with numpy values as Python ones and non-finite floats as None."""
+    if isinstance(obj, dict):
+        return {str(k): strict(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [strict(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return strict(obj.tolist())
+    if isinstance(obj, np.generic):
+        return strict(obj.item())
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
+
+
+def dumps(obj: Any, **kwargs: Any) -> str:
+    """Strict JSON text of ``obj`` (see module docstring)."""
+    return json.dumps(strict(obj), allow_nan=False, **kwargs)

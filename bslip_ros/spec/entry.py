@@ -1,0 +1,74 @@
+"""Console entry points of the node executables: ``--help`` without importing rclpy.
+
+``bslip-simulator --help`` (and -controller, -analyzer, -heartbeat, -bringup) prints the
+parameters from the spec and exits 0 before rclpy (and with it the RMW / DDS library) is
+loaded; anything else imports the node module and runs its ``main``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from bslip_ros.spec.help import handle_help
+
+#: executable -> (module with main(), one-line description for --help)
+TARGETS = {
+    "bslip-simulator": ("bslip_ros.nodes.simulator", "Simulator node: the 3D BSLIP walker "
+                        "advanced by the core, published on standard topics."),
+    "bslip-controller": ("bslip_ros.nodes.controller", "Leg-placement controller node: answers "
+                         "every odom with a leg command per leg (the core's BO / WO policy)."),
+    "bslip-analyzer": ("bslip_ros.nodes.analyzer", "Analyzer node: records the walker's topics "
+                       "into an MCAP bag and answers gait questions."),
+    "bslip-heartbeat": ("bslip_ros.nodes.heartbeat", "Heartbeat node: publishes "
+                        "std_msgs/Header on heartbeat at a fixed rate."),
+    "bslip-bringup": ("bslip_ros.nodes.bringup", "bslip-bringup: simulator + controller + "
+                      "analyzer in one process, from one parameter file."),
+}
+
+
+def bringup_parser() -> argparse.ArgumentParser:
+    """The own options of ``bslip-bringup`` (ROS arguments follow ``--ros-args``)."""
+    parser = argparse.ArgumentParser(prog="bslip-bringup", description=TARGETS[
+        "bslip-bringup"][1], epilog="ROS arguments follow --ros-args")
+    parser.add_argument("--strides", type=int, default=0, metavar="N",
+                        help="walk N strides (N > 0), print the result and exit (status 3 "
+                        "if the walk fails first)")
+    parser.add_argument("--no-controller", action="store_true",
+                        help="do not start the controller (simulator leg_placement bo|wo)")
+    parser.add_argument("--no-analyzer", action="store_true", help="do not start the analyzer")
+    return parser
+
+
+def options_text(executable: str) -> str:
+    """The executable's own options for ``--help`` ("" for the plain nodes)."""
+    if executable != "bslip-bringup":
+        return ""
+    return bringup_parser().format_help().split("options:", 1)[-1].split("ROS arguments")[0]
+
+
+def run(executable: str) -> int:
+    if handle_help(executable, TARGETS[executable][1], sys.argv, options_text(executable)):
+        return 0
+    return importlib.import_module(TARGETS[executable][0]).main()
+
+
+def simulator() -> int:
+    return run("bslip-simulator")
+
+
+def controller() -> int:
+    return run("bslip-controller")
+
+
+def analyzer() -> int:
+    return run("bslip-analyzer")
+
+
+def heartbeat() -> int:
+    return run("bslip-heartbeat")
+
+
+def bringup() -> int:
+    return run("bslip-bringup")
