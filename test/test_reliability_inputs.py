@@ -158,7 +158,7 @@ def _yaml(**values: object) -> str:
 
 
 #: name -> (file content, fragments on stderr). None = no file (missing).
-FILE_CASES: dict[str, tuple[str | None, tuple[str, ...]]] = {
+FILE_CASES: dict[str, tuple[str | bytes | None, tuple[str, ...]]] = {
     "missing-file": (None, ("params file", "missing-file.yaml")),
     "malformed-yaml": ("/**:\n  ros__parameters:\n    config: [A\n  bad: : :\n",
                        ("params file", "malformed-yaml.yaml")),
@@ -186,20 +186,42 @@ FILE_CASES: dict[str, tuple[str | None, tuple[str, ...]]] = {
     "ana-output-dir": (_yaml(output_dir="{afile}"), ("output_dir", "afile")),
     "ana-topics": (_yaml(topics='["odom", "x:nope_msgs/msg/Nothing"]'),
                    ("topics entry", "unknown message type")),
+    # unknown parameters (issue 12) and files that are no params file (issue 14)
+    "typo-wildcard": (_yaml(dbeta_dge=2.0), ("unknown parameter 'dbeta_dge'", "/** block",
+                                             "did you mean 'dbeta_deg'")),
+    "typo-sim-block": ("bslip_simulator:\n  ros__parameters:\n    max_stides: 5\n",
+                       ("unknown parameter 'max_stides'", "did you mean 'max_strides'")),
+    "typo-ana-block": ("bslip_analyzer:\n  ros__parameters:\n    chunk_secs: 1.0\n",
+                       ("unknown parameter 'chunk_secs'", "did you mean 'chunk_seconds'")),
+    "not-utf8": (b"\xff\xfe\x00/**:\n  ros__parameters:\n    energy: 820.0\n",
+                 ("not UTF-8 text", "0xff at offset 0")),
+    "no-node": ("bslip_simulatr:\n  ros__parameters:\n    lockstep: true\n",
+                ("bslip_simulatr", "did you mean 'bslip_simulator'")),
+    "other-node-only": ("some_other_node:\n  ros__parameters:\n    rate: 2.0\n",
+                        ("names no node this executable runs", "some_other_node")),
+}
+
+#: -p rows: name -> (-p argument, fragments on stderr)
+P_CASES: dict[str, tuple[str, tuple[str, ...]]] = {
+    "p-typo": ("max_stides:=5", ("-p max_stides", "did you mean 'max_strides'")),
+    "p-typo-node": ("bslip_simulator:dbeta_dge:=1.0", ("dbeta_dge", "did you mean 'dbeta_deg'")),
 }
 
 COMMON = ("missing-file", "malformed-yaml", "string-for-number", "nan-energy",
-          "unknown-config", "unknown-policy", "energy-too-low", "alpha-90")
+          "unknown-config", "unknown-policy", "energy-too-low", "alpha-90", "typo-wildcard",
+          "not-utf8", "other-node-only")
 NODE_CASES = {
     "bslip-simulator": COMMON + ("k-negative", "l0-zero", "sim-placement", "sim-rate-zero",
-                                 "sim-start", "sim-start-xc", "sim-rtf-string"),
+                                 "sim-start", "sim-start-xc", "sim-rtf-string", "typo-sim-block",
+                                 "no-node", "p-typo", "p-typo-node"),
     "bslip-controller": ("missing-file", "malformed-yaml", "string-for-number", "nan-energy",
                          "unknown-policy", "energy-too-low", "k-zero", "alpha-zero",
-                         "psi0-range"),
+                         "psi0-range", "typo-wildcard", "not-utf8", "other-node-only"),
     "bslip-analyzer": COMMON + ("inf-dk", "ana-executor", "ana-chunk", "ana-bag-name",
-                                "ana-output-dir", "ana-topics"),
+                                "ana-output-dir", "ana-topics", "typo-ana-block"),
     "bslip-bringup": ("missing-file", "malformed-yaml", "string-for-number", "energy-too-low",
-                      "sim-rate-zero", "ana-bag-name"),
+                      "sim-rate-zero", "ana-bag-name", "typo-wildcard", "typo-sim-block",
+                      "typo-ana-block", "not-utf8", "no-node", "p-typo", "p-typo-node"),
 }
 STARTUP_ROWS = [(exe, case) for exe, cases in NODE_CASES.items() for case in cases]
 
@@ -213,7 +235,9 @@ def startup_results(tmp_path_factory) -> dict[tuple[str, str], tuple[int, str, s
     files = {}
     for case, (content, _) in FILE_CASES.items():
         path = root / f"{case}.yaml"
-        if content is not None:
+        if isinstance(content, bytes):
+            path.write_bytes(content)
+        elif content is not None:
             path.write_text(content.replace("{afile}", str(afile)))
         files[case] = path
 
@@ -221,8 +245,9 @@ def startup_results(tmp_path_factory) -> dict[tuple[str, str], tuple[int, str, s
         exe, case = row
         cwd = root / f"cwd-{exe}-{case}"
         cwd.mkdir()
+        ros = ["-p", P_CASES[case][0]] if case in P_CASES else ["--params-file", str(files[case])]
         proc = subprocess.run(
-            [str(BIN / exe), "--ros-args", "--params-file", str(files[case])],
+            [str(BIN / exe), "--ros-args", *ros],
             cwd=cwd, stdin=subprocess.DEVNULL, capture_output=True, text=True, timeout=90)
         return proc.returncode, proc.stdout, proc.stderr, str(cwd)
 
@@ -239,7 +264,7 @@ def test_node_refuses_bad_parameter_file(exe, case, startup_results):
     assert "Traceback" not in err + out, report
     ours = [line for line in err.splitlines() if line.startswith(f"{exe}: error: ")]
     assert len(ours) == 1, report  # one clear line (rcl may add its own [ERROR] line)
-    for fragment in FILE_CASES[case][1]:
+    for fragment in (P_CASES[case][1] if case in P_CASES else FILE_CASES[case][1]):
         assert fragment in ours[0], f"{fragment!r} not in {ours[0]!r}"
     # nothing written, except that bringup starts the analyzer first (default output_dir
     # ./bags), whose empty bag is closed when a later node refuses to start

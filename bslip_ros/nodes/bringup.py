@@ -176,7 +176,8 @@ def main(args: list[str] | None = None) -> int:
     factories.append(lambda: SimulatorNode(parameter_overrides=overrides))
     summary = Summary()
     status = run_nodes(factories, PROG, argv, on_finished=summary.finished,
-                       on_exit=summary.close, description=__doc__.split("\n\n")[0],
+                       on_exit=summary.close, executor=opts.executor,
+                       description=__doc__.split("\n\n")[0],
                        options=options)
     summary.print()
     return status

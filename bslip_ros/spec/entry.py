@@ -38,6 +38,9 @@ def bringup_parser() -> argparse.ArgumentParser:
     parser.add_argument("--no-controller", action="store_true",
                         help="do not start the controller (simulator leg_placement bo|wo)")
     parser.add_argument("--no-analyzer", action="store_true", help="do not start the analyzer")
+    parser.add_argument("--executor", choices=("single", "events"), default="single",
+                        help="executor of the three nodes (default single: the policy "
+                        "measured by bench/bench_executor.py, docs/nodes.md)")
     return parser
 
 
