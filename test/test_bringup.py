@@ -51,3 +51,56 @@ def test_bringup_stops_cleanly_on_sigterm(launch, ros_node, tmp_path):
     err = proc.stderr_path.read_text()
     assert "Traceback" not in err and "FATAL" not in err, err
     assert list((tmp_path / "bags").glob("*/metadata.yaml")), node_output(proc)
+
+
+def test_a_fall_under_strides_exits_walk_failed_with_the_reason(launch, tmp_path):
+    """A start state that falls (slow, flat: leg 2 unloads in single support at t ~ 3.95 s,
+    before stride 10): exit status EXIT_WALK_FAILED, the reason on stderr, the summary on
+    stdout, the bag closed, no traceback."""
+    from bslip_ros.exit_codes import EXIT_WALK_FAILED
+
+    proc = launch(_bringup(tmp_path, "walker.yaml", "--strides", "10", real_time_factor=0.0,
+                           start="xc", start_xc=[0.93, 0.0, 0.4, 0.95, 0.11]), "bringup")
+    assert proc.wait(timeout=120) == EXIT_WALK_FAILED, node_output(proc)
+    err, out = proc.stderr_path.read_text(), proc.stdout_path.read_text()
+    assert "bslip-bringup: the walk failed: flight at t = 3.95" in err, err
+    assert "Traceback" not in err + out
+    assert "simulator: failed: flight" in out, out
+    assert out.rstrip().splitlines()[-1].startswith("walking radius measured"), out
+    assert list((tmp_path / "bags").glob("*/metadata.yaml")), node_output(proc)
+
+
+def test_repeated_signals_never_print_a_traceback(launch, ros_node, tmp_path):
+    """20 signals, SIGINT and SIGTERM mixed, 10 ms apart, while bringup walks: it stops once,
+    cleanly (status 0, bag closed), and nothing reaches the console as a traceback."""
+    import time
+
+    probe = WalkerProbe(ros_node)
+    proc = launch(_bringup(tmp_path, "walker.yaml"), "bringup")
+    assert probe.spin_until(lambda: len(probe.strides) >= 1, 60.0), node_output(proc)
+    for i in range(20):
+        if proc.poll() is not None:
+            break
+        proc.send_signal(signal.SIGTERM if i % 3 == 1 else signal.SIGINT)
+        time.sleep(0.01)
+    assert proc.wait(timeout=30) == 0, node_output(proc)
+    text = proc.stderr_path.read_text() + proc.stdout_path.read_text()
+    assert "Traceback" not in text and "KeyboardInterrupt" not in text, text
+    assert list((tmp_path / "bags").glob("*/metadata.yaml")), node_output(proc)
+
+
+def test_executor_policy_records_everything_published(tmp_path):
+    """The policy executor (bench/bench_executor.py, short): one bringup run at 1 kHz in
+    real time, published == recorded on every simulator topic."""
+    import os
+    import sys
+    from pathlib import Path
+
+    from bslip_ros.nodes.runner import EXECUTOR
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
+    from bench_executor import run_once
+
+    result = run_once(EXECUTOR, strides=3, rate=1000.0,
+                      domain_id=int(os.environ["ROS_DOMAIN_ID"]))
+    assert result["status"] == 0 and result["lossless"], result
