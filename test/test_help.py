@@ -32,7 +32,7 @@ def test_help_lists_the_parameters_without_ros(exe, tmp_path):
     assert out.startswith(f"usage: {exe}"), out[:200]
     for node in EXECUTABLES[exe]:
         for p in node_params(node):
-            line = next((x for x in out.splitlines() if x.split()[:1] == [p.name]), None)
+            line = next((x for x in out.splitlines() if x.startswith(f"  {p.name} ")), None)
             assert line is not None, f"{exe}: {p.name} missing"
             assert p.type_name in line and p.default_text() in line, line
             if p.range_text():

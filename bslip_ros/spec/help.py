@@ -43,11 +43,13 @@ def help_text(executable: str, description: str, options: str = "") -> str:
     width = min(110, shutil.get_terminal_size((100, 24)).columns)
     nodes = EXECUTABLES[executable]
     out = [f"usage: {executable} [-h]{' [options]' if options else ''} "
-           "[--ros-args [--params-file FILE] [-p [node:]name:=value] ...]", "", description, ""]
+           "[--ros-args [--params-file FILE] [-p [node:]name:=value] ...]", "",
+           *textwrap.wrap(description, width), ""]
     if options:
         out += ["options:", options.rstrip(), ""]
-    out += ["Parameters (a params file's '/**:' block or the node's own block, or -p; unknown "
-            "names are refused, exit status 2; see docs/parameters.md):", ""]
+    out += textwrap.wrap("Parameters (a params file's '/**:' block or the node's own block, "
+                         "or -p; unknown names are refused, exit status 2; see "
+                         "docs/parameters.md):", width) + [""]
     for node in nodes:
         for title, params in NODES[node]:
             if len(nodes) > 1 and title == "walker" and node != nodes[0]:
