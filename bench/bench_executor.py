@@ -6,11 +6,12 @@ process, config/walker.yaml, lockstep with the controller) walks ``--strides`` s
 analyzer spun by ``single`` (rclpy's SingleThreadedExecutor, the analyzer draining its
 subscription queues in its callbacks) or ``events`` (rclpy.experimental.EventsExecutor).
 Per run: messages published per simulator topic vs recorded in the bag (bringup's summary
-line), lost messages, wall time. The executor with zero loss in every run is the policy
-(``bslip_ros.nodes.runner.EXECUTOR``; figures in docs/nodes.md).
+line), lost messages, wall time. ``--busy N`` adds N busy-loop processes for the whole
+measurement (CPU contention as on a loaded lab machine). The executor with zero loss in every
+run is the policy (``bslip_ros.nodes.runner.EXECUTOR``; figures in docs/nodes.md).
 
     .venv/bin/python bench/bench_executor.py [--runs 5] [--strides 6] [--rate 1000]
-                                             [--executors single events] [--json]
+                                             [--executors single events] [--busy N] [--json]
 """
 
 from __future__ import annotations
@@ -66,9 +67,24 @@ def main() -> int:
     parser.add_argument("--rate", type=float, default=1000.0, help="publish_rate [Hz]")
     parser.add_argument("--executors", nargs="+", default=["single", "events"],
                         choices=["single", "events"])
+    parser.add_argument("--busy", type=int, default=0, metavar="N",
+                        help="busy-loop processes running during the measurement")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args()
     load = os.getloadavg()[0]
+    busy = [subprocess.Popen([sys.executable, "-c", "while True: pass"])
+            for _ in range(args.busy)]
+    try:
+        results = _measure(args)
+    finally:
+        for proc in busy:
+            proc.kill()
+            proc.wait()
+    _report(args, load, results)
+    return 0
+
+
+def _measure(args: argparse.Namespace) -> list[dict[str, object]]:
     results = []
     for i in range(args.runs):
         for executor in args.executors:  # interleaved: both see the same machine load
@@ -77,21 +93,24 @@ def main() -> int:
             if not args.json:
                 print(f"run {i + 1} {executor:6s}: rc {r['status']}, lost {r['lost']} "
                       f"{r['topics_lossy'] or ''} ({r['seconds']:.1f} s)", flush=True)
+    return results
+
+
+def _report(args: argparse.Namespace, load: float, results: list[dict[str, object]]) -> None:
     summary = {ex: {"runs": sum(r["executor"] == ex for r in results),
                     "lossless_runs": sum(r["executor"] == ex and r["lossless"] for r in results),
                     "lost_total": sum(r["lost"] for r in results if r["executor"] == ex)}
                for ex in args.executors}
-    report = {"strides": args.strides, "rate_hz": args.rate, "load_1min_at_start": load,
-              "summary": summary, "runs": results}
+    report = {"strides": args.strides, "rate_hz": args.rate, "busy_loops": args.busy,
+              "load_1min_at_start": load, "summary": summary, "runs": results}
     if args.json:
         print(json.dumps(report, indent=2))
     else:
-        print(f"{args.runs} runs x {args.strides} strides at {args.rate:g} Hz (load "
-              f"{load:.1f} at start):")
+        print(f"{args.runs} runs x {args.strides} strides at {args.rate:g} Hz, {args.busy} "
+              f"busy loops (load {load:.1f} at start):")
         for ex, s in summary.items():
             print(f"  {ex:6s}: {s['lossless_runs']}/{s['runs']} runs lossless, "
                   f"{s['lost_total']} messages lost in all")
-    return 0
 
 
 if __name__ == "__main__":

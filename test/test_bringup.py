@@ -67,7 +67,23 @@ def test_a_fall_under_strides_exits_walk_failed_with_the_reason(launch, tmp_path
     assert "Traceback" not in err + out
     assert "simulator: failed: flight" in out, out
     assert out.rstrip().splitlines()[-1].startswith("walking radius measured"), out
-    assert list((tmp_path / "bags").glob("*/metadata.yaml")), node_output(proc)
+    bags = list((tmp_path / "bags").glob("*/metadata.yaml"))
+    assert len(bags) == 1, node_output(proc)
+    # the bag of a failed walk (no radius for the last strides) analyses to strict JSON
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    report = subprocess.run([str(Path(sys.executable).parent / "bslip"), "analyze-bag",
+                             str(bags[0].parent), "--json"], capture_output=True, text=True,
+                            timeout=120, stdin=subprocess.DEVNULL)
+    assert report.returncode == 0, report.stderr
+
+    def refuse(constant: str) -> None:
+        raise ValueError(f"non-strict JSON: {constant}")
+
+    json.loads(report.stdout, parse_constant=refuse)
 
 
 def test_repeated_signals_never_print_a_traceback(launch, ros_node, tmp_path):

@@ -205,6 +205,9 @@ FILE_CASES: dict[str, tuple[str | bytes | None, tuple[str, ...]]] = {
 P_CASES: dict[str, tuple[str, tuple[str, ...]]] = {
     "p-typo": ("max_stides:=5", ("-p max_stides", "did you mean 'max_strides'")),
     "p-typo-node": ("bslip_simulator:dbeta_dge:=1.0", ("dbeta_dge", "did you mean 'dbeta_deg'")),
+    "p-typo-policy": ("polcy:=wo", ("-p polcy", "did you mean 'policy'")),
+    "p-typo-rate": ("rat:=5.0", ("-p rat", "did you mean 'rate'")),
+    "p-rate-range": ("rate:=0.0", ("rate = 0.0", "[0.1, 1000] Hz")),
 }
 
 COMMON = ("missing-file", "malformed-yaml", "string-for-number", "nan-energy",
@@ -216,7 +219,10 @@ NODE_CASES = {
                                  "no-node", "p-typo", "p-typo-node"),
     "bslip-controller": ("missing-file", "malformed-yaml", "string-for-number", "nan-energy",
                          "unknown-policy", "energy-too-low", "k-zero", "alpha-zero",
-                         "psi0-range", "typo-wildcard", "not-utf8", "other-node-only"),
+                         "psi0-range", "typo-wildcard", "not-utf8", "other-node-only",
+                         "p-typo-policy"),
+    "bslip-heartbeat": ("missing-file", "not-utf8", "other-node-only", "p-typo-rate",
+                        "p-rate-range"),
     "bslip-analyzer": COMMON + ("inf-dk", "ana-executor", "ana-chunk", "ana-bag-name",
                                 "ana-output-dir", "ana-topics", "typo-ana-block"),
     "bslip-bringup": ("missing-file", "malformed-yaml", "string-for-number", "energy-too-low",

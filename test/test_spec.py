@@ -169,3 +169,13 @@ def test_cli_json_is_strict(argv):
     text = buffer.getvalue()
     assert "NaN" not in text and "Infinity" not in text
     _strict(text)
+
+
+def test_the_spec_and_the_help_entry_never_import_rclpy():
+    import subprocess
+    import sys
+
+    code = ("import sys, bslip_ros.spec.entry, bslip_ros.spec.cli, bslip_ros.spec.ros_args, "
+            "bslip_ros.spec.docs, bslip_ros.cli.jsonout; "
+            "assert 'rclpy' not in sys.modules, 'rclpy imported'")
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=60)
