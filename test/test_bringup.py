@@ -120,3 +120,38 @@ def test_executor_policy_records_everything_published(tmp_path):
     result = run_once(EXECUTOR, strides=3, rate=1000.0,
                       domain_id=int(os.environ["ROS_DOMAIN_ID"]))
     assert result["status"] == 0 and result["lossless"], result
+
+
+def test_standalone_simulator_shutdown_on_done_after_a_fall_exits_walk_failed(launch):
+    """The same for ``bslip-simulator`` alone (BO in-process) with ``shutdown_on_done``."""
+    from bslip_ros.exit_codes import EXIT_WALK_FAILED
+
+    proc = launch(node_args("bslip-simulator", SIM, "walker.yaml", leg_placement="bo",
+                            real_time_factor=0.0, max_strides=10, shutdown_on_done=True,
+                            start="xc", start_xc=[0.93, 0.0, 0.4, 0.95, 0.11]), "sim")
+    assert proc.wait(timeout=120) == EXIT_WALK_FAILED, node_output(proc)
+    err = proc.stderr_path.read_text()
+    assert "bslip-simulator: the walk failed: flight at t = 3.95" in err, err
+    assert "Traceback" not in err
+
+
+def test_signals_while_the_nodes_are_built_stop_quietly(launch, tmp_path):
+    """20 mixed signals as soon as the analyzer (the first node) has created its bag, while
+    the controller and the simulator (which solves for the periodic gait) are still being
+    built: bringup stops, status 0, the bag is closed, no traceback."""
+    import time
+
+    proc = launch(_bringup(tmp_path, "walker.yaml"), "bringup")
+    deadline = time.monotonic() + 60.0
+    while not list((tmp_path / "bags").glob("*")) and time.monotonic() < deadline:
+        assert proc.poll() is None, node_output(proc)
+        time.sleep(0.005)
+    for i in range(20):
+        if proc.poll() is not None:
+            break
+        proc.send_signal(signal.SIGTERM if i % 2 else signal.SIGINT)
+        time.sleep(0.01)
+    assert proc.wait(timeout=60) == 0, node_output(proc)
+    text = proc.stderr_path.read_text() + proc.stdout_path.read_text()
+    assert "Traceback" not in text and "KeyboardInterrupt" not in text, text
+    assert list((tmp_path / "bags").glob("*/metadata.yaml")), node_output(proc)

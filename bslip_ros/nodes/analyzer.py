@@ -76,6 +76,7 @@ from bslip_ros.nodes.walker_params import (
     walker_from_values,
     walker_values,
 )
+from bslip_ros.spec.entry import EARLY_SIGNALS
 from bslip_ros.spec.nodes import ANALYZER_PARAMS
 
 #: Default recorded topics: every simulator and controller topic (relative names) and /clock.
@@ -507,7 +508,7 @@ def main(args: list[str] | None = None) -> int:
         return 2
     node = None
     status = 0
-    stop: list[int] = []
+    stop: list[int] = list(EARLY_SIGNALS)  # a signal while the executable was loading
 
     def on_signal(signum: int, frame: object) -> None:
         stop.append(signum)

@@ -41,6 +41,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from bslip_ros.exit_codes import EXIT_OK, EXIT_USAGE, EXIT_WALK_FAILED
 from bslip_ros.nodes.parameters import NodeParameterError
+from bslip_ros.spec.entry import EARLY_SIGNALS
 from bslip_ros.spec.help import handle_help
 from bslip_ros.spec.nodes import EXECUTABLES
 from bslip_ros.spec.ros_args import RosArgsError, check_ros_args
@@ -155,11 +156,15 @@ def run_nodes(
         print(f"{prog}: error: {str(exc).splitlines()[0]}", file=sys.stderr)
         return EXIT_USAGE
     previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+    if EARLY_SIGNALS:  # a signal while the executable was still loading
+        stop.set()
     nodes: list[Node] = []
     spinner = make_executor(executor)
     status = EXIT_OK
     try:
         for factory in factories:
+            if stop.is_set():
+                break
             try:
                 node = factory()
             except CONFIG_ERRORS + (StartupError, ValueError) as exc:

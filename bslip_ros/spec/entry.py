@@ -7,11 +7,32 @@ loaded; anything else imports the node module and runs its ``main``.
 
 from __future__ import annotations
 
-import argparse
-import importlib
-import sys
+import signal
 
-from bslip_ros.spec.help import handle_help
+#: SIGINT / SIGTERM received before the node module took over signal handling (while
+#: rclpy and the core load): the runner then stops at once instead of starting the nodes.
+#: Installed when this module is imported, i.e. first thing in every node executable.
+EARLY_SIGNALS: list[int] = []
+
+
+def _early_signal(signum: int, _frame: object) -> None:
+    EARLY_SIGNALS.append(signum)
+
+
+import os  # noqa: E402
+import sys  # noqa: E402
+
+#: the console-script names of the nodes (``bslip-*`` in the venv, short under ``ros2 run``)
+_SCRIPTS = {f"{prefix}{name}" for name in ("simulator", "controller", "analyzer", "heartbeat",
+                                           "bringup") for prefix in ("bslip-", "")}
+if os.path.basename(sys.argv[0]) in _SCRIPTS:  # an executable starting (not a test importing)
+    for _sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(_sig, _early_signal)
+
+import argparse  # noqa: E402
+import importlib  # noqa: E402
+
+from bslip_ros.spec.help import handle_help  # noqa: E402
 
 #: executable -> (module with main(), one-line description for --help)
 TARGETS = {
