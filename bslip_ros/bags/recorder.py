@@ -13,14 +13,18 @@ without deserializing (:func:`header_stamp_ns`).
 
 from __future__ import annotations
 
+import contextlib
+import errno
 import functools
+import os
 import re
 import struct
 import time
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
 from rosbags.rosbag2.storage_mcap import McapWriter
 from rosbags.typesys import Stores, get_typestore
 
@@ -48,8 +52,18 @@ WALKER_TOPIC_TYPES: dict[str, str] = {
 WALKER_INFO_TOPIC = "/bslip/walker"
 WALKER_INFO_TYPE = "std_msgs/msg/String"
 
-#: Bag names: one path component of letters, digits, ``_ - . :``; never ``..``.
-_BAG_NAME = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.:-]*$")
+#: Bag names: one path component of letters, digits, ``_ - . :``; never ``..``. Checked with
+#: ``fullmatch`` (``$`` of ``match`` would accept a final newline, ``"nl\n"``).
+_BAG_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.:-]*")
+
+#: Longest accepted bag name (characters = bytes: the name is ASCII). The name is used twice in
+#: a path, for the directory and for the ``.mcap`` inside it, and gets suffixes (``_12`` when
+#: taken, ``.mcap.orig3`` from ``bag-reindex``): 128 keeps every file name well inside
+#: NAME_MAX (255 bytes on ext4, tmpfs, xfs; 255 UTF-16 units on vfat) and the bag path short.
+MAX_BAG_NAME = 128
+
+#: How many suffixes (``_1`` ... ``_N``) :func:`create_bag` tries before giving up.
+MAX_SUFFIX = 10_000
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 
@@ -58,14 +72,36 @@ class BagNameError(ValueError):
     """A bag name that would leave ``output_dir`` (``..``, ``/``) or is not a plain name."""
 
 
+class StorageError(RuntimeError):
+    """Writing the bag failed (disk full, I/O error, bag directory removed): the bag is
+    stopped; :attr:`BagRecorder.failure` holds the reason."""
+
+
+class BagExistsError(StorageError):
+    """The bag directory exists already (:func:`create_bag` then tries the next suffix)."""
+
+
+class _ClaimingWriter(Writer):
+    """rosbags' Writer whose ``open`` claims the bag directory with one exclusive ``mkdir``
+    (no ``parents``: a racing recorder gets FileExistsError, never a half-shared bag)."""
+
+    def open(self) -> None:
+        os.mkdir(self.path, 0o755)
+        self.storage = self.STORAGE_PLUGINS[self.storage_plugin](self.path, self.compression_mode)
+
+
 def check_bag_name(name: str) -> str:
     """Return ``name`` if it is a safe single directory name, else raise :class:`BagNameError`."""
     if not isinstance(name, str) or not name:
         raise BagNameError("bag_name must be a non-empty string")
-    if "/" in name or "\\" in name or ".." in name or not _BAG_NAME.match(name):
+    if len(name) > MAX_BAG_NAME:
+        raise BagNameError(f"bag_name of {len(name)} characters is not allowed: at most "
+                           f"{MAX_BAG_NAME} (the name is used for a directory and a file "
+                           "inside it, plus suffixes)")
+    if "/" in name or "\\" in name or ".." in name or not _BAG_NAME.fullmatch(name):
         raise BagNameError(
             f"bag_name {name!r} is not allowed: use one plain directory name of letters, digits "
-            "and '_-.:' (no '/', no '..')"
+            "and '_-.:' (no '/', no '..', no whitespace or control characters)"
         )
     return name
 
@@ -75,21 +111,67 @@ def default_bag_name(now: float | None = None) -> str:
     return time.strftime("%Y-%m-%dT%H-%M-%S", time.gmtime(time.time() if now is None else now))
 
 
-def bag_directory(output_dir: str | Path, bag_name: str) -> Path:
-    """The directory of a new bag ``output_dir/bag_name`` (suffix ``_1``, ``_2`` ... if taken).
-
-    Raises :class:`BagNameError` for unsafe names; the result is always inside ``output_dir``.
-    """
+def _candidates(output_dir: str | Path, bag_name: str):  # noqa: ANN202
+    """``output_dir/bag_name``, then ``bag_name_1`` ... (resolved ``output_dir``)."""
     check_bag_name(bag_name)
     root = Path(output_dir).expanduser().resolve()
-    path = root / bag_name
-    n = 0
-    while path.exists():
-        n += 1
-        path = root / f"{bag_name}_{n}"
-    if path.resolve().parent != root:  # defence in depth (symlinks)
-        raise BagNameError(f"bag_name {bag_name!r} resolves outside output_dir {root}")
-    return path
+    yield root, root / bag_name
+    for n in range(1, MAX_SUFFIX + 1):
+        yield root, root / f"{bag_name}_{n}"
+
+
+def bag_directory(output_dir: str | Path, bag_name: str) -> Path:
+    """The first free directory ``output_dir/bag_name`` (suffix ``_1``, ``_2`` ... if taken).
+
+    Only a guess when other recorders may race for the name: :func:`create_bag` claims the
+    directory atomically. Raises :class:`BagNameError` for unsafe names; the result is always
+    inside ``output_dir``.
+    """
+    for root, path in _candidates(output_dir, bag_name):
+        if not os.path.lexists(path):
+            if path.resolve().parent != root:  # defence in depth (symlinks)
+                raise BagNameError(f"bag_name {bag_name!r} resolves outside output_dir {root}")
+            return path
+    raise BagNameError(f"bag_name {bag_name!r}: {MAX_SUFFIX} suffixes taken in {output_dir}")
+
+
+def create_bag(output_dir: str | Path, bag_name: str, **kwargs: object) -> BagRecorder:
+    """Create and open a new bag ``output_dir/bag_name`` (or the next free ``_N``) atomically.
+
+    The directory is created with one exclusive ``mkdir`` (EEXIST: another recorder, or
+    anything else, holds the name -> the next suffix), so recorders in several processes
+    racing for one name each get their own bag and never fail because of the others.
+    ``output_dir`` is created if missing. Raises :class:`BagNameError` for an unsafe name,
+    :class:`StorageError` (with the OS reason) if the bag cannot be created.
+    ``kwargs`` go to :class:`BagRecorder`.
+    """
+    root = Path(output_dir).expanduser()
+    try:
+        root.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise StorageError(f"cannot create output_dir {str(output_dir)!r}: "
+                           f"{describe_os_error(exc)}") from exc
+    for root_resolved, path in _candidates(root, bag_name):
+        if os.path.lexists(path):
+            continue
+        if path.resolve().parent != root_resolved:  # defence in depth (symlinks)
+            raise BagNameError(f"bag_name {bag_name!r} resolves outside output_dir "
+                               f"{root_resolved}")
+        try:
+            return BagRecorder(path, **kwargs).open()
+        except BagExistsError:  # taken since the check above: by another recorder
+            continue
+    raise StorageError(f"bag_name {bag_name!r}: {MAX_SUFFIX} suffixes taken in {output_dir}")
+
+
+def describe_os_error(exc: BaseException) -> str:
+    """A short reason for a storage error: ``no space left on device`` for ENOSPC / EDQUOT."""
+    where = f" ({exc.filename})" if isinstance(exc, OSError) and exc.filename else ""
+    if isinstance(exc, OSError) and exc.errno in (errno.ENOSPC, errno.EDQUOT):
+        return f"no space left on device{where}"
+    if isinstance(exc, OSError) and exc.strerror:
+        return f"{exc.strerror.lower()}{where} [errno {exc.errno}]"
+    return f"{type(exc).__name__}: {exc}"
 
 
 # ---------------------------------------------------------------------------------------------
@@ -155,13 +237,19 @@ def header_stamp_ns(msgtype: str, data: bytes | memoryview) -> int | None:
 # Writer with small, promptly flushed chunks
 # ---------------------------------------------------------------------------------------------
 class _SmallChunkMcapWriter(McapWriter):
-    """rosbags' MCAP storage with a configurable chunk size and a flush after every chunk."""
+    """rosbags' MCAP storage with a configurable chunk size, a flush after every chunk, and
+    the CRCs rosbags leaves at 0 (= "not computed"): each chunk's ``uncompressed_crc``, the
+    data-end record's ``data_section_crc`` and the footer's ``summary_crc`` (MCAP spec), so
+    readers can tell a damaged bag from an intact one (:mod:`bslip_ros.bags.integrity`)."""
 
     def __init__(self, path: Path, compression, *, chunk_bytes: int) -> None:  # noqa: ANN001
         super().__init__(path, compression)
         self.chunk_bytes = chunk_bytes
         self.chunk_opened = 0.0  # wall (monotonic) time of the pending chunk's first message
         self.chunks_written = 0
+        #: file offset after the last chunk (with its message indexes) pushed to the OS: the
+        #: file is a readable (torn) MCAP up to here whatever happens later
+        self.good_offset = self.bio.tell()
 
     def write(self, connection, timestamp: int, data: bytes | memoryview) -> None:  # noqa: ANN001
         if not self.chunk.msgs:
@@ -170,16 +258,64 @@ class _SmallChunkMcapWriter(McapWriter):
         if self.chunk.bio.tell() >= self.chunk_bytes:
             self.flush_chunk()
 
+    def close_chunk(self) -> None:
+        """rosbags' chunk record, then its ``uncompressed_crc`` (at byte 1 + 8 + 24 of the
+        record: opcode, length, start/end time, uncompressed size) patched in."""
+        crc = zlib.crc32(self.chunk.bio.getbuffer())
+        start = self.bio.tell()
+        super().close_chunk()
+        end = self.bio.tell()
+        self.bio.seek(start + 33)
+        self.bio.write(crc.to_bytes(4, "little"))
+        self.bio.seek(end)
+
     def flush_chunk(self) -> None:
         """Close the pending chunk (if it holds messages) and push it to the OS."""
         if self.chunk.msgs:
             self.close_chunk()
             self.bio.flush()
             self.chunks_written += 1
+            self.good_offset = self.bio.tell()
 
     def chunk_age(self) -> float:
         """Wall seconds since the pending chunk got its first message (0 if empty)."""
         return time.monotonic() - self.chunk_opened if self.chunk.msgs else 0.0
+
+    def close(self, version: int, metadata: str) -> None:
+        super().close(version, metadata)
+        seal_crcs(self.path)
+
+
+def seal_crcs(path: Path) -> None:
+    """Write ``data_section_crc`` and ``summary_crc`` into a complete MCAP file (both are
+    CRC-32 of byte ranges fixed by the footer: the data section = file start up to the
+    data-end record; the summary = summary start through the footer's offset fields)."""
+    with open(path, "r+b") as f:
+        size = f.seek(0, os.SEEK_END)
+        f.seek(size - 8 - 29)  # footer record (opcode, length, 2 x u64, u32) + magic
+        footer = f.read(29)
+        if footer[0] != 0x02:
+            raise StorageError(f"{path}: no MCAP footer to seal")
+        summary_start = int.from_bytes(footer[9:17], "little")
+        footer_pos = size - 8 - 29
+        data_end_pos = (summary_start or footer_pos) - 13  # data-end: opcode, length, u32
+        f.seek(0)
+        crc = 0
+        left = data_end_pos
+        while left > 0:
+            block = f.read(min(left, 1 << 20))
+            crc = zlib.crc32(block, crc)
+            left -= len(block)
+        f.seek(data_end_pos)
+        if f.read(1) != b"\x0f":
+            raise StorageError(f"{path}: no MCAP data-end record at {data_end_pos}")
+        f.seek(data_end_pos + 9)
+        f.write(crc.to_bytes(4, "little"))
+        start = summary_start or footer_pos
+        f.seek(start)
+        summary_crc = zlib.crc32(f.read(footer_pos + 25 - start))
+        f.seek(footer_pos + 25)
+        f.write(summary_crc.to_bytes(4, "little"))
 
 
 @dataclass
@@ -204,8 +340,14 @@ class BagRecorder:
 
     Not thread-safe: call it from one thread (the analyzer writes from its executor thread).
 
+    A storage failure (``OSError`` from any write: ENOSPC, EIO, ...; or the bag file gone,
+    found by :meth:`tick`) stops the bag for good: :attr:`failure` gets the reason, the file
+    is cut back to the end of the last complete chunk (what a ``kill -9`` would leave:
+    readable by mcap's readers, repairable by ``bslip bag-reindex``), every handle is closed
+    and :class:`StorageError` is raised; later calls raise it again at once.
+
     Args:
-        path: the bag directory to create (must not exist; see :func:`bag_directory`).
+        path: the bag directory to create (must not exist; see :func:`create_bag`).
         chunk_bytes: close an MCAP chunk when it holds this many bytes.
         chunk_seconds: :meth:`tick` closes a chunk whose first message is older (wall s).
     """
@@ -215,7 +357,11 @@ class BagRecorder:
         self.path = Path(path)
         self.chunk_bytes = int(chunk_bytes)
         self.chunk_seconds = float(chunk_seconds)
-        self._writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
+        try:
+            self._writer = _ClaimingWriter(self.path, version=9,
+                                           storage_plugin=StoragePlugin.MCAP)
+        except WriterError as exc:  # the path exists
+            raise BagExistsError(f"cannot create bag {self.path}: {exc}") from exc
         self._writer.STORAGE_PLUGINS = {  # instance attribute: only this writer is affected
             StoragePlugin.MCAP: functools.partial(_SmallChunkMcapWriter,
                                                   chunk_bytes=self.chunk_bytes),
@@ -226,27 +372,111 @@ class BagRecorder:
         self.stats = WriteStats()
         self.is_open = False
         self._chunks_before_close = 0
+        #: why the bag stopped (storage failure), or None
+        self.failure: str | None = None
+        self._inode: tuple[int, int] | None = None
 
     # -- lifecycle -----------------------------------------------------------------------------
     def open(self) -> BagRecorder:
-        self._writer.open()
-        self._writer.storage.bio.flush()  # the MCAP header is on disk from the start
+        """Create the bag directory and the .mcap (header flushed to disk)."""
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._writer.open()  # an exclusive mkdir, then the .mcap with mode 'xb'
+        except FileExistsError as exc:
+            raise BagExistsError(f"cannot create bag {self.path}: it exists already") from exc
+        except OSError as exc:
+            reason = describe_os_error(exc)
+            raise StorageError(f"cannot create bag directory {self.path}: {reason}") from exc
+        try:
+            storage = self._writer.storage
+            storage.bio.flush()  # the MCAP header is on disk from the start
+            st = os.fstat(storage.bio.fileno())
+            self._inode = (st.st_dev, st.st_ino)
+        except OSError as exc:  # e.g. no space for the header: remove the empty bag again
+            reason = describe_os_error(exc)
+            self._fail(reason)
+            self.discard()
+            raise StorageError(f"cannot create bag {self.path}: {reason}") from exc
         self.is_open = True
         return self
 
     def close(self) -> None:
-        """Write the last chunk, the MCAP summary and metadata.yaml. Idempotent."""
+        """Write the last chunk, the MCAP summary and metadata.yaml. Idempotent.
+
+        Raises :class:`StorageError` if that fails (the bag is then left torn, see class doc).
+        """
+        if self.failure is not None:
+            raise StorageError(self.failure)
         if self.is_open:
-            self.is_open = False
             storage = self._writer.storage
             self._chunks_before_close = storage.chunks_written + bool(storage.chunk.msgs)
-            self._writer.close()
+            with self._guard():
+                self._writer.close()
+            self.is_open = False
+
+    def discard(self) -> None:
+        """Remove a bag that failed before holding any message (nothing of value in it)."""
+        if not any(self.counts.values()):
+            for p in (self.mcap_path, self.path / "metadata.yaml"):
+                with contextlib.suppress(OSError, ValueError):
+                    p.unlink()
+            with contextlib.suppress(OSError, ValueError):
+                self.path.rmdir()
 
     def __enter__(self) -> BagRecorder:
         return self.open()
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+    # -- failure handling ----------------------------------------------------------------------
+    @contextlib.contextmanager
+    def _guard(self):  # noqa: ANN202
+        """Context: an OSError inside stops the bag (:meth:`_fail`) and becomes StorageError."""
+        try:
+            yield
+        except OSError as exc:
+            reason = f"writing {self.mcap_path.name} failed: {describe_os_error(exc)}"
+            self._fail(reason)
+            raise StorageError(reason) from exc
+
+    def _fail(self, reason: str) -> None:
+        """Stop the bag: cut the file back to the last complete chunk, close every handle."""
+        if self.failure is None:
+            self.failure = reason
+        self.is_open = False
+        storage = self._writer.storage
+        bio = getattr(storage, "bio", None)
+        if bio is None or bio.closed:
+            return
+        good = getattr(storage, "good_offset", None)
+        with contextlib.suppress(OSError, ValueError):
+            if good is not None:
+                os.ftruncate(bio.fileno(), good)  # frees the partial chunk's blocks
+        raw = getattr(bio, "raw", None)
+        with contextlib.suppress(OSError, ValueError):
+            (raw or bio).close()  # the raw file: no retry of a flush that cannot succeed
+        with contextlib.suppress(OSError, ValueError):
+            bio.close()
+        meta = self.path / "metadata.yaml"
+        with contextlib.suppress(OSError, ValueError):
+            if meta.exists():  # a metadata.yaml cut short by the failure would mislead readers
+                meta.unlink()
+
+    def check_storage(self) -> None:
+        """Raise :class:`StorageError` (and stop the bag) if the bag file was removed or
+        replaced under the recorder (e.g. its directory deleted: writes would go nowhere)."""
+        if not self.is_open or self._inode is None:
+            return
+        try:
+            st = os.stat(self.mcap_path)
+            same = (st.st_dev, st.st_ino) == self._inode
+        except OSError:
+            same = False
+        if not same:
+            reason = f"bag file {self.mcap_path} vanished (directory removed or replaced)"
+            self._fail(reason)
+            raise StorageError(reason)
 
     # -- content -------------------------------------------------------------------------------
     def set_custom_data(self, key: str, value: str) -> None:
@@ -268,23 +498,37 @@ class BagRecorder:
         return self._types[topic]
 
     def write(self, topic: str, stamp_ns: int, data: bytes | memoryview) -> None:
-        """Append one CDR message of a registered topic with bag timestamp ``stamp_ns``."""
+        """Append one CDR message of a registered topic with bag timestamp ``stamp_ns``.
+
+        Raises :class:`StorageError` if the bag has failed (now or before)."""
+        if self.failure is not None:
+            raise StorageError(self.failure)
         t0 = time.perf_counter()
-        self._writer.write(self._connections[topic], int(stamp_ns), data)
+        with self._guard():
+            self._writer.write(self._connections[topic], int(stamp_ns), data)
         self.counts[topic] += 1
         self.stats.add(time.perf_counter() - t0)
 
     def tick(self) -> None:
-        """Close the pending chunk if it is older than ``chunk_seconds`` (call periodically)."""
+        """Close the pending chunk if it is older than ``chunk_seconds``, and check that the
+        bag file is still there (call periodically). Raises :class:`StorageError`."""
+        if self.failure is not None:
+            raise StorageError(self.failure)
         storage = self._writer.storage
-        if self.is_open and storage is not None and storage.chunk_age() >= self.chunk_seconds:
-            storage.flush_chunk()
+        if self.is_open and storage is not None:
+            self.check_storage()
+            if storage.chunk_age() >= self.chunk_seconds:
+                with self._guard():
+                    storage.flush_chunk()
 
     @property
     def chunks_written(self) -> int:
         storage = self._writer.storage
-        return storage.chunks_written if storage is not None else self._chunks_before_close
+        if storage is not None and hasattr(storage, "chunks_written"):
+            return storage.chunks_written
+        return self._chunks_before_close
 
     @property
     def mcap_path(self) -> Path:
         return self.path / f"{self.path.name}.mcap"
+

@@ -46,6 +46,7 @@ from collections import deque
 from pathlib import Path
 
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
@@ -65,8 +66,9 @@ from bslip_ros.bags.recorder import (
     WALKER_TOPIC_TYPES,
     BagNameError,
     BagRecorder,
-    bag_directory,
+    StorageError,
     check_bag_name,
+    create_bag,
     default_bag_name,
     header_stamp_ns,
 )
@@ -210,6 +212,9 @@ class AnalyzerNode(Node):
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.solution_pub = self.create_publisher(Float64MultiArray, "~/periodic_solution",
                                                   latched)
+        #: storage failures (ERROR) are reported here, next to the simulator's diagnostics
+        self.diagnostics_pub = self.create_publisher(DiagnosticArray, "diagnostics", 100)
+        self.recording_failure: str | None = None
         self.create_service(Trigger, "~/start_recording", self._srv_start)
         self.create_service(Trigger, "~/stop_recording", self._srv_stop)
         self.create_service(Trigger, "~/find_periodic_solution", self._srv_periodic)
@@ -269,7 +274,9 @@ class AnalyzerNode(Node):
                                 self._write_walker(stamp)
                             rec.write(topic, stamp, data)
                             self.last_stamp_ns = stamp
-            except Exception as exc:  # noqa: BLE001 - e.g. disk full: log, never crash
+            except StorageError as exc:  # disk full, I/O error, bag removed: stop this bag
+                self._storage_failed(rec, exc)
+            except Exception as exc:  # noqa: BLE001 - never crash on one message
                 self.write_errors += 1
                 self.get_logger().error(f"{topic}: message not recorded: {exc}",
                                         throttle_duration_sec=5.0)
@@ -309,17 +316,19 @@ class AnalyzerNode(Node):
             if self.recorder is not None:
                 return False, f"already recording into {self.recorder.path}"
             name = str(self.values["bag_name"]) or default_bag_name()
-            try:
-                path = bag_directory(str(self.values["output_dir"]), name)
-                path.parent.mkdir(parents=True, exist_ok=True)
-                rec = BagRecorder(path, chunk_bytes=int(self.values["chunk_bytes"]),
-                                  chunk_seconds=float(self.values["chunk_seconds"])).open()
+            try:  # the bag directory is claimed atomically (racing recorders: next suffix)
+                rec = create_bag(str(self.values["output_dir"]), name,
+                                 chunk_bytes=int(self.values["chunk_bytes"]),
+                                 chunk_seconds=float(self.values["chunk_seconds"]))
                 for topic, msgtype in self.topic_types.items():
                     rec.add_topic(topic, msgtype)
                 rec.add_topic(WALKER_INFO_TOPIC, WALKER_INFO_TYPE)
-            except (BagNameError, OSError, ValueError) as exc:
+            except Exception as exc:  # noqa: BLE001 - any reason is an answer, never a crash
+                kind = "" if isinstance(exc, (BagNameError, StorageError, OSError)) \
+                    else f"{type(exc).__name__}: "
                 return False, (f"cannot start recording (output_dir = "
-                               f"{str(self.values['output_dir'])!r}): {exc}")
+                               f"{str(self.values['output_dir'])!r}): {kind}{exc}")
+            path = rec.path
             self.recorder = rec
             self._walker_pending = True
             self.last_bag = path
@@ -359,11 +368,20 @@ class AnalyzerNode(Node):
             rec, self.recorder = self.recorder, None
             if rec is None:
                 return False, "not recording"
-            if self._walker_pending and self.last_stamp_ns is not None:
-                self.recorder = rec
-                self._write_walker(self.last_stamp_ns)
+            failed = None
+            try:
+                if self._walker_pending and self.last_stamp_ns is not None:
+                    self.recorder = rec
+                    self._write_walker(self.last_stamp_ns)
+                rec.close()
+            except StorageError as exc:
+                failed = exc
+            finally:
                 self.recorder = None
-            rec.close()
+        if failed is not None:
+            self._report_failure(rec, failed)
+            return False, (f"bag {rec.path} stopped with an error: {failed}; its complete "
+                           f"chunks are on disk: run 'bslip bag-reindex {rec.path}'")
         stats = rec.stats
         info = {
             "bag": str(rec.path),
@@ -383,9 +401,38 @@ class AnalyzerNode(Node):
     def _tick(self) -> None:
         rec = self.recorder
         if rec is not None:
-            with self._lock:
-                if self.recorder is not None:
-                    rec.tick()
+            try:
+                with self._lock:
+                    if self.recorder is not None:
+                        rec.tick()
+            except StorageError as exc:
+                self._storage_failed(rec, exc)
+
+    def _storage_failed(self, rec: BagRecorder | None, exc: StorageError) -> None:
+        """The bag ``rec`` cannot be written: stop it (once), log an ERROR and publish it on
+        ``diagnostics``; the node and its services stay up, ``~/start_recording`` may retry."""
+        with self._lock:
+            if rec is None or self.recorder is not rec:
+                return  # already handled
+            self.recorder = None
+        self._report_failure(rec, exc)
+
+    def _report_failure(self, rec: BagRecorder, exc: StorageError) -> None:
+        self.write_errors += 1
+        n = sum(rec.counts.values())
+        text = (f"recording stopped: {exc}; {rec.path} keeps its complete chunks (run "
+                f"'bslip bag-reindex {rec.path}' for metadata.yaml); the node keeps running")
+        self.recording_failure = text
+        self.get_logger().error(text)
+        status = DiagnosticStatus(level=DiagnosticStatus.ERROR, name=f"{self.get_name()}: recorder",
+                                  message=f"recording stopped: {exc}", hardware_id="bslip")
+        status.values = [KeyValue(key="bag", value=str(rec.path)),
+                         KeyValue(key="reason", value=str(exc)),
+                         KeyValue(key="messages written", value=str(n))]
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        with contextlib.suppress(Exception):  # never let reporting crash the node
+            self.diagnostics_pub.publish(msg)
 
     # -- strides and radius --------------------------------------------------------------------
     def _on_stride(self, data: bytes) -> None:
