@@ -154,3 +154,55 @@ def wait_radius(ros_node, n_strides: int, node: str = "/bslip_analyzer",
             return json.loads(msg)
         assert time.monotonic() < deadline, msg
         time.sleep(0.2)
+
+
+def write_circle_bag(path: Path, n: int = 1200, chunk_bytes: int = 4096,
+                     radius: float = 9.0, stride_every: int = 100) -> dict:
+    """A synthetic walk on a circle of ``radius`` (odom, two wrenches, stride poses every
+    ``stride_every`` samples, 0.1 rad apart, and /bslip/walker), 1 ms apart, in small chunks
+    (many chunks to damage). Returns {"messages": n, "chunks": n, "strides": n}."""
+    import math
+
+    from geometry_msgs.msg import PoseStamped, WrenchStamped
+    from nav_msgs.msg import Odometry
+    from rclpy.serialization import serialize_message
+    from std_msgs.msg import String
+
+    from bslip_ros.bags.recorder import WALKER_INFO_TOPIC, BagRecorder
+
+    def stamp(m, ns: int):  # noqa: ANN001, ANN202
+        m.header.stamp.sec, m.header.stamp.nanosec = divmod(ns, 1_000_000_000)
+        return m
+
+    strides = 0
+    with BagRecorder(path, chunk_bytes=chunk_bytes) as rec:
+        for topic, msgtype in (("/odom", "nav_msgs/msg/Odometry"),
+                               ("/leg1/wrench", "geometry_msgs/msg/WrenchStamped"),
+                               ("/leg2/wrench", "geometry_msgs/msg/WrenchStamped"),
+                               ("/stride", "geometry_msgs/msg/PoseStamped"),
+                               (WALKER_INFO_TOPIC, "std_msgs/msg/String")):
+            rec.add_topic(topic, msgtype)
+        walker = {"walker": {"k1": 14000.0, "k2": 14000.0, "m": 80.0, "g": 9.81}}
+        rec.write(WALKER_INFO_TOPIC, 0, serialize_message(String(data=json.dumps(walker))))
+        for i in range(n):
+            ns = i * 1_000_000
+            phi = i / stride_every * 0.1
+            o = stamp(Odometry(), ns)
+            o.pose.pose.position.x = radius * math.sin(phi)
+            o.pose.pose.position.y = radius * (1 - math.cos(phi))
+            o.pose.pose.position.z = 0.9
+            o.twist.twist.linear.x = 1.0
+            rec.write("/odom", ns, serialize_message(o))
+            w = stamp(WrenchStamped(), ns)
+            w.wrench.force.z = 700.0 + i % 50
+            rec.write("/leg1/wrench", ns, serialize_message(w))
+            rec.write("/leg2/wrench", ns, serialize_message(stamp(WrenchStamped(), ns)))
+            if i % stride_every == 0:
+                s = stamp(PoseStamped(), ns)
+                s.pose.position.x, s.pose.position.y = (o.pose.pose.position.x,
+                                                        o.pose.pose.position.y)
+                s.pose.orientation.z, s.pose.orientation.w = math.sin(phi / 2), math.cos(phi / 2)
+                rec.write("/stride", ns, serialize_message(s))
+                strides += 1
+        messages = sum(rec.counts.values())
+    return {"messages": messages, "chunks": rec.chunks_written, "strides": strides}

@@ -15,6 +15,7 @@ import numpy as np
 from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import Reader
 
+from bslip_ros.bags.integrity import BagFileError, McapScan, find_mcap, scan_mcap
 from bslip_ros.bags.recorder import TYPESTORE, WALKER_INFO_TOPIC
 
 
@@ -64,11 +65,35 @@ def _find(topics: dict[str, str], suffix: str) -> str | None:
     return min(matches, key=len) if matches else None
 
 
+def check_bag(path: Path) -> McapScan:
+    """Check the bag's ``.mcap`` (chunk CRCs, data-section and summary CRCs, record structure:
+    :func:`bslip_ros.bags.integrity.scan_mcap`) without keeping its messages."""
+    try:
+        mcap = find_mcap(path)
+        return scan_mcap(mcap, collect=False)
+    except BagFileError as exc:
+        raise BagReadError(str(exc)) from exc
+    except OSError as exc:
+        raise BagReadError(f"{path}: cannot read: {exc.strerror or exc}") from exc
+
+
+def refuse_damaged(path: Path, scan: McapScan, allow_hint: str = "") -> None:
+    """Raise :class:`BagReadError` naming the problem if the bag is not intact."""
+    if scan.intact:
+        return
+    bad = len(scan.corrupt_chunks)
+    intact = f" ({len(scan.chunks) - bad} of {len(scan.chunks)} chunks intact)"
+    raise BagReadError(f"{scan.path}: {scan.problem()}{intact}: run 'bslip bag-reindex "
+                       f"{path}' to rebuild the bag from its intact chunks{allow_hint}")
+
+
 def open_reader(path: Path) -> AnyReader:
-    """An AnyReader on a bag directory; a clear error if metadata.yaml is missing."""
+    """An AnyReader on a bag directory whose .mcap passed :func:`check_bag`; a clear error
+    if it did not or if metadata.yaml is missing."""
     if path.is_dir() and not (path / "metadata.yaml").exists():
         raise BagReadError(f"{path}: no metadata.yaml (recorder killed?): run "
                            f"'bslip bag-reindex {path}' first")
+    refuse_damaged(path, check_bag(path))
     try:
         probe = AnyReader([path], default_typestore=TYPESTORE)
         probe.open()  # a corrupt metadata.yaml / .mcap fails here, not in the caller's `with`
@@ -78,29 +103,82 @@ def open_reader(path: Path) -> AnyReader:
         raise BagReadError(f"{path}: cannot open bag: {exc}") from exc
 
 
-def read_walker_bag(path: str | Path) -> WalkerBag:
-    """Read the walker topics of the bag directory ``path``."""
-    path = Path(path)
-    if not path.exists():
-        raise BagReadError(f"{path}: no such bag")
-    wanted: dict[str, list] = {}
+#: relative walker topic names read by :func:`read_walker_bag`
+_WANTED = ("odom", "leg1/wrench", "leg2/wrench", "leg1/touchdown", "leg2/touchdown",
+           "leg1/takeoff", "leg2/takeoff", "stride")
+
+
+def _rows_from_rosbags(path: Path) -> tuple[dict[str, str], dict[str, int], list]:
+    """(topics, counts, [(topic, type, t_ns, raw)]) of the walker topics, read by rosbags."""
     with open_reader(path) as reader:
         topics = {c.topic: c.msgtype for c in reader.connections}
         counts: dict[str, int] = {}
         for c in reader.connections:
             counts[c.topic] = counts.get(c.topic, 0) + c.msgcount
-        names = {key: _find(topics, key) for key in (
-            "odom", "leg1/wrench", "leg2/wrench", "leg1/touchdown", "leg2/touchdown",
-            "leg1/takeoff", "leg2/takeoff", "stride")}
-        names["walker"] = WALKER_INFO_TOPIC if WALKER_INFO_TOPIC in topics else None
-        by_topic = {v: k for k, v in names.items() if v is not None}
-        conns = [c for c in reader.connections if c.topic in by_topic]
-        for key in by_topic.values():
-            wanted[key] = []
-        for conn, t_ns, raw in reader.messages(connections=conns):
-            msg = reader.deserialize(raw, conn.msgtype)
-            key = by_topic[conn.topic]
-            wanted[key].append((t_ns, msg))
+        keep = _wanted_topics(topics)
+        conns = [c for c in reader.connections if c.topic in keep]
+        rows = [(c.topic, c.msgtype, t, raw) for c, t, raw in reader.messages(connections=conns)]
+    return topics, counts, rows
+
+
+def _rows_from_scan(path: Path) -> tuple[dict[str, str], dict[str, int], list]:
+    """The same from the intact chunks of the .mcap (our own reader; a damaged bag)."""
+    try:
+        scan = scan_mcap(find_mcap(path), collect=True)
+    except (BagFileError, OSError) as exc:
+        raise BagReadError(f"{path}: cannot read: {exc}") from exc
+    topics = {scan.topic_of(cid)[0]: scan.topic_of(cid)[1] for cid in scan.channels}
+    keep = _wanted_topics(topics)
+    counts = dict.fromkeys(topics, 0)
+    rows = []
+    for cid, t_ns, raw in scan.messages:
+        topic, msgtype = scan.topic_of(cid)
+        counts[topic] += 1
+        if topic in keep:
+            rows.append((topic, msgtype, t_ns, raw))
+    return topics, counts, rows
+
+
+def _wanted_topics(topics: dict[str, str]) -> dict[str, str]:
+    """recorded topic -> key (``odom`` ... ``walker``) of the topics the analysis needs."""
+    names = {key: _find(topics, key) for key in _WANTED}
+    names["walker"] = WALKER_INFO_TOPIC if WALKER_INFO_TOPIC in topics else None
+    return {v: k for k, v in names.items() if v is not None}
+
+
+def read_walker_bag(path: str | Path, allow_corrupt: bool = False) -> WalkerBag:
+    """Read the walker topics of the bag directory ``path``.
+
+    The ``.mcap`` is checked first (:func:`check_bag`): a damaged or truncated file, or one
+    whose message count differs from metadata.yaml's, raises :class:`BagReadError` naming
+    the problem (e.g. ``corrupt chunk at offset 1234 (CRC mismatch)``), unless
+    ``allow_corrupt``: then the messages of the intact chunks are read (also without
+    metadata.yaml) and the report's ``counts`` are what was read.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise BagReadError(f"{path}: no such bag")
+    scan = check_bag(path)
+    hint = "; 'bslip analyze-bag --allow-corrupt' analyses the intact chunks"
+    no_meta = path.is_dir() and not (path / "metadata.yaml").exists()
+    if allow_corrupt and (no_meta or not scan.intact):
+        topics, counts, rows = _rows_from_scan(path)
+    else:
+        refuse_damaged(path, scan, hint)
+        topics, counts, rows = _rows_from_rosbags(path)
+        if sum(counts.values()) != scan.n_messages:
+            raise BagReadError(f"{path}: metadata.yaml counts {sum(counts.values())} messages, "
+                               f"the .mcap holds {scan.n_messages}: run 'bslip bag-reindex "
+                               f"{path}'")
+    keys = _wanted_topics(topics)
+    wanted: dict[str, list] = {key: [] for key in keys.values()}
+    for topic, msgtype, t_ns, raw in rows:
+        try:
+            msg = TYPESTORE.deserialize_cdr(raw, msgtype)
+        except Exception as exc:  # noqa: BLE001 - a message that passed the CRCs but not CDR
+            raise BagReadError(f"{path}: {topic} message at {t_ns} ns cannot be decoded as "
+                               f"{msgtype}: {exc}") from exc
+        wanted[keys[topic]].append((t_ns, msg))
 
     def series(key: str, extract) -> Series | None:  # noqa: ANN001
         rows = wanted.get(key)

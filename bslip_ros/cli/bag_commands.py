@@ -9,10 +9,15 @@
   misses the start, hence ``--wait-subscribers N``, which counts ``/clock`` too (M there with
   ``--wait-clock-subscribers M``), and ``--delay``); before exiting it waits (<= 30 s) until
   every subscriber has acknowledged every message.
-- ``analyze-bag BAG [--json] [--plot DIR]``: offline gait report, no ROS graph
-  (:func:`bslip_ros.bags.analysis.analyze`); PNGs of the top-view path and the leg forces.
-- ``bag-reindex BAG``: rebuild the MCAP summary and metadata.yaml of a bag whose recorder was
-  killed (:func:`bslip_ros.bags.reindex.reindex_bag`).
+- ``analyze-bag BAG [--json] [--plot DIR] [--allow-corrupt]``: offline gait report, no ROS
+  graph (:func:`bslip_ros.bags.analysis.analyze`); PNGs of the top-view path and the leg
+  forces. The .mcap is checked first (CRCs, structure): a damaged bag exits 2 naming the
+  corrupt chunk's offset, unless ``--allow-corrupt`` (then the intact chunks are analysed).
+- ``bag-reindex BAG [--output DIR]``: rebuild the MCAP summary and metadata.yaml of a bag
+  whose recorder was killed or whose disk filled up, skipping corrupt chunks
+  (:func:`bslip_ros.bags.reindex.reindex_bag`).
+
+``replay`` refuses a damaged bag like ``analyze-bag``. Every failure: exit 2, one line.
 """
 
 from __future__ import annotations
@@ -54,11 +59,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     a.add_argument("--json", action="store_true", help="print the report as JSON")
     a.add_argument("--plot", metavar="DIR", default=None,
                    help="write path_top_view.png and leg_forces.png into DIR")
+    a.add_argument("--allow-corrupt", action="store_true",
+                   help="analyse the intact chunks of a damaged or torn bag (default: refuse "
+                        "it, exit 2, naming the corrupt chunk's offset)")
     a.set_defaults(func=cmd_analyze)
 
     r = subparsers.add_parser("bag-reindex",
-                              help="rebuild metadata.yaml and the MCAP index after a crash")
+                              help="rebuild metadata.yaml and the MCAP index after a crash, "
+                                   "skipping corrupt chunks")
     r.add_argument("bag", help="bag directory")
+    r.add_argument("--output", metavar="DIR", default=None,
+                   help="write the rebuilt bag to DIR/<bag name> and leave the source as it "
+                        "is (e.g. when the bag's disk is full)")
     r.set_defaults(func=cmd_reindex)
 
 
@@ -68,12 +80,20 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     from bslip_ros.bags.reader import BagReadError, read_walker_bag
 
     try:
-        bag = read_walker_bag(args.bag)
+        bag = read_walker_bag(args.bag, allow_corrupt=args.allow_corrupt)
     except BagReadError as exc:
         raise UsageError(str(exc)) from exc
-    report = analyze(bag)
+    try:
+        report = analyze(bag)
+    except Exception as exc:  # noqa: BLE001 - e.g. too little data left in a damaged bag
+        raise UsageError(f"{args.bag}: cannot analyse the recorded data: "
+                         f"{type(exc).__name__}: {exc}") from exc
     if args.plot:
-        report["plots"] = plot(bag, args.plot)
+        try:
+            report["plots"] = plot(bag, args.plot)
+        except OSError as exc:
+            raise UsageError(f"--plot {args.plot}: cannot write the plots: "
+                             f"{exc.strerror or exc}") from exc
     if args.json:
         print(json.dumps(report, indent=2))
     else:
@@ -125,11 +145,17 @@ def format_report(r: dict) -> str:
 def cmd_reindex(args: argparse.Namespace) -> int:
     from bslip_ros.bags.reindex import ReindexError, reindex_bag
 
+    if not Path(args.bag).exists():
+        raise UsageError(f"{args.bag}: no such bag")
     try:
-        report = reindex_bag(args.bag)
+        report = reindex_bag(args.bag, output=args.output)
     except ReindexError as exc:
         raise UsageError(str(exc)) from exc
     print(report.summary())
+    if report.corrupt_chunks:  # rebuilt, but data was lost to corruption: say so, status 2
+        n = "an unknown number of" if report.dropped is None else str(report.dropped)
+        raise UsageError(f"{report.stop_reason}: skipped {report.corrupt_chunks} corrupt "
+                         f"chunk(s), dropped {n} messages; the rebuilt bag holds the rest")
     return 0
 
 
