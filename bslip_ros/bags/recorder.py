@@ -18,6 +18,7 @@ import errno
 import functools
 import os
 import re
+import shutil
 import struct
 import time
 import zlib
@@ -135,14 +136,16 @@ def bag_directory(output_dir: str | Path, bag_name: str) -> Path:
     raise BagNameError(f"bag_name {bag_name!r}: {MAX_SUFFIX} suffixes taken in {output_dir}")
 
 
-def create_bag(output_dir: str | Path, bag_name: str, **kwargs: object) -> BagRecorder:
+def create_bag(output_dir: str | Path, bag_name: str, min_free_bytes: int = 0,
+               **kwargs: object) -> BagRecorder:
     """Create and open a new bag ``output_dir/bag_name`` (or the next free ``_N``) atomically.
 
     The directory is created with one exclusive ``mkdir`` (EEXIST: another recorder, or
     anything else, holds the name -> the next suffix), so recorders in several processes
     racing for one name each get their own bag and never fail because of the others.
     ``output_dir`` is created if missing. Raises :class:`BagNameError` for an unsafe name,
-    :class:`StorageError` (with the OS reason) if the bag cannot be created.
+    :class:`StorageError` (with the OS reason) if the bag cannot be created or its
+    filesystem has less than ``min_free_bytes`` free (a bag that would fail at once).
     ``kwargs`` go to :class:`BagRecorder`.
     """
     root = Path(output_dir).expanduser()
@@ -151,6 +154,14 @@ def create_bag(output_dir: str | Path, bag_name: str, **kwargs: object) -> BagRe
     except OSError as exc:
         raise StorageError(f"cannot create output_dir {str(output_dir)!r}: "
                            f"{describe_os_error(exc)}") from exc
+    if min_free_bytes > 0:
+        try:
+            free = shutil.disk_usage(root).free
+        except OSError:
+            free = None
+        if free is not None and free < min_free_bytes:
+            raise StorageError(f"no space left on device: {free} bytes free in {root}, a bag "
+                               f"needs at least {min_free_bytes}")
     for root_resolved, path in _candidates(root, bag_name):
         if os.path.lexists(path):
             continue

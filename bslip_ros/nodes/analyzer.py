@@ -84,6 +84,10 @@ from bslip_ros.nodes.walker_params import (
 #: Default recorded topics: every simulator and controller topic (relative names) and /clock.
 DEFAULT_TOPICS: tuple[str, ...] = tuple(WALKER_TOPIC_TYPES)
 
+#: A bag is started only with room for this many chunks (else ~/start_recording says "no
+#: space": a bag that would fail at once is not worth opening)
+MIN_FREE_CHUNKS = 4
+
 #: Extra messages a callback takes from its subscription's queue (SingleThreadedExecutor).
 DRAIN_BATCH = 16
 
@@ -317,8 +321,10 @@ class AnalyzerNode(Node):
                 return False, f"already recording into {self.recorder.path}"
             name = str(self.values["bag_name"]) or default_bag_name()
             try:  # the bag directory is claimed atomically (racing recorders: next suffix)
+                chunk_bytes = int(self.values["chunk_bytes"])
                 rec = create_bag(str(self.values["output_dir"]), name,
-                                 chunk_bytes=int(self.values["chunk_bytes"]),
+                                 min_free_bytes=MIN_FREE_CHUNKS * chunk_bytes,
+                                 chunk_bytes=chunk_bytes,
                                  chunk_seconds=float(self.values["chunk_seconds"]))
                 for topic, msgtype in self.topic_types.items():
                     rec.add_topic(topic, msgtype)
