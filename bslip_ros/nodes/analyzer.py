@@ -49,6 +49,7 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
@@ -73,6 +74,8 @@ from bslip_ros.bags.recorder import (
     header_stamp_ns,
 )
 from bslip_ros.nodes.parameters import NodeParameterError, ParamSpec, add_validation, declare
+from bslip_ros.nodes.request_worker import BoundedWorker, Busy, Pending
+from bslip_ros.nodes.service_qos import service_qos
 from bslip_ros.nodes.walker_params import (
     add_walker_validation,
     declare_walker_parameters,
@@ -87,6 +90,9 @@ DEFAULT_TOPICS: tuple[str, ...] = tuple(WALKER_TOPIC_TYPES)
 #: A bag is started only with room for this many chunks (else ~/start_recording says "no
 #: space": a bag that would fail at once is not worth opening)
 MIN_FREE_CHUNKS = 4
+
+#: Distinct periodic solves allowed to wait for the worker; beyond: "busy: N requests queued"
+QUERY_QUEUE_LIMIT = 8
 
 #: Extra messages a callback takes from its subscription's queue (SingleThreadedExecutor).
 DRAIN_BATCH = 16
@@ -181,6 +187,7 @@ class AnalyzerNode(Node):
         self._walker_pending = True  # write /bslip/walker at the next recorded stamp
         self._lock = threading.Lock()  # recorder access (executor thread vs. shutdown)
         self.strides: deque[tuple[int, float, float, float]] = deque(maxlen=100_000)
+        self._strides_lock = threading.Lock()  # appended here, read by the query services
         self._solution_cache: tuple[str, dict] | None = None
         self._solve_lock = threading.Lock()  # one solve at a time (service and background)
 
@@ -219,10 +226,10 @@ class AnalyzerNode(Node):
         #: storage failures (ERROR) are reported here, next to the simulator's diagnostics
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, "diagnostics", 100)
         self.recording_failure: str | None = None
-        self.create_service(Trigger, "~/start_recording", self._srv_start)
-        self.create_service(Trigger, "~/stop_recording", self._srv_stop)
-        self.create_service(Trigger, "~/find_periodic_solution", self._srv_periodic)
-        self.create_service(Trigger, "~/walking_radius", self._srv_radius)
+        qos = service_qos()
+        self.create_service(Trigger, "~/start_recording", self._srv_start, qos_profile=qos)
+        self.create_service(Trigger, "~/stop_recording", self._srv_stop, qos_profile=qos)
+        self._start_query_services(qos)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(0.05, self._tick, clock=steady)
 
@@ -444,16 +451,19 @@ class AnalyzerNode(Node):
     def _on_stride(self, data: bytes) -> None:
         msg = deserialize_message(data, PoseStamped)
         stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-        if self.strides and stamp < self.strides[-1][0]:
-            self.strides.clear()  # sim time went backwards: a new run (or a replay)
         q = msg.pose.orientation
-        self.strides.append((stamp, msg.pose.position.x, msg.pose.position.y,
-                             yaw_from_quaternion(q.x, q.y, q.z, q.w)))
+        pose = (stamp, msg.pose.position.x, msg.pose.position.y,
+                yaw_from_quaternion(q.x, q.y, q.z, q.w))
+        with self._strides_lock:
+            if self.strides and stamp < self.strides[-1][0]:
+                self.strides.clear()  # sim time went backwards: a new run (or a replay)
+            self.strides.append(pose)
 
     def measured_radius(self) -> dict:
         """Measured radius of the last ``radius_window`` strides (raises ValueError if < 1)."""
         n_window = int(self.values["radius_window"])
-        poses = list(self.strides)[-(n_window + 1):]
+        with self._strides_lock:
+            poses = list(self.strides)[-(n_window + 1):]
         if len(poses) < 2:
             raise ValueError(f"need at least 2 stride poses on 'stride' to measure a radius, "
                              f"have {len(poses)}")
@@ -485,6 +495,14 @@ class AnalyzerNode(Node):
         """The periodic solution of the configured walker (cached per parameter set)."""
         with self._solve_lock:
             return self._periodic_solution()
+
+    def _walker_key(self) -> str:
+        return json.dumps(walker_values(self), sort_keys=True, default=str)
+
+    def cached_solution(self) -> dict | None:
+        """The periodic solution of the current walker if it is solved already, else None."""
+        cache = self._solution_cache
+        return cache[1] if cache is not None and cache[0] == self._walker_key() else None
 
     def _periodic_solution(self) -> dict:
         from bslip_ros.model import find_periodic
@@ -544,16 +562,70 @@ class AnalyzerNode(Node):
         response.success, response.message = self.stop_recording()
         return response
 
-    def _srv_periodic(self, request: Trigger.Request, response: Trigger.Response):  # noqa: ANN201
+    # -- query services: their own node and thread, heavy work in a bounded worker ----------
+    def _start_query_services(self, qos: QoSProfile) -> None:
+        """``~/find_periodic_solution`` and ``~/walking_radius`` (this node's names) are served
+        by a helper node (``<name>_queries``, no global arguments) spun by its own
+        SingleThreadedExecutor in a daemon thread: a request is taken at once whatever this
+        node's executor is doing (recording), the solve runs in :attr:`worker` (requests for
+        the same walker share one solve; beyond :data:`QUERY_QUEUE_LIMIT` distinct solves
+        waiting the answer is ``busy: N requests queued``); every request gets one answer."""
+        base = self.get_fully_qualified_name()
+        self._query_node = Node(f"{self.get_name()}_queries", namespace=self.get_namespace(),
+                                context=self.context, use_global_arguments=False,
+                                start_parameter_services=False)
+        # reentrant: a request waiting for the worker (a pending coroutine) must not hold a
+        # mutually exclusive group, or the wake-up and every other request would wait too
+        group = ReentrantCallbackGroup()
+        wake = self._query_node.create_guard_condition(lambda: None, callback_group=group)
+        self.worker = BoundedWorker(QUERY_QUEUE_LIMIT, "bslip_analyzer_solve", wake.trigger)
+        self._query_node.create_service(Trigger, f"{base}/find_periodic_solution",
+                                        self._srv_periodic, qos_profile=qos,
+                                        callback_group=group)
+        self._query_node.create_service(Trigger, f"{base}/walking_radius", self._srv_radius,
+                                        qos_profile=qos, callback_group=group)
+        self._query_executor = SingleThreadedExecutor(context=self.context)
+        self._query_executor.add_node(self._query_node)
+
+        self._queries_stop = threading.Event()
+
+        def spin() -> None:  # until destroy_node; a failed callback never ends the loop
+            while not self._queries_stop.is_set() and self.context.ok():
+                try:
+                    self._query_executor.spin_once(timeout_sec=0.1)
+                except Exception as exc:  # noqa: BLE001 - e.g. a response not deliverable
+                    if self._queries_stop.is_set() or not self.context.ok():
+                        break
+                    with contextlib.suppress(Exception):
+                        self.get_logger().warning(f"query service: {type(exc).__name__}: "
+                                                  f"{exc}", throttle_duration_sec=5.0)
+
+        self._query_thread = threading.Thread(target=spin, name="bslip_analyzer_queries",
+                                              daemon=True)
+        self._query_thread.start()
+
+    async def _solution(self) -> dict:
+        """The current walker's periodic solution: cached, or solved by the worker (raises
+        :class:`Busy` at once when its queue is full)."""
+        cached = self.cached_solution()
+        if cached is not None:
+            return cached
+        return await Pending(self.worker.submit(self._walker_key(), self.periodic_solution))
+
+    async def _srv_periodic(self, request: Trigger.Request,
+                            response: Trigger.Response) -> Trigger.Response:
         try:
-            response.message = json.dumps(self.periodic_solution())
+            response.message = json.dumps(await self._solution())
             response.success = True
+        except Busy as exc:
+            response.success, response.message = False, str(exc)
         except Exception as exc:  # noqa: BLE001 - any failure is an answer, never a crash
             response.success = False
             response.message = f"no periodic solution: {type(exc).__name__}: {exc}"
         return response
 
-    def _srv_radius(self, request: Trigger.Request, response: Trigger.Response):  # noqa: ANN201
+    async def _srv_radius(self, request: Trigger.Request,
+                          response: Trigger.Response) -> Trigger.Response:
         try:
             measured = self.measured_radius()
         except ValueError as exc:
@@ -561,17 +633,29 @@ class AnalyzerNode(Node):
             response.message = str(exc)
             return response
         try:
-            sol = self.periodic_solution()
+            sol = await self._solution()
             model = {"radius": sol["radius"], "curvature": sol["curvature"],
                      "straight": sol["straight"]}
-        except Exception as exc:  # noqa: BLE001
-            model = {"error": f"{type(exc).__name__}: {exc}"}
+        except Exception as exc:  # noqa: BLE001 - busy or no solution: still an answer
+            model = {"error": str(exc) if isinstance(exc, Busy)
+                     else f"{type(exc).__name__}: {exc}"}
         measured["model"] = model
         if measured.get("radius_mean") is not None and model.get("radius"):
             measured["relative_difference"] = measured["radius_mean"] / model["radius"] - 1.0
         response.success = True
         response.message = json.dumps(measured)
         return response
+
+    def destroy_node(self) -> None:
+        """Stop the query services' thread and worker, then this node."""
+        with contextlib.suppress(Exception):
+            self._queries_stop.set()
+            self._query_thread.join(timeout=3.0)  # out of rcl before the context goes
+            self._query_executor.shutdown(timeout_sec=2.0)
+            self._query_node.destroy_node()
+        with contextlib.suppress(Exception):
+            self.worker.shutdown()
+        super().destroy_node()
 
 
 def main(args: list[str] | None = None) -> int:
