@@ -72,9 +72,13 @@ def check_bag(path: Path) -> McapScan:
         mcap = find_mcap(path)
         return scan_mcap(mcap, collect=False)
     except BagFileError as exc:
-        raise BagReadError(str(exc)) from exc
+        if path.is_dir() and not (path / "metadata.yaml").exists() \
+                and not any(path.glob("*.mcap")):
+            raise BagReadError(f"{path}: no metadata.yaml and no .mcap file: not a bag "
+                               "('bslip bag-reindex' repairs a bag that has its .mcap)") from exc
+        raise BagReadError(f"{path}: cannot open bag: {exc}") from exc
     except OSError as exc:
-        raise BagReadError(f"{path}: cannot read: {exc.strerror or exc}") from exc
+        raise BagReadError(f"{path}: cannot open bag: {exc.strerror or exc}") from exc
 
 
 def refuse_damaged(path: Path, scan: McapScan, allow_hint: str = "") -> None:
@@ -83,8 +87,9 @@ def refuse_damaged(path: Path, scan: McapScan, allow_hint: str = "") -> None:
         return
     bad = len(scan.corrupt_chunks)
     intact = f" ({len(scan.chunks) - bad} of {len(scan.chunks)} chunks intact)"
-    raise BagReadError(f"{scan.path}: {scan.problem()}{intact}: run 'bslip bag-reindex "
-                       f"{path}' to rebuild the bag from its intact chunks{allow_hint}")
+    raise BagReadError(f"{path}: cannot open bag: {scan.path.name}: {scan.problem()}{intact}: "
+                       f"run 'bslip bag-reindex {path}' to rebuild the bag from its intact "
+                       f"chunks{allow_hint}")
 
 
 def open_reader(path: Path) -> AnyReader:
