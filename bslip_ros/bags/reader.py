@@ -74,7 +74,7 @@ def check_bag(path: Path) -> McapScan:
     except BagFileError as exc:
         if path.is_dir() and not (path / "metadata.yaml").exists() \
                 and not any(path.glob("*.mcap")):
-            raise BagReadError(f"{path}: no metadata.yaml and no .mcap file: not a bag "
+            raise BagReadError(f"{path} is not a bag: no metadata.yaml and no .mcap file "
                                "('bslip bag-reindex' repairs a bag that has its .mcap)") from exc
         raise BagReadError(f"{path}: cannot open bag: {exc}") from exc
     except OSError as exc:
