@@ -367,7 +367,8 @@ def _scan(mm: mmap.mmap, size: int, scan: McapScan, collect: bool) -> None:  # n
                 scan.n_messages += 1
             elif op == OP_DATA_END:
                 crc = _U32.unpack_from(body, 0)[0] if length >= 4 else 0
-                if crc and zlib.crc32(memoryview(mm)[:pos]) != crc:
+                # a corrupt chunk explains a mismatch; else the damage is outside the chunks
+                if crc and not scan.corrupt_chunks and zlib.crc32(memoryview(mm)[:pos]) != crc:
                     scan.errors.append(f"data section CRC mismatch (data-end record at "
                                        f"offset {pos}): a record outside the chunks' contents "
                                        "is damaged")
