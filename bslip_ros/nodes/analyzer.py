@@ -15,11 +15,17 @@ Recording
     The walker parameters of the analyzer (JSON) go into the bag on ``/bslip/walker``
     (std_msgs/String, once at the first recorded stamp and again after each change) and into
     metadata.yaml ``custom_data["bslip.walker"]``.
+    A storage failure (disk full, I/O error, bag removed) stops the bag, not the node: an
+    ERROR in the log and on ``diagnostics``; the bag keeps its complete chunks
+    (docs/reliability.md).
 
 Services (std_srvs/Trigger; the answer is JSON in ``message``, schema in README "Analyzer
-and bags")
+and bags"; request queues KEEP_LAST 1000, :mod:`bslip_ros.nodes.service_qos`)
     ``~/start_recording``, ``~/stop_recording``, ``~/find_periodic_solution``,
     ``~/walking_radius``. Failures give ``success: false`` and the reason; the node keeps running.
+    The two queries are served by a helper node ``<name>_queries`` in its own thread, solves
+    by a bounded worker (``busy: N requests queued`` beyond it), so every request is answered
+    and recording never waits for a solve.
 
 Topics published
     ``~/periodic_solution`` (std_msgs/Float64MultiArray, transient local, reliable, depth 1):
