@@ -1,0 +1,88 @@
+"""The walker's ROS contracts in one place: topic names, message types, frames (ROS-free).
+
+Every node (simulator, controller, analyzer/recorder) and every test takes its topic names
+from here, so a renamed topic is renamed everywhere. Names are relative (a namespace can
+hold several walkers) except ``/clock``. Types are the ``pkg/msg/Type`` strings of the
+standard messages (rosbags spells them so; rclpy classes are looked up by the nodes).
+
+The placement contract (docs/placement.md): when leg N takes off, the simulator publishes a
+*swing request* on :func:`swing_topic` (nav_msgs/Odometry: the CoM state at takeoff, stamped
+at that model time); a controller answers on :func:`placement_topic`
+(geometry_msgs/Vector3Stamped, the same stamp): the unit leg direction CoM -> foot in the
+frame its ``header.frame_id`` names, :data:`WORLD` or :data:`HEADING`.
+"""
+
+from __future__ import annotations
+
+LEGS = (1, 2)
+
+#: fixed frame of every message (REP 103: x forward, y left, z up)
+WORLD = "world"
+#: placement frame: x along the horizontal CoM velocity at touchdown, y left, z up
+HEADING = "heading"
+#: the frames a placement may name in ``header.frame_id``
+PLACEMENT_FRAMES = (WORLD, HEADING)
+#: odometry's child frame (world-aligned: identity orientation)
+COM = "com"
+
+ODOMETRY = "nav_msgs/msg/Odometry"
+POSE = "geometry_msgs/msg/PoseStamped"
+WRENCH = "geometry_msgs/msg/WrenchStamped"
+POINT = "geometry_msgs/msg/PointStamped"
+VECTOR = "geometry_msgs/msg/Vector3Stamped"
+MARKERS_TYPE = "visualization_msgs/msg/MarkerArray"
+DIAGNOSTICS_TYPE = "diagnostic_msgs/msg/DiagnosticArray"
+CLOCK_TYPE = "rosgraph_msgs/msg/Clock"
+
+ODOM = "odom"
+COM_POSE = "com_pose"
+STRIDE = "stride"
+MARKERS = "markers"
+DIAGNOSTICS = "diagnostics"
+CLOCK = "/clock"
+
+
+def wrench_topic(leg: int) -> str:
+    """Force of leg ``leg`` on the CoM (WrenchStamped, N, world; zero in swing)."""
+    return f"leg{leg}/wrench"
+
+
+def touchdown_topic(leg: int) -> str:
+    """Foot point at touchdown (PointStamped, stamped at the event)."""
+    return f"leg{leg}/touchdown"
+
+
+def takeoff_topic(leg: int) -> str:
+    """Foot point at takeoff (PointStamped, stamped at the event)."""
+    return f"leg{leg}/takeoff"
+
+
+def swing_topic(leg: int) -> str:
+    """Swing request of leg ``leg`` (Odometry at its takeoff), published by the simulator."""
+    return f"leg{leg}/swing"
+
+
+def placement_topic(leg: int) -> str:
+    """Answer to a swing request (Vector3Stamped, same stamp), published by a controller."""
+    return f"leg{leg}/placement"
+
+
+#: topics the simulator publishes -> type
+SIMULATOR_TOPICS: dict[str, str] = {
+    ODOM: ODOMETRY,
+    COM_POSE: POSE,
+    **{wrench_topic(leg): WRENCH for leg in LEGS},
+    **{touchdown_topic(leg): POINT for leg in LEGS},
+    **{takeoff_topic(leg): POINT for leg in LEGS},
+    **{swing_topic(leg): ODOMETRY for leg in LEGS},
+    STRIDE: POSE,
+    MARKERS: MARKERS_TYPE,
+    DIAGNOSTICS: DIAGNOSTICS_TYPE,
+    CLOCK: CLOCK_TYPE,
+}
+
+#: topics a controller publishes -> type
+CONTROLLER_TOPICS: dict[str, str] = {placement_topic(leg): VECTOR for leg in LEGS}
+
+#: every topic of a walker (what a recorder subscribes to) -> type
+WALKER_TOPICS: dict[str, str] = {**SIMULATOR_TOPICS, **CONTROLLER_TOPICS}

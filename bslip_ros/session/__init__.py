@@ -1,0 +1,27 @@
+"""The ROS-free walk session: a walker, its swing requests and placements, typed records.
+
+See :mod:`bslip_ros.session.walk` and docs/placement.md. Front ends (the simulator node, the
+Gymnasium env, the client's offline runs) sit on :class:`WalkSession`; none of them knows
+contact, which is the kernel's (:class:`bslip_ros.model.Walker`).
+"""
+
+from .records import (
+    EventKind,
+    EventRecord,
+    FailureRecord,
+    PlacementRecord,
+    PlacementSource,
+    Record,
+    Refusal,
+    Sample,
+    SessionState,
+    StrideRecord,
+    SwingRequest,
+)
+from .walk import PlacementPolicy, WalkSession, frame_name, make_placement
+
+__all__ = [
+    "EventKind", "EventRecord", "FailureRecord", "PlacementPolicy", "PlacementRecord",
+    "PlacementSource", "Record", "Refusal", "Sample", "SessionState", "StrideRecord",
+    "SwingRequest", "WalkSession", "frame_name", "make_placement",
+]

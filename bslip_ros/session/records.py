@@ -1,0 +1,162 @@
+"""Typed output records of a walk session (ROS-free).
+
+Every record has the model time ``t`` (s) it belongs to, so a consumer (the simulator node,
+the Gymnasium env, a script) can pace or stamp them. Frame: world (REP 103), states
+``y = [x, y, z, vx, vy, vz]`` (m, m/s), forces in N, points in m. Records are emitted in
+time order; at one instant the order is: the last sample of a phase, its event, the stride
+(at a takeoff of leg 2), the swing request and the placement that answers it.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+
+class SessionState(enum.Enum):
+    """Where a :class:`~bslip_ros.session.WalkSession` stands."""
+
+    #: the next phase can be integrated
+    WALKING = "walking"
+    #: a swing request is open: :meth:`WalkSession.answer` (or a policy) must place the leg
+    AWAITING_PLACEMENT = "awaiting placement"
+    #: ``max_strides`` reached; raise it (or reset) to walk on
+    DONE = "done"
+    #: the motion is not a walk any more (fall, flight, ...); only a reset continues
+    FAILED = "failed"
+
+
+class EventKind(enum.Enum):
+    TOUCHDOWN = "touchdown"
+    TAKEOFF = "takeoff"
+
+
+class PlacementSource(enum.Enum):
+    """Who chose the placement that was applied."""
+
+    #: the session's in-process policy (BO / WO / a user callable)
+    POLICY = "policy"
+    #: an answer from outside (a ROS controller, the Gymnasium env's action)
+    EXTERNAL = "external"
+    #: the leg's previous valid placement (the answer was refused)
+    PREVIOUS = "previous"
+    #: the fallback policy (the answer was refused and no previous one applied)
+    FALLBACK = "fallback"
+
+
+@dataclass(frozen=True)
+class Sample:
+    """The CoM state ``y`` (6,) at ``t`` and the force of each leg on it ``forces`` (2, 3)
+    (zero in swing); ``feet`` maps the legs in contact during this phase to their foot
+    points (shared by the samples of a phase: do not modify). ``last`` marks the phase's
+    event instant."""
+
+    t: float
+    y: np.ndarray
+    forces: np.ndarray
+    feet: dict[int, np.ndarray]
+    last: bool = False
+
+
+@dataclass(frozen=True)
+class EventRecord:
+    """A touchdown or takeoff of ``leg`` at ``t``: its foot ``point`` and the CoM state."""
+
+    kind: EventKind
+    leg: int
+    t: float
+    point: np.ndarray
+    y: np.ndarray
+
+
+@dataclass(frozen=True)
+class SwingRequest:
+    """Leg ``leg`` took off (or swings at the start section) at ``t``: where should it land?
+
+    ``y`` is the CoM state at that instant. Answer with a unit direction CoM -> foot in the
+    ``world`` frame or the ``heading`` frame (x along the horizontal CoM velocity at
+    touchdown, y left, z up); the leg touches down when its foot point r + l0 u reaches the
+    ground. This is also the state a user's controller sees (``placement(leg, state)``)."""
+
+    leg: int
+    t: float
+    y: np.ndarray
+
+    @property
+    def position(self) -> np.ndarray:
+        """CoM position (3,) (m, world)."""
+        return self.y[:3]
+
+    @property
+    def velocity(self) -> np.ndarray:
+        """CoM velocity (3,) (m/s, world)."""
+        return self.y[3:]
+
+    @property
+    def heading(self) -> float:
+        """Heading of the horizontal CoM velocity, atan2(v_y, v_x) (rad, counter-clockwise
+        from world x)."""
+        return math.atan2(float(self.y[4]), float(self.y[3]))
+
+
+@dataclass(frozen=True)
+class PlacementRecord:
+    """The placement applied to the swing of ``leg`` requested at ``t``: ``direction`` (3,)
+    in ``frame`` ("world" | "heading"), chosen by ``source``."""
+
+    leg: int
+    t: float
+    direction: np.ndarray
+    frame: str
+    source: PlacementSource
+
+
+@dataclass(frozen=True)
+class Refusal:
+    """An answer for ``leg`` (request at ``t``) that cannot touch down, with the ``reason``;
+    ``used`` says what was applied instead (None: nothing valid, the walk failed)."""
+
+    leg: int
+    t: float
+    direction: tuple[float, ...]
+    frame: str
+    reason: str
+    used: PlacementSource | None
+
+
+@dataclass(frozen=True)
+class StrideRecord:
+    """The walker at a Poincaré section (takeoff of leg 2, single support on leg 1):
+    ``index`` 0 is the start, then one per completed stride. ``foot1`` (3,) is the stance
+    foot, ``xc`` = [z, zdot, |v|, l1, zeta] (MODEL.md), ``heading`` (rad) that of the
+    horizontal velocity."""
+
+    index: int
+    t: float
+    y: np.ndarray
+    foot1: np.ndarray
+    xc: np.ndarray
+    heading: float
+
+
+@dataclass(frozen=True)
+class FailureRecord:
+    """The motion stopped being a walk at ``t``: ``reason`` (a short label: "fall",
+    "flight", "no touchdown", "no valid placement", ...) and a human-readable ``detail``."""
+
+    reason: str
+    t: float
+    detail: str = ""
+    code: int | None = None
+
+    def __str__(self) -> str:
+        text = f"{self.reason} at t = {self.t:.4f} s"
+        return f"{text}: {self.detail}" if self.detail else text
+
+
+Record = Sample | EventRecord | SwingRequest | PlacementRecord | Refusal | StrideRecord \
+    | FailureRecord
+

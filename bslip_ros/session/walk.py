@@ -1,0 +1,322 @@
+"""A walk session: one walker advanced by model time, with its swing requests and placements.
+
+:class:`WalkSession` owns a :class:`bslip_ros.model.Walker` (the kernel: the only place that
+knows contact) and adds what every front end needs: the open swing request, the placements
+applied to it (in-process by a policy, or answered from outside), refusals with their
+reasons and the fallback that was used instead, stride bookkeeping at the Poincaré section
+and typed output records (:mod:`.records`). It is ROS-free: the simulator node publishes its
+records, the Gymnasium env steps it one placement at a time, a script runs it directly.
+
+The step, as the kernel defines it (docs/placement.md): when leg N takes off, the session
+opens a :class:`SwingRequest` (the CoM state at that instant). The answer is a unit
+direction CoM -> foot in the ``world`` or the ``heading`` frame; the leg then touches down
+when its foot point r + l0 u reaches the ground. An answer that cannot touch down (u_z >= 0,
+NaN, not a unit vector, CoM already below the touchdown height, an unknown frame) is refused
+with the kernel's reason, recorded as a :class:`Refusal`, and the leg's previous valid
+placement is applied instead, else the ``fallback`` policy, else the walk fails with reason
+"no valid placement" - never silently.
+
+Time is model time (s) throughout; nothing here sleeps or looks at a wall clock.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from bslip_ros.model import (
+    Frame,
+    Placement,
+    PlacementError,
+    Walker,
+    WalkerParams,
+    state_to_xc,
+)
+
+from .records import (
+    EventKind,
+    EventRecord,
+    FailureRecord,
+    PlacementRecord,
+    PlacementSource,
+    Record,
+    Refusal,
+    Sample,
+    SessionState,
+    StrideRecord,
+    SwingRequest,
+)
+
+#: A placement policy (the kernel's contract): ``policy(leg, t, y, params) -> Placement``,
+#: called when ``leg`` starts its swing at model time ``t`` (s) with CoM state ``y`` (6,).
+PlacementPolicy = Callable[[int, float, np.ndarray, WalkerParams], Placement]
+
+#: The answer errors that mean "this placement cannot touch down" (the kernel's reason).
+_REFUSED = (PlacementError, ValueError)
+
+
+def frame_name(frame: Frame | str) -> str:
+    """``"world"`` / ``"heading"`` for a :class:`Frame` or its name."""
+    return str(getattr(frame, "value", frame))
+
+
+def make_placement(direction: Sequence[float], frame: Frame | str) -> Placement:
+    """A kernel :class:`Placement` from a direction (3,) and a frame name or :class:`Frame`.
+
+    Raises ValueError naming what is wrong (not 3 numbers, an unknown frame); the physical
+    checks (unit, pointing down, reachable) are the kernel's, in :meth:`Walker.place`."""
+    try:
+        frame_value = frame if isinstance(frame, Frame) else Frame(str(frame))
+    except ValueError:
+        allowed = ", ".join(frame_name(f) for f in Frame)
+        raise ValueError(f"frame {frame!r} is unknown: must be one of {allowed}") from None
+    try:
+        u = np.asarray(direction, dtype=float).reshape(3)
+    except (TypeError, ValueError):
+        raise ValueError(f"direction {direction!r} is not 3 numbers") from None
+    return Placement(u, frame_value)
+
+
+class WalkSession:
+    """One walker and its placements, advanced by model time (see module docstring).
+
+    ``policy`` answers every swing request in-process (None: answers come from outside, via
+    :meth:`answer`); ``fallback`` is applied when an answer is refused and the leg has no
+    previous valid placement (None: the walk then fails). ``dt_out`` (s) is the sampling
+    interval of the :class:`Sample` records on the absolute model-time grid (None: only the
+    event instants). ``max_strides`` > 0 ends the walk (state DONE) at that section.
+    """
+
+    def __init__(self, walker: Walker, *, policy: PlacementPolicy | None = None,
+                 fallback: PlacementPolicy | None = None, dt_out: float | None = None,
+                 max_strides: int = 0) -> None:
+        self.policy = policy
+        self.fallback = fallback
+        self.dt_out = dt_out
+        self.max_strides = int(max_strides)
+        self._begin(walker)
+
+    @classmethod
+    def from_xc(cls, params: WalkerParams, xc: Sequence[float], heading: float = 0.0,
+                position: Sequence[float] = (0.0, 0.0), t: float = 0.0,
+                **options: object) -> WalkSession:
+        """Start at the Poincaré section (single support on leg 1, leg 2 about to swing)
+        from x_c, velocity heading ``heading`` (rad), leg-1 foot at ``position`` (m)."""
+        return cls(Walker.from_xc(params, xc, heading=heading, position=position, t=t),
+                   **options)
+
+    def _begin(self, walker: Walker) -> None:
+        self.walker = walker
+        self.state = SessionState.WALKING
+        #: the open swing request (None when none is open)
+        self.request: SwingRequest | None = None
+        self.failure: FailureRecord | None = None
+        #: completed strides since the start (or the last reset)
+        self.strides = 0
+        #: swing requests opened and refusals recorded since the start
+        self.requests = 0
+        self.refusals = 0
+        #: the most recent :class:`Refusal` (None before the first)
+        self.last_refusal: Refusal | None = None
+        self._previous: dict[int, Placement] = {}
+        self._pending_params: WalkerParams | None = None
+        self._out: list[Record] = []
+        w = walker
+        self._out.append(Sample(w.t, w.y.copy(), w.forces(), self._contact_feet(), True))
+        if w.stance == (1,):
+            self._section()
+        self._open_request()
+
+    def reset(self, walker: Walker) -> list[Record]:
+        """Start again from ``walker`` (e.g. the start state at the current model time);
+        pending parameters are dropped (``walker`` has its own). Returns the start records."""
+        self._begin(walker)
+        return self._take()
+
+    # --- views ------------------------------------------------------------------------
+    @property
+    def params(self) -> WalkerParams:
+        return self.walker.params
+
+    @property
+    def t(self) -> float:
+        """Model time (s)."""
+        return float(self.walker.t)
+
+    @property
+    def y(self) -> np.ndarray:
+        """CoM state (6,) (m, m/s, world)."""
+        return self.walker.y.copy()
+
+    def energy(self) -> float:
+        """Total mechanical energy (J)."""
+        return float(self.walker.energy())
+
+    def _contact_feet(self) -> dict[int, np.ndarray]:
+        return {leg: np.array(p, dtype=float) for leg, p in self.walker.feet.items()}
+
+    # --- settings -----------------------------------------------------------------------
+    def set_params(self, params: WalkerParams) -> None:
+        """New walker parameters, applied at the next stride start (section)."""
+        self._pending_params = params
+
+    def set_max_strides(self, max_strides: int) -> None:
+        """Change the stride limit (0 = none); a DONE walk below the new limit walks on."""
+        self.max_strides = int(max_strides)
+        if self.state is SessionState.DONE and (not self.max_strides
+                                                or self.max_strides > self.strides):
+            self.state = SessionState.WALKING
+            self._open_request()
+
+    # --- stepping -----------------------------------------------------------------------
+    def advance(self) -> list[Record]:
+        """Integrate the next contact phase if the walk can go on (state WALKING) and return
+        every record produced since the last call (in time order). With a request open and
+        no policy, nothing is integrated: :meth:`answer` it first."""
+        if self.state is SessionState.WALKING:
+            self._run_phase()
+        return self._take()
+
+    def run(self, strides: int | None = None) -> list[Record]:
+        """Advance until ``strides`` more strides are complete (None: until the walk stops),
+        the walk is DONE or FAILED, or a request is open with no policy to answer it."""
+        target = None if strides is None else self.strides + int(strides)
+        out: list[Record] = []
+        while self.state is SessionState.WALKING and (target is None or self.strides < target):
+            out += self.advance()
+        return out + self._take()
+
+    def run_until_request(self) -> list[Record]:
+        """Advance until a swing request is open (or the walk is DONE / FAILED); needs
+        ``policy`` None, else it runs until DONE / FAILED (set ``max_strides``)."""
+        return self.run(None)
+
+    def answer(self, direction: Sequence[float], frame: Frame | str,
+               source: PlacementSource = PlacementSource.EXTERNAL) -> PlacementRecord | None:
+        """Answer the open request with a unit ``direction`` CoM -> foot in ``frame``.
+
+        Returns the placement applied: this one, or (refused: see :attr:`last_refusal`)
+        the leg's previous one or the fallback's; None if nothing valid was left (the walk
+        FAILED). Raises RuntimeError if no request is open."""
+        request = self.request
+        if request is None:
+            raise RuntimeError(f"no swing request is open (session {self.state.value})")
+        try:
+            placement = make_placement(direction, frame)
+            return self._apply(request, placement, source)
+        except _REFUSED as exc:
+            shown = tuple(float(c) for c in np.ravel(np.asarray(direction, dtype=object))
+                          if isinstance(c, (int, float)))
+            return self._refused(request, shown, frame_name(frame), str(exc))
+
+    # --- internals ----------------------------------------------------------------------
+    def _take(self) -> list[Record]:
+        out, self._out = self._out, []
+        return out
+
+    def _run_phase(self) -> None:
+        walker = self.walker
+        feet = self._contact_feet()
+        phase = walker.run_phase(dt_out=self.dt_out)
+        n = len(phase.t)
+        for i in range(n):
+            y, f = phase.y[i], phase.forces[i]
+            t = float(phase.t[i])
+            if not (np.all(np.isfinite(y)) and np.all(np.isfinite(f))):
+                self._fail("numerical", t, "non-finite state from the integrator")
+                return
+            self._out.append(Sample(t, y, f, feet, i == n - 1))
+        if phase.failure is not None:
+            f = phase.failure
+            self._fail(getattr(f.reason, "label", str(f.reason)), float(f.t), f.detail,
+                       code=int(f.reason) if isinstance(f.reason, int) else None)
+            return
+        ev = phase.event
+        self._out.append(EventRecord(EventKind(ev.kind), int(ev.leg), float(ev.t),
+                                     np.array(ev.point, dtype=float), np.array(ev.y)))
+        if ev.kind == EventKind.TAKEOFF.value and ev.leg == 2:
+            self.strides += 1
+            if self._pending_params is not None:
+                self.walker.params = self._pending_params
+                self._pending_params = None
+            self._section()
+        self._open_request()
+
+    def _section(self) -> None:
+        w = self.walker
+        y, foot1 = w.y.copy(), np.array(w.feet[1], dtype=float)
+        self._out.append(StrideRecord(self.strides, float(w.t), y, foot1,
+                                      state_to_xc(y, foot1), math.atan2(y[4], y[3])))
+
+    def _open_request(self) -> None:
+        walker = self.walker
+        if not walker.needs_placement:
+            return
+        if self.max_strides and self.strides >= self.max_strides:
+            self.state = SessionState.DONE
+            return
+        request = SwingRequest(int(walker.swing_leg), float(walker.t), walker.y.copy())
+        self.request = request
+        self.requests += 1
+        self.state = SessionState.AWAITING_PLACEMENT
+        self._out.append(request)
+        if self.policy is not None:
+            try:
+                placement = self.policy(request.leg, request.t, request.y.copy(),
+                                        walker.params)
+                self._apply(request, placement, PlacementSource.POLICY)
+            except _REFUSED as exc:
+                self._refused(request, (), "policy", f"the policy's placement: {exc}")
+
+    def _apply(self, request: SwingRequest, placement: Placement,
+               source: PlacementSource) -> PlacementRecord:
+        """Place the requested leg (the kernel validates: PlacementError if impossible)."""
+        self.walker.place(request.leg, placement)
+        record = PlacementRecord(request.leg, request.t,
+                                 np.array(placement.direction, dtype=float),
+                                 frame_name(placement.frame), source)
+        self._previous[request.leg] = placement
+        self.request = None
+        self.state = SessionState.WALKING
+        self._out.append(record)
+        return record
+
+    def _refused(self, request: SwingRequest, direction: tuple[float, ...], frame: str,
+                 reason: str) -> PlacementRecord | None:
+        """Record the refusal, then apply the previous valid placement, else the fallback."""
+        reasons = [reason]
+        candidates: list[tuple[PlacementSource, Callable[[], Placement]]] = []
+        previous = self._previous.get(request.leg)
+        if previous is not None:
+            candidates.append((PlacementSource.PREVIOUS, lambda: previous))
+        if self.fallback is not None:
+            fallback = self.fallback
+            candidates.append((PlacementSource.FALLBACK, lambda: fallback(
+                request.leg, request.t, request.y.copy(), self.walker.params)))
+        applied = None
+        for source, make in candidates:
+            try:
+                applied = self._apply(request, make(), source)
+                break
+            except _REFUSED as exc:
+                reasons.append(f"{source.value}: {exc}")
+        refusal = Refusal(request.leg, request.t, direction, frame, reason,
+                          None if applied is None else applied.source)
+        self.last_refusal = refusal
+        self.refusals += 1
+        # the refusal comes before the placement that replaced it
+        if applied is not None:
+            self._out.insert(len(self._out) - 1, refusal)
+            return applied
+        self._out.append(refusal)
+        self._fail("no valid placement", request.t,
+                   f"leg {request.leg}: " + "; ".join(reasons))
+        return None
+
+    def _fail(self, reason: str, t: float, detail: str, code: int | None = None) -> None:
+        self.failure = FailureRecord(reason, t, detail, code)
+        self.state = SessionState.FAILED
+        self.request = None
+        self._out.append(self.failure)
