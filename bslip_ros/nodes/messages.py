@@ -5,8 +5,8 @@ frame ``com`` has identity orientation, so its twist is world-aligned. Units SI.
 
 Time: the simulator stamps every message with *model* time ``t`` (s) plus a fixed offset
 (parameter ``time_offset``, default 0), converted to integer nanoseconds by
-:func:`stamp_ns`. The same integer is used wherever two messages must be matched (lockstep
-touchdown odometry <-> leg command), so matching is exact.
+:func:`stamp_ns`. The same integer is used wherever two messages must be matched (a swing
+request ``leg{N}/swing`` <-> its answer ``leg{N}/placement``), so matching is exact.
 
 Nothing here publishes; every builder returns a message object.
 """
@@ -32,8 +32,7 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
 
-WORLD = "world"
-COM = "com"
+from bslip_ros.interfaces import COM, WORLD  # also the frames other modules take from here
 
 
 # --- time ----------------------------------------------------------------------------------
@@ -133,8 +132,9 @@ def point_stamped(ns: int, p: Sequence[float], frame_id: str = WORLD) -> PointSt
     return PointStamped(header=header(ns, frame_id), point=point(p))
 
 
-def leg_command(ns: int, u: Sequence[float], frame_id: str = WORLD) -> Vector3Stamped:
-    """Leg command: unit direction CoM -> foot (world), stamped with the state it answers."""
+def placement(ns: int, u: Sequence[float], frame_id: str) -> Vector3Stamped:
+    """Answer to a swing request: unit direction CoM -> foot in ``frame_id`` ("world" or
+    "heading"), stamped ``ns`` = the request's stamp."""
     return Vector3Stamped(header=header(ns, frame_id), vector=vector3(u))
 
 

@@ -1,63 +1,52 @@
-"""Simulator node: the 3D BSLIP walker advanced by the core, published on standard topics.
+"""Simulator node: a ROS adapter over the walk session (parameters, publishers, pacing).
 
-The node holds one :class:`bslip_ros.model.Walker` and advances it phase by phase
-(``Walker.run_phase``): events (touchdown, takeoff) are located by the core's integrator, not
-by the publishing rate; ``publish_rate`` only sets the sampling grid of the published state
-(multiples of ``1/publish_rate`` in model time, plus every event instant).
+The walk itself is :class:`bslip_ros.session.WalkSession` (ROS-free: the walker, its swing
+requests and placements, strides, typed records); events are located by the kernel's
+integrator, not by the publishing rate. This node turns the session's records into standard
+messages, paces them by ``real_time_factor`` and answers swing requests in-process or from a
+controller over the placement contract (docs/placement.md). Topic names and types:
+:mod:`bslip_ros.interfaces`.
 
-Published (names relative, so a namespace can hold several walkers; frame ``world``):
+Published (names relative, frame ``world``): ``odom`` (nav_msgs/Odometry, child frame ``com``,
+world-aligned twist), ``com_pose`` (yaw = heading of the horizontal velocity),
+``leg{1,2}/wrench`` (force of the leg on the CoM, N; zero in swing), ``leg{1,2}/touchdown`` and
+``leg{1,2}/takeoff`` (foot point, stamped at the event), ``leg{1,2}/swing`` (swing requests),
+``stride`` (CoM and heading at every section), ``markers``, ``diagnostics``, ``/clock``.
 
-- ``odom`` (nav_msgs/Odometry): CoM position + velocity, child frame ``com`` with identity
-  orientation, so the twist is world-aligned;
-- ``com_pose`` (geometry_msgs/PoseStamped): CoM, yaw = heading of the horizontal velocity;
-- ``leg1/wrench``, ``leg2/wrench`` (geometry_msgs/WrenchStamped): force of the leg on the CoM
-  (= ground reaction force, N); zero in swing;
-- ``leg1/touchdown``, ``leg2/touchdown``, ``leg1/takeoff``, ``leg2/takeoff``
-  (geometry_msgs/PointStamped): the contact point, stamped at the event time;
-- ``stride`` (geometry_msgs/PoseStamped): CoM and heading at every stride start (takeoff of
-  leg 2), and at the start state;
-- ``markers`` (visualization_msgs/MarkerArray): CoM, legs, footholds, trail;
-- ``diagnostics`` (diagnostic_msgs/DiagnosticArray): state, model time, strides, failures;
-- ``/clock`` (rosgraph_msgs/Clock): model time, when ``publish_clock`` is true.
+Stamps: ``header.stamp`` = model time + ``time_offset`` (s); the state at every event
+instant is a sample. Stamps only move forward: a ``time_offset`` update that would move them
+backwards is refused with its reason, and a hold never re-publishes a stamp.
 
-Stamps: ``header.stamp`` of every message = model time + ``time_offset`` (s, default 0: the
-walk starts at stamp 0). The state at an event instant is always published as a sample, so
-``odom`` holds the exact touchdown / takeoff states.
+Leg placement (``leg_placement``): ``bo`` / ``wo`` answer each swing request in-process with
+the kernel's policies; ``external`` waits for ``leg{N}/placement`` (geometry_msgs/Vector3Stamped,
+frame ``world`` or ``heading``): in ``lockstep`` the answer stamped with the request (2 per
+stride: the offline stride map exactly), otherwise the latest answer for that leg. An answer
+that cannot touch down is refused with its reason (log + diagnostics WARN) and the previous
+valid placement of that leg, else the walker's ``policy``, is used. A missing answer is
+reported once per hold after ``command_timeout`` wall seconds, precisely ("placements for
+leg 2 arrive stamped 12.301 s, the request was 0.274 s"), and when the hold ends.
 
-Leg placement (``leg_placement``): ``bo`` / ``wo`` place each touchdown in-process with the
-core's ``BO()`` / ``WO(psi0)``; ``external`` takes the leg direction from ``leg1/command``,
-``leg2/command`` (geometry_msgs/Vector3Stamped, unit CoM -> foot, frame ``world`` or empty).
+Every hold (``wait_for_subscribers`` / ``wait_for_all_topics``, a missing placement) is logged
+once when it starts and once when it ends. A failed walk (fall, flight, ...) is reported with
+reason and model time and stepping stops (``~/reset`` restarts from the start state); with
+``shutdown_on_done`` the process then exits with status EXIT_WALK_FAILED
+(:mod:`bslip_ros.exit_codes`), after ``max_strides`` with 0.
 
-- ``lockstep: true``: at each touchdown the node publishes the touchdown-instant ``odom``
-  (stamp = event time) and waits for a command of that leg whose ``header.stamp`` equals it
-  exactly. A simulator + external controller run is then the offline stride map.
-- ``lockstep: false``: the latest command received for that leg is used (real-time
-  prototyping); before the first command arrives the node waits as in lockstep.
-- Waiting never hangs silently: after ``command_timeout`` (wall s) it reports
-  ``no command for leg N within X s`` (log + diagnostics, ERROR), holds, and re-publishes the
-  touchdown ``odom`` every ``command_timeout`` so a restarted controller can answer; it
-  continues as soon as a command arrives (diagnostic back to OK).
-
-A walker that fails (fall, flight, no touchdown) is reported with reason and model time (log
-+ diagnostics ERROR) and stepping stops; the node stays alive (``~/reset`` restarts it from
-the start state). Non-finite samples are never published.
-
-Parameter updates at run time are validated (refused with a reason, previous values kept).
-Walker parameters take effect at the next stride start (the walker continues from its state
-with the new legs); ``leg_placement``, ``lockstep``, ``policy``, ``psi0_deg`` at the next
-touchdown; ``publish_rate`` at the next phase; ``real_time_factor`` at once; ``start``,
-``start_xc``, ``start_heading_deg`` and ``energy`` at the next ``~/reset``.
+Parameter updates are validated (refused with a reason). Walker parameters take effect at
+the next stride start; ``leg_placement``, ``lockstep``, ``policy``, ``psi0_deg`` at the next
+request; ``publish_rate`` at the next phase; ``real_time_factor`` at once; ``time_offset``
+at once if it does not lower the stamps; ``start*`` and ``energy`` at the next ``~/reset``.
 """
 
 from __future__ import annotations
 
+import enum
 import json
 import math
 import sys
 import time
-from collections import OrderedDict, deque
+from collections import deque
 from collections.abc import Mapping
-from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -67,20 +56,21 @@ from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.publisher import Publisher
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
+from bslip_ros import interfaces as io
+from bslip_ros.exit_codes import EXIT_OK, EXIT_WALK_FAILED
 from bslip_ros.model import (
-    BO,
-    WO,
     NoSolutionError,
     ParameterError,
     Walker,
     WalkerParams,
     find_periodic,
-    state_to_xc,
+    policy_from_name,
 )
 from bslip_ros.nodes import messages as m
 from bslip_ros.nodes.parameters import ParamSpec, Value, add_validation, current, declare
@@ -91,14 +81,29 @@ from bslip_ros.nodes.walker_params import (
     walker_from_values,
     walker_values,
 )
+from bslip_ros.session import (
+    EventKind,
+    EventRecord,
+    FailureRecord,
+    PlacementRecord,
+    Refusal,
+    Sample,
+    SessionState,
+    StrideRecord,
+    SwingRequest,
+    WalkSession,
+)
+from bslip_ros.session.inbox import Answer, PlacementInbox, seconds
+
+PROG = "bslip-simulator"
 
 SIMULATOR_SPECS: tuple[ParamSpec, ...] = (
-    ParamSpec("leg_placement", "bo", "touchdown placement: bo / wo (the core's policies, "
-              "in-process) or external (leg1/command, leg2/command)",
-              choices=("bo", "wo", "external")),
-    ParamSpec("lockstep", True, "external: wait at each touchdown for the command stamped "
-              "with that instant (deterministic); false: use the latest command"),
-    ParamSpec("command_timeout", 1.0, "wall seconds to wait for a leg command before "
+    ParamSpec("leg_placement", "bo", "swing requests answered by: bo / wo (the kernel's "
+              "policies, in-process) or external (a controller on leg1/placement, "
+              "leg2/placement)", choices=("bo", "wo", "external")),
+    ParamSpec("lockstep", True, "external: wait for the placement stamped with each swing "
+              "request (deterministic); false: use the latest placement of that leg"),
+    ParamSpec("command_timeout", 1.0, "wall seconds to wait for a placement before "
               "reporting it (the simulator then holds and keeps waiting)", low=0.001, high=3600.0),
     ParamSpec("publish_rate", 500.0, "state publishing rate [Hz of model time]",
               low=1.0, high=10000.0),
@@ -107,15 +112,16 @@ SIMULATOR_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("publish_clock", True, "publish model time on /clock"),
     ParamSpec("max_strides", 0, "stop stepping after this many strides (0 = unlimited)",
               low=0, high=1_000_000_000),
-    ParamSpec("shutdown_on_done", False, "exit the process once max_strides are done"),
+    ParamSpec("shutdown_on_done", False, "exit the process once max_strides are done (status "
+              "0) or the walk failed (status 3)"),
     ParamSpec("start", "periodic", "start state: periodic (the core's periodic solution for "
               "the configured walker, BO) or xc (start_xc)", choices=("periodic", "xc")),
     ParamSpec("start_xc", (0.93, 0.44, 1.26, 0.95, 0.11), "x_c = [z (m), zdot (m/s), |v| "
               "(m/s), l1 (m), zeta (rad)] at the start section (start: xc)", length=5),
     ParamSpec("start_heading_deg", 0.0, "velocity heading at the start section [deg]",
               low=-360.0, high=360.0),
-    ParamSpec("time_offset", 0.0, "added to model time in every header.stamp [s]",
-              low=0.0, high=1.0e9),
+    ParamSpec("time_offset", 0.0, "added to model time in every header.stamp [s]; may only "
+              "grow at run time (stamps never move backwards)", low=0.0, high=1.0e9),
     ParamSpec("frame_id", m.WORLD, "fixed frame of every message"),
     ParamSpec("markers_rate", 30.0, "marker rate [Hz of model time]; 0 = no markers",
               low=0.0, high=1000.0),
@@ -147,30 +153,21 @@ SUBSCRIBER_SETTLE = 0.3
 SUBSCRIBER_SETTLE_MAX = 3.0
 #: KEEP_LAST depth limit of ``markers`` (MarkerArray with the CoM trail: ~11 KB each)
 MARKERS_DEPTH = 1000
-#: commands remembered per leg for stamp matching
-COMMAND_MEMORY = 256
+
+#: rclpy message class of each interface type
+MESSAGE_CLASSES = {
+    io.ODOMETRY: Odometry, io.POSE: PoseStamped, io.WRENCH: WrenchStamped, io.POINT: PointStamped,
+    io.VECTOR: Vector3Stamped, io.MARKERS_TYPE: MarkerArray, io.DIAGNOSTICS_TYPE: DiagnosticArray,
+    io.CLOCK_TYPE: ClockMsg,
+}
 
 
-@dataclass
-class _Item:
-    """A queued publication at model time ``t``."""
+class Hold(enum.Enum):
+    """Why the node is not publishing although the walk could go on."""
 
-    t: float
-    kind: str  # "sample" | "takeoff" | "touchdown" | "failure"
-    data: Any = None
-
-
-@dataclass
-class _Wait:
-    """A touchdown waiting for an external command."""
-
-    leg: int
-    t: float
-    ns: int
-    y: np.ndarray
-    since: float = field(default_factory=time.monotonic)
-    next_report: float = 0.0
-    reported: bool = False
+    NONE = "none"
+    SUBSCRIBERS = "waiting for subscribers"
+    PLACEMENT = "waiting for a placement"
 
 
 class SimulatorNode(Node):
@@ -178,83 +175,152 @@ class SimulatorNode(Node):
 
     def __init__(self, node_name: str = "bslip_simulator", **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
-        self.walker_params = walker_from_parameters(self)  # NodeParameterError
-        self._walker_values = walker_values(self)
-        self.cfg: dict[str, Value] = declare(self, SIMULATOR_SPECS)
+        self._declare_parameters()
         self.finished = False
-        self.state = "idle"
+        #: process exit status once finished (EXIT_OK / EXIT_WALK_FAILED)
+        self.exit_status = EXIT_OK
         #: every reliable subscriber acknowledged everything (set by the runner's linger;
         #: None if it did not run)
         self.all_acked: bool | None = None
         self.reason = ""
-        self.strides = 0
         self.stride_poses: deque[PoseStamped] = deque(maxlen=100_000)
         #: x_c at every completed stride's section (the start excluded)
         self.section_xc: deque[np.ndarray] = deque(maxlen=100_000)
         self.periodic = None  # PeriodicSolution of the start, when start = periodic
-        self._queue: deque[_Item] = deque()
-        self._wait: _Wait | None = None
-        self._walker: Walker | None = None
-        self._pending_params: WalkerParams | None = None
-        self._commands: dict[int, OrderedDict[int, np.ndarray]] = {1: OrderedDict(),
-                                                                   2: OrderedDict()}
-        self._latest: dict[int, np.ndarray | None] = {1: None, 2: None}
+        #: messages published per topic (absolute name): the reference for "published =
+        #: recorded" checks; in every diagnostics message and printed at exit
+        self.published: dict[str, int] = {}
+        self.inbox = PlacementInbox()
+        self._queue: deque = deque()
         self._anchor: tuple[float, float] | None = None  # (wall, model t)
         self._next_marker_t = -math.inf
         self._trail: deque[np.ndarray] = deque(maxlen=max(1, int(self.cfg["trail_length"])))
         self._footholds: deque[tuple[int, np.ndarray]] = deque(maxlen=12)
         self._feet_now: dict[int, np.ndarray] = {}
-        self._last_ns = 0
+        self._last_ns = -1  # stamp (ns) and model time (s) of the last published sample
+        self._last_t = 0.0
+        self._hold = Hold.NONE
+        self._hold_since = 0.0
+        self._hold_reported = False
+        self._open_ns: int | None = None  # stamp of the published, unanswered request
 
-        frame = str(self.cfg["frame_id"])
-        self.frame = frame
-        self._msgs = m.StateMessages(frame)
-        stream = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=int(self.cfg["qos_depth"]),
-                            reliability=ReliabilityPolicy.RELIABLE,
-                            durability=DurabilityPolicy.VOLATILE)
-        # events, strides, diagnostics and /clock use ``stream`` too (the writer's history is
-        # its repair window); markers (~11 KB each) at most MARKERS_DEPTH: 33 s of markers in
-        # real time, ~1.7 s when free-running 20x (depth 100 lost 5 of 169 to a test probe
-        # lagging under 2x CPU overload; depth 10 lost markers in the 10-min soak)
-        markers = QoSProfile(history=HistoryPolicy.KEEP_LAST,
-                             depth=min(int(self.cfg["qos_depth"]), MARKERS_DEPTH),
-                             reliability=ReliabilityPolicy.RELIABLE)
-        self.pub_odom = self.create_publisher(Odometry, "odom", stream)
-        self.pub_pose = self.create_publisher(PoseStamped, "com_pose", stream)
-        self.pub_wrench = {leg: self.create_publisher(WrenchStamped, f"leg{leg}/wrench", stream)
-                           for leg in (1, 2)}
-        self.pub_td = {leg: self.create_publisher(PointStamped, f"leg{leg}/touchdown", stream)
-                       for leg in (1, 2)}
-        self.pub_to = {leg: self.create_publisher(PointStamped, f"leg{leg}/takeoff", stream)
-                       for leg in (1, 2)}
-        self.pub_stride = self.create_publisher(PoseStamped, "stride", stream)
-        self.pub_markers = self.create_publisher(MarkerArray, "markers", markers)
-        self.pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", stream)
-        # /clock: reliable with the streaming depth, so a reliable recorder gets every tick;
-        # still compatible with rclpy's best-effort depth-1 time-source subscriber
-        self.pub_clock = self.create_publisher(ClockMsg, "/clock", stream)
-        cmd_qos = QoSProfile(depth=64, reliability=ReliabilityPolicy.RELIABLE)
-        for leg in (1, 2):
-            self.create_subscription(Vector3Stamped, f"leg{leg}/command",
-                                     lambda msg, leg=leg: self._on_command(leg, msg), cmd_qos)
+        self.frame = str(self.cfg["frame_id"])
+        self._msgs = m.StateMessages(self.frame)
+        self._make_publishers()
+        place_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=int(self.cfg["qos_depth"]),
+                               reliability=ReliabilityPolicy.RELIABLE)
+        for leg in io.LEGS:
+            self.create_subscription(Vector3Stamped, io.placement_topic(leg),
+                                     lambda msg, leg=leg: self._on_placement(leg, msg),
+                                     place_qos)
         self.create_service(Trigger, "~/reset", self._on_reset)
-        #: messages published per topic (absolute name): the reference for "published =
-        #: recorded" checks; in every diagnostics message and printed at exit
-        self.published: dict[str, int] = {}
-        self._count_publications()
 
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._timer = None
         self._make_timer()
         self._diag_timer = self.create_timer(float(self.cfg["diagnostics_period"]),
                                              self._publish_diagnostics, clock=self._steady)
-
         self._start()  # StartupError if the start state cannot be made
+        self._add_parameter_validation()
+
+    # --- parameters (the one place that talks to the parameter layer) ----------------------
+    def _declare_parameters(self) -> None:
+        self.walker_params = walker_from_parameters(self)  # NodeParameterError
+        self._walker_values = walker_values(self)
+        self.cfg: dict[str, Value] = declare(self, SIMULATOR_SPECS)
+
+    def _add_parameter_validation(self) -> None:
         add_validation(self, WALKER_SPECS, self._check_walker_update)
         add_validation(self, SIMULATOR_SPECS, self._check_settings_update)
         self.add_post_set_parameters_callback(self._after_set)
 
-    # --- configuration --------------------------------------------------------------------
+    def _check_walker_update(self, values: Mapping[str, Value]) -> str | None:
+        try:
+            params = walker_from_values(values)
+        except ParameterError as exc:
+            return f"invalid walker: {exc}"
+        if self.cfg["start"] == "periodic" and params != self.walker_params:
+            try:
+                self.periodic = self._solve(params)
+            except NoSolutionError as exc:
+                return f"no periodic gait for this walker (start = periodic): {exc}"
+        return None
+
+    def _check_settings_update(self, values: Mapping[str, Value]) -> str | None:
+        if values["start"] == "xc":
+            try:
+                Walker.from_xc(self.walker_params, values["start_xc"])
+            except (ValueError, ParameterError) as exc:
+                return f"start_xc is not a valid section state: {exc}"
+        offset = float(values["time_offset"])
+        if offset < float(self.cfg["time_offset"]) and self._last_ns >= 0:
+            t = self._last_t
+            return (f"stamps would move backwards: the last published stamp is "
+                    f"{seconds(self._last_ns)} (model time {t:.6f} s + time_offset "
+                    f"{float(self.cfg['time_offset']):g} s); time_offset {offset:g} s would "
+                    f"stamp it {seconds(m.stamp_ns(t, offset))}. time_offset may only grow "
+                    f"while the node runs")
+        return None
+
+    def _after_set(self, params: list[Parameter]) -> None:
+        names = {p.name for p in params}
+        if names & {s.name for s in WALKER_SPECS}:
+            self._walker_values = current(self, WALKER_SPECS)
+            new = walker_from_values(self._walker_values)
+            if new != self.walker_params:
+                self.walker_params = new
+                self.session.set_params(new)
+                self.get_logger().info("walker parameters changed: applied at the next "
+                                       "stride start")
+        if names & {s.name for s in SIMULATOR_SPECS}:
+            self.cfg = current(self, SIMULATOR_SPECS)
+            self.session.dt_out = 1.0 / float(self.cfg["publish_rate"])
+            if names & {"real_time_factor", "publish_rate"}:
+                self._anchor = None
+                self._make_timer()
+            if "max_strides" in names:
+                was_done = self.session.state is SessionState.DONE
+                self.session.set_max_strides(int(self.cfg["max_strides"]))
+                if was_done and self.session.state is not SessionState.DONE:
+                    self.reason, self._anchor = "", None
+                    self.get_logger().info(f"max_strides = {self.cfg['max_strides']}: "
+                                           "walking on")
+        self._set_policies()
+
+    # --- configuration ----------------------------------------------------------------------
+    def _make_publishers(self) -> None:
+        depth = int(self.cfg["qos_depth"])
+        stream = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                            reliability=ReliabilityPolicy.RELIABLE,
+                            durability=DurabilityPolicy.VOLATILE)
+        # swing requests: also for a controller that (re)starts during a hold
+        requests = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                              reliability=ReliabilityPolicy.RELIABLE,
+                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        # markers (~11 KB each) at most MARKERS_DEPTH deep (docs/reliability.md)
+        markers = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=min(depth, MARKERS_DEPTH),
+                             reliability=ReliabilityPolicy.RELIABLE)
+        # events, strides, diagnostics and /clock use ``stream`` too (the writer's history
+        # is its repair window); /clock stays compatible with rclpy's best-effort
+        # depth-1 time-source subscriber
+        swing = {io.swing_topic(leg) for leg in io.LEGS}
+        self._pubs: dict[str, Publisher] = {}
+        for topic, kind in io.SIMULATOR_TOPICS.items():
+            qos = markers if topic == io.MARKERS else requests if topic in swing else stream
+            pub = self.create_publisher(MESSAGE_CLASSES[kind], topic, qos)
+            self._pubs[topic] = pub
+            self.published[pub.topic_name] = 0
+
+    def _publish(self, topic: str, msg: object) -> None:
+        """Publish on one of this node's topics and count it (``self.published``)."""
+        pub = self._pubs[topic]
+        pub.publish(msg)
+        self.published[pub.topic_name] += 1
+
+    def _solve(self, params: WalkerParams):
+        """The periodic solution for ``params`` (from the current one if there is one)."""
+        return find_periodic(params, guess=None if self.periodic is None else self.periodic.xc)
+
     def _start_walker(self, params: WalkerParams, cfg: Mapping[str, Value], t: float = 0.0):
         """(Walker, PeriodicSolution | None) at the start section for ``params``/``cfg``."""
         heading = math.radians(float(cfg["start_heading_deg"]))
@@ -285,69 +351,35 @@ class SimulatorNode(Node):
                 f"periodic solution x_c = {np.array2string(solution.xc, precision=10)} "
                 f"(residual {solution.residual:.1e}, max |eigenvalue| "
                 f"{solution.max_abs_eigenvalue:.4f})")
-        self._walker = walker
+        if getattr(self, "session", None) is None:
+            self.session = WalkSession(walker, dt_out=1.0 / float(self.cfg["publish_rate"]),
+                                       max_strides=int(self.cfg["max_strides"]))
+            records = self.session.advance()
+        else:
+            records = self.session.reset(walker)
+        self._set_policies()
+        records += self.session.advance()  # (an in-process answer to the start request)
         self._queue.clear()
-        self._wait = None
-        self._pending_params = None
-        self.strides = 0
-        self.state = "running"
+        self._queue.extend(records)
         self.reason = ""
         self._anchor = None
-        self._last_ns = 0
-        self._hold_for_subscribers = (int(self.cfg["wait_for_subscribers"]) > 0
-                                      or bool(self.cfg["wait_for_all_topics"]))
-        self._subscribers_seen: float | None = None
-        self._matched: tuple[int, ...] = ()  # subscriber count per publisher, and since when
-        self._matched_since = 0.0
+        self._open_ns = None
+        self._end_hold()
+        if int(self.cfg["wait_for_subscribers"]) > 0 or bool(self.cfg["wait_for_all_topics"]):
+            self._begin_hold(Hold.SUBSCRIBERS)
+            self._subscribers_seen: float | None = None
+            self._matched: tuple[int, ...] = ()  # subscriber count per publisher, and since
+            self._matched_since = 0.0
         self._feet_now = {leg: p.copy() for leg, p in walker.feet.items()}
-        forces = walker.forces()
-        self._queue.append(_Item(walker.t, "sample", (walker.y.copy(), forces, True)))
-        self._queue.append(_Item(walker.t, "stride", walker.y.copy()))
         self._publish_diagnostics()
 
-    def _solve(self, params: WalkerParams):
-        """The periodic solution for ``params`` (from the current one if there is one)."""
-        return find_periodic(params, guess=None if self.periodic is None else self.periodic.xc)
-
-    def _check_walker_update(self, values: Mapping[str, Value]) -> str | None:
-        try:
-            params = walker_from_values(values)
-        except ParameterError as exc:
-            return f"invalid walker: {exc}"
-        if self.cfg["start"] == "periodic" and params != self.walker_params:
-            try:
-                self.periodic = self._solve(params)
-            except NoSolutionError as exc:
-                return f"no periodic gait for this walker (start = periodic): {exc}"
-        return None
-
-    def _check_settings_update(self, values: Mapping[str, Value]) -> str | None:
-        if values["start"] == "xc":
-            try:
-                Walker.from_xc(self.walker_params, values["start_xc"])
-            except (ValueError, ParameterError) as exc:
-                return f"start_xc is not a valid section state: {exc}"
-        return None
-
-    def _after_set(self, params: list[Parameter]) -> None:
-        names = {p.name for p in params}
-        if names & {s.name for s in WALKER_SPECS}:
-            self._walker_values = current(self, WALKER_SPECS)
-            new = walker_from_values(self._walker_values)
-            if new != self.walker_params:
-                self.walker_params = new
-                self._pending_params = new
-                self.get_logger().info("walker parameters changed: applied at the next "
-                                       "stride start")
-        if names & {s.name for s in SIMULATOR_SPECS}:
-            self.cfg = current(self, SIMULATOR_SPECS)
-            if names & {"real_time_factor", "publish_rate"}:
-                self._anchor = None
-                self._make_timer()
-            limit = int(self.cfg["max_strides"])
-            if self.state == "done" and (limit == 0 or limit > self.strides):
-                self.state, self.reason, self._anchor = "running", "", None  # walk on
-                self.get_logger().info(f"max_strides = {limit}: walking on")
+    def _set_policies(self) -> None:
+        """In-process answers (leg_placement bo / wo) and the fallback (the walker's policy)."""
+        psi0 = math.radians(float(self._walker_values["psi0_deg"]))
+        placement = str(self.cfg["leg_placement"])
+        session = self.session
+        session.fallback = policy_from_name(str(self._walker_values["policy"]), psi0)
+        session.policy = None if placement == "external" else policy_from_name(placement, psi0)
 
     def _make_timer(self) -> None:
         if self._timer is not None:
@@ -358,70 +390,120 @@ class SimulatorNode(Node):
         period = 1e-4 if rtf == 0.0 else max(MIN_TICK, 1.0 / (rate * rtf))
         self._timer = self.create_timer(period, self._tick, clock=self._steady)
 
-    # --- commands ---------------------------------------------------------------------------
-    def _on_command(self, leg: int, msg: Vector3Stamped) -> None:
-        u = m.xyz(msg.vector)
-        if msg.header.frame_id not in ("", self.frame):
-            self.get_logger().warning(
-                f"leg{leg}/command ignored: frame_id {msg.header.frame_id!r}, expected "
-                f"{self.frame!r}", throttle_duration_sec=5.0)
-            return
-        if not np.all(np.isfinite(u)) or not np.linalg.norm(u) > 0.0:
-            self.get_logger().warning(f"leg{leg}/command ignored: not a finite non-zero "
-                                      f"vector {u.tolist()}", throttle_duration_sec=5.0)
-            return
-        memory = self._commands[leg]
-        memory[m.ns_of(msg.header.stamp)] = u
-        while len(memory) > COMMAND_MEMORY:
-            memory.popitem(last=False)
-        self._latest[leg] = u
+    @property
+    def state(self) -> SessionState:
+        """The walk's state (the session's)."""
+        return self.session.state
 
-    # --- the loop -------------------------------------------------------------------------
+    # --- placements ---------------------------------------------------------------------------
+    def _on_placement(self, leg: int, msg: Vector3Stamped) -> None:
+        u = m.xyz(msg.vector)
+        self.inbox.put(leg, Answer(m.ns_of(msg.header.stamp), tuple(float(c) for c in u),
+                                   msg.header.frame_id))
+
+    def _answer_request(self) -> bool:
+        """Answer the open request (the session is AWAITING_PLACEMENT); False: holding."""
+        session = self.session
+        request = session.request
+        if session.policy is not None:  # switched to an in-process policy meanwhile
+            session.apply_policy()
+        else:
+            ns = self._ns(request.t)
+            answer = self.inbox.take(request.leg, ns, bool(self.cfg["lockstep"]))
+            if answer is None:
+                self._holding_for(request, ns)
+                return False
+            refusals = session.refusals
+            session.answer(answer.direction, answer.frame)
+            if session.refusals != refusals:
+                self.inbox.forget_latest(request.leg)
+        self._end_hold()
+        self._anchor = None
+        return True
+
+    def _holding_for(self, request: SwingRequest, ns: int) -> None:
+        """A missing placement: report once after command_timeout (precisely why)."""
+        if self._hold is not Hold.PLACEMENT:
+            self._begin_hold(Hold.PLACEMENT)
+        timeout = float(self.cfg["command_timeout"])
+        if self._hold_reported or time.monotonic() - self._hold_since < timeout:
+            return
+        self._hold_reported = True
+        self.reason = (f"no placement for leg {request.leg} within {timeout:g} s of its swing "
+                       f"request (model time t = {request.t:.4f} s); holding: "
+                       f"{self.inbox.diagnose(request.leg, ns)}")
+        self.get_logger().error(self.reason)
+        self._publish_diagnostics()
+
+    # --- holds --------------------------------------------------------------------------------
+    def _begin_hold(self, hold: Hold) -> None:
+        self._hold, self._hold_since, self._hold_reported = hold, time.monotonic(), False
+        if hold is Hold.SUBSCRIBERS:
+            self._hold_reported = True
+            self.reason = "waiting: " + (self._missing_subscribers() or "subscribers settling")
+            self.get_logger().info(self.reason)
+
+    def _end_hold(self) -> None:
+        hold, self._hold = self._hold, Hold.NONE
+        if hold is Hold.NONE or not self._hold_reported:
+            return
+        waited = time.monotonic() - self._hold_since
+        if hold is Hold.SUBSCRIBERS:
+            self.get_logger().info(f"subscribers matched after {waited:.2f} s: walking")
+        else:
+            self.get_logger().info(f"placement received after {waited:.2f} s of holding: "
+                                   "walking on")
+        self.reason = ""
+        self._publish_diagnostics()
+
     def _missing_subscribers(self) -> str:
         """Why the start is still held ("" = not held): odom short of ``wait_for_subscribers``
         subscribers, or (``wait_for_all_topics``) the topics nobody subscribes to yet."""
         wanted = int(self.cfg["wait_for_subscribers"])
-        have = self.pub_odom.get_subscription_count()
+        have = self._pubs[io.ODOM].get_subscription_count()
         if have < wanted:
             return f"odom has {have} of {wanted} subscribers"
         if self.cfg["wait_for_all_topics"]:
-            lonely = [p.topic_name for p in self.publishers
-                      if p.topic_name not in ("/rosout", "/parameter_events")
-                      and p.get_subscription_count() == 0]
+            lonely = [p.topic_name for p in self._pubs.values()
+                      if p.get_subscription_count() == 0]
             if lonely:
                 return "no subscriber yet on " + ", ".join(lonely)
         return ""
 
-    def _tick(self) -> None:
-        if self.state != "running":
-            return
-        if self._hold_for_subscribers:
-            if self._missing_subscribers():
-                return
-            now = time.monotonic()
-            matched = tuple(p.get_subscription_count() for p in self.publishers)
-            if self._subscribers_seen is None:  # then a moment for their other endpoints
-                self._subscribers_seen = now
-            if matched != self._matched:
-                self._matched, self._matched_since = matched, now
-            if (now - self._matched_since < SUBSCRIBER_SETTLE
-                    and now - self._subscribers_seen < SUBSCRIBER_SETTLE_MAX):
-                return
-            self._hold_for_subscribers = False
-            # the first message after the hold: everything from here on reaches the matched
-            # subscribers (a recorder can tell what it missed before: published /odom = 0)
-            self._publish_diagnostics()
-        rtf = float(self.cfg["real_time_factor"])
+    def _subscribers_ready(self) -> bool:
+        if self._missing_subscribers():
+            return False
         now = time.monotonic()
-        budget_end = now + FREE_RUN_SLICE
+        matched = tuple(p.get_subscription_count() for p in self._pubs.values())
+        if self._subscribers_seen is None:  # then a moment for their other endpoints
+            self._subscribers_seen = now
+        if matched != self._matched:
+            self._matched, self._matched_since = matched, now
+        return (now - self._matched_since >= SUBSCRIBER_SETTLE
+                or now - self._subscribers_seen >= SUBSCRIBER_SETTLE_MAX)
+
+    # --- the loop -----------------------------------------------------------------------------
+    def _tick(self) -> None:
+        if self.finished:
+            return
+        if self._hold is Hold.SUBSCRIBERS:
+            if not self._subscribers_ready():
+                return
+            # the diagnostics at the end of the hold are the first message everybody
+            # matched gets (a recorder can tell what it missed before: published /odom = 0)
+            self._end_hold()
+        rtf = float(self.cfg["real_time_factor"])
+        budget_end = time.monotonic() + FREE_RUN_SLICE
         batch = int(self.cfg["free_run_batch"])
-        while self.state == "running":
-            if self._wait is not None:
-                if not self._try_external_touchdown():
-                    return
-                continue
+        session = self.session
+        while not self.finished:
             if not self._queue:
-                self._run_phase()
+                if session.state is SessionState.AWAITING_PLACEMENT:
+                    if not self._answer_request():
+                        return
+                elif session.state is not SessionState.WALKING:
+                    return
+                self._queue.extend(session.advance())
                 continue
             item = self._queue[0]
             if rtf > 0.0:
@@ -437,178 +519,87 @@ class SimulatorNode(Node):
             elif batch <= 0 or time.monotonic() > budget_end:
                 return
             self._queue.popleft()
-            self._publish_item(item)
-            if item.kind == "sample":
+            self._emit(item)
+            if isinstance(item, Sample):
                 batch -= 1
-
-    def _run_phase(self) -> None:
-        walker = self._walker
-        dt = 1.0 / float(self.cfg["publish_rate"])
-        feet = {leg: p.copy() for leg, p in walker.feet.items()}
-        phase = walker.run_phase(dt_out=dt)
-        self._feet_now = feet
-        n = len(phase.t)
-        for i in range(n):
-            y, f = phase.y[i], phase.forces[i]
-            if not (np.all(np.isfinite(y)) and np.all(np.isfinite(f))):
-                self._queue.append(_Item(float(phase.t[i]), "failure",
-                                         ("numerical", float(phase.t[i]),
-                                          "non-finite state from the integrator")))
-                return
-            self._queue.append(_Item(float(phase.t[i]), "sample", (y, f, i == n - 1)))
-        if phase.failure is not None:
-            fail = phase.failure
-            self._queue.append(_Item(fail.t, "failure", (fail.reason, fail.t, fail.detail)))
-        elif phase.event.kind == "touchdown":
-            self._queue.append(_Item(phase.event.t, "touchdown", phase.event))
-        else:
-            self._queue.append(_Item(phase.event.t, "takeoff", phase.event))
 
     def _ns(self, t: float) -> int:
         return m.stamp_ns(t, float(self.cfg["time_offset"]))
 
-    def _publish_item(self, item: _Item) -> None:
-        if item.kind == "sample":
-            y, forces, force_markers = item.data
-            self._publish_sample(item.t, y, forces, force_markers)
-        elif item.kind == "touchdown":
-            self._touchdown(item.data)
-        elif item.kind == "takeoff":
-            ev = item.data
-            ns = self._ns(ev.t)
-            self.pub_to[ev.leg].publish(m.point_stamped(ns, ev.point, self.frame))
-            if ev.leg == 2:
-                self.strides += 1
-                self._section(ev.y)
-        elif item.kind == "stride":
-            self._publish_stride(item.t, item.data)
-        elif item.kind == "failure":
-            reason, t, detail = item.data
-            self._fail(reason, t, detail)
+    def _emit(self, record) -> None:
+        """Publish one session record."""
+        if isinstance(record, Sample):
+            self._publish_sample(record)
+        elif isinstance(record, EventRecord):
+            ns = self._ns(record.t)
+            if record.kind is EventKind.TOUCHDOWN:
+                self._publish(io.touchdown_topic(record.leg),
+                              m.point_stamped(ns, record.point, self.frame))
+                self._footholds.append((record.leg, record.point.copy()))
+                self._feet_now = {**self._feet_now, record.leg: record.point.copy()}
+            else:
+                self._publish(io.takeoff_topic(record.leg),
+                              m.point_stamped(ns, record.point, self.frame))
+                self._feet_now = {k: p for k, p in self._feet_now.items() if k != record.leg}
+        elif isinstance(record, StrideRecord):
+            msg = m.com_pose(self._ns(record.t), record.y, self.frame)
+            self.stride_poses.append(msg)
+            self._publish(io.STRIDE, msg)
+            if record.index > 0:
+                self.section_xc.append(record.xc)
+            if self.session.state is SessionState.DONE and not self._queue:
+                self._done(record)
+        elif isinstance(record, SwingRequest):
+            self._open_ns = self._ns(record.t)
+            self._publish(io.swing_topic(record.leg),
+                          m.odometry(self._open_ns, record.y, self.frame))
+        elif isinstance(record, Refusal):
+            used = "nothing valid" if record.used is None else f"the {record.used.value} one"
+            text = (f"placement for leg {record.leg} (request t = {record.t:.4f} s, frame "
+                    f"{record.frame!r}, direction {list(record.direction)}) refused: "
+                    f"{record.reason}; used {used}")
+            self.get_logger().warning(text)
+            self._diag(DiagnosticStatus.WARN, text)
+        elif isinstance(record, PlacementRecord):
+            self._open_ns = None
+        elif isinstance(record, FailureRecord):
+            self._fail(record)
 
-    def _publish_sample(self, t: float, y: np.ndarray, forces: np.ndarray,
-                        force_markers: bool = False) -> None:
-        ns = self._ns(t)
-        if ns <= self._last_ns and self._last_ns:
+    def _publish_sample(self, sample: Sample) -> None:
+        ns = self._ns(sample.t)
+        if ns <= self._last_ns:
             return  # an event instant that rounds onto the previous grid sample
-        self._last_ns = ns
+        self._last_ns, self._last_t = ns, sample.t
         msgs = self._msgs
-        msgs.fill(ns, y, forces)
+        msgs.fill(ns, sample.y, sample.forces)
         if self.cfg["publish_clock"]:
-            self.pub_clock.publish(msgs.clock)
-        self.pub_odom.publish(msgs.odom)
-        self.pub_pose.publish(msgs.pose)
-        for leg in (1, 2):
-            self.pub_wrench[leg].publish(msgs.wrench[leg])
+            self._publish(io.CLOCK, msgs.clock)
+        self._publish(io.ODOM, msgs.odom)
+        self._publish(io.COM_POSE, msgs.pose)
+        for leg in io.LEGS:
+            self._publish(io.wrench_topic(leg), msgs.wrench[leg])
         rate = float(self.cfg["markers_rate"])
-        if rate > 0.0 and (t >= self._next_marker_t or force_markers):
-            self._next_marker_t = t + 1.0 / rate
-            self._trail.append(y[:3].copy())
-            self.pub_markers.publish(m.walker_markers(
-                ns, y, self._feet_now, list(self._footholds), list(self._trail), self.frame))
+        if rate > 0.0 and (sample.t >= self._next_marker_t or sample.last):
+            self._next_marker_t = sample.t + 1.0 / rate
+            self._trail.append(sample.y[:3].copy())
+            self._publish(io.MARKERS, m.walker_markers(
+                ns, sample.y, sample.feet, list(self._footholds), list(self._trail), self.frame))
 
-    def _publish_stride(self, t: float, y: np.ndarray) -> None:
-        msg = m.com_pose(self._ns(t), y, self.frame)
-        self.stride_poses.append(msg)
-        self.pub_stride.publish(msg)
-
-    def _section(self, y: np.ndarray) -> None:
-        """Takeoff of leg 2: a stride is complete; the walker is at the section."""
-        self._publish_stride(self._walker.t, y)
-        self.section_xc.append(state_to_xc(y, self._walker.feet[1]))
+    def _done(self, record: StrideRecord) -> None:
         limit = int(self.cfg["max_strides"])
-        if self._pending_params is not None:
-            w = self._walker
-            self._walker = Walker(self._pending_params, w.y, w.feet, t=w.t)
-            self._pending_params = None
-            self.get_logger().info(f"new walker parameters in effect at t = {w.t:.4f} s")
-        if limit and self.strides >= limit:
-            self.state = "done"
-            self.reason = f"max_strides = {limit} reached at t = {self._walker.t:.4f} s"
-            self.get_logger().info(f"done: {self.reason}")
-            self._publish_diagnostics()
-            if self.cfg["shutdown_on_done"]:
-                self.finished = True
+        self.reason = f"max_strides = {limit} reached at t = {record.t:.4f} s"
+        self.get_logger().info(f"done: {self.reason}")
+        self._publish_diagnostics()
+        if self.cfg["shutdown_on_done"]:
+            self.exit_status, self.finished = EXIT_OK, True
 
-    def _touchdown(self, event) -> None:
-        placement = str(self.cfg["leg_placement"])
-        if placement == "external":
-            self._wait = _Wait(event.leg, event.t, self._ns(event.t), event.y.copy())
-            self._wait.next_report = self._wait.since + float(self.cfg["command_timeout"])
-            return
-        values = self._walker_values
-        policy = WO(math.radians(float(values["psi0_deg"]))) if placement == "wo" else BO()
-        self._placed(self._walker.touchdown_with(policy))
-
-    def _placed(self, ev) -> None:
-        self.pub_td[ev.leg].publish(m.point_stamped(self._ns(ev.t), ev.point, self.frame))
-        self._footholds.append((ev.leg, ev.point.copy()))
-        self._feet_now = {leg: p.copy() for leg, p in self._walker.feet.items()}
-
-    def _try_external_touchdown(self) -> bool:
-        """Touch down with the awaited command if it is there; else report/republish."""
-        wait = self._wait
-        placement = str(self.cfg["leg_placement"])
-        if placement != "external":  # switched to an in-process policy while waiting
-            psi0 = math.radians(float(self._walker_values["psi0_deg"]))
-            u = (WO(psi0) if placement == "wo" else BO())(
-                wait.leg, wait.y[:3].copy(), wait.y[3:].copy(), wait.t, self._walker.params)
-        elif self.cfg["lockstep"]:
-            u = self._commands[wait.leg].pop(wait.ns, None)
-        else:
-            u = self._latest[wait.leg]
-        if u is not None:
-            try:
-                ev = self._walker.touchdown(u)
-            except ValueError as exc:
-                self._latest[wait.leg] = None
-                self._diag(DiagnosticStatus.WARN, f"command for leg {wait.leg} refused: {exc}")
-                self.get_logger().warning(f"command for leg {wait.leg} at t = {wait.t:.4f} s "
-                                          f"refused: {exc}")
-                return False
-            waited = time.monotonic() - wait.since
-            self._wait = None
-            self._anchor = None
-            self._placed(ev)
-            if wait.reported:
-                self.get_logger().info(f"command for leg {wait.leg} received after "
-                                       f"{waited:.2f} s; continuing")
-                self.reason = ""
-                self._publish_diagnostics()
-            return True
-        now = time.monotonic()
-        if now >= wait.next_report:
-            timeout = float(self.cfg["command_timeout"])
-            wait.reported = True
-            wait.next_report = now + timeout
-            self.reason = (f"no command for leg {wait.leg} within {timeout:g} s (touchdown at "
-                           f"model time t = {wait.t:.4f} s); holding")
-            self.get_logger().error(self.reason, throttle_duration_sec=10.0)
-            self._publish_diagnostics()
-            # let a (re)started controller answer: the touchdown state again, same stamp
-            self.pub_odom.publish(m.odometry(wait.ns, wait.y, self.frame))
-        return False
-
-    def _fail(self, reason: str, t: float, detail: str) -> None:
-        self.state = "failed"
-        self.reason = f"{reason} at t = {t:.4f} s" + (f": {detail}" if detail else "")
+    def _fail(self, failure: FailureRecord) -> None:
+        self.reason = str(failure)
         self.get_logger().error(f"walker failed: {self.reason}; stepping stopped")
         self._queue.clear()
         self._publish_diagnostics()
-
-    def _count_publications(self) -> None:
-        """Wrap each of this node's publishers so that ``self.published`` counts its messages."""
-        for pub in self.publishers:
-            name = pub.topic_name
-            if name in ("/rosout", "/parameter_events"):
-                continue
-            self.published[name] = 0
-
-            def counted(msg, _publish=pub.publish, _name=name) -> None:
-                _publish(msg)
-                self.published[_name] += 1
-
-            pub.publish = counted
+        if self.cfg["shutdown_on_done"]:
+            self.exit_status, self.finished = EXIT_WALK_FAILED, True
 
     def destroy_node(self) -> None:
         """Print the publication counts (one JSON line on stderr) and whether every reliable
@@ -621,10 +612,10 @@ class SimulatorNode(Node):
         super().destroy_node()
 
     def _on_reset(self, request: Trigger.Request, response: Trigger.Response):
-        t = self._walker.t if self._walker is not None else 0.0
+        t = self.session.t
         cfg = current(self, SIMULATOR_SPECS)
         try:
-            walker, solution = self._start_walker(self.walker_params, cfg, t)
+            _walker, solution = self._start_walker(self.walker_params, cfg, t)
         except StartupError as exc:
             response.success, response.message = False, str(exc)
             return response
@@ -635,47 +626,67 @@ class SimulatorNode(Node):
         response.message = f"reset to the start state at model time t = {t:.4f} s"
         return response
 
-    # --- diagnostics ----------------------------------------------------------------------
+    # --- diagnostics --------------------------------------------------------------------------
+    def _state_label(self) -> str:
+        return self._hold.value if self._hold is not Hold.NONE else self.session.state.value
+
     def _diag(self, level: bytes, message: str) -> None:
-        t = self._walker.t if self._walker is not None else 0.0
+        session = self.session
         status = DiagnosticStatus(
             level=level, name=f"{self.get_fully_qualified_name()}: walker", message=message,
             hardware_id="bslip_ros", values=[
-                KeyValue(key="state", value=self.state),
-                KeyValue(key="model_time", value=f"{t:.6f}"),
-                KeyValue(key="strides", value=str(self.strides)),
+                KeyValue(key="state", value=self._state_label()),
+                KeyValue(key="model_time", value=f"{session.t:.6f}"),
+                KeyValue(key="strides", value=str(session.strides)),
                 KeyValue(key="leg_placement", value=str(self.cfg["leg_placement"])),
+                KeyValue(key="requests", value=str(session.requests)),
+                KeyValue(key="refusals", value=str(session.refusals)),
                 KeyValue(key="reason", value=self.reason),
             ] + [
                 # "published <topic>": messages so far, this diagnostics message included
                 KeyValue(key=f"published {name}",
-                         value=str(n + (name == self.pub_diag.topic_name)))
+                         value=str(n + (name == self._pubs[io.DIAGNOSTICS].topic_name)))
                 for name, n in sorted(self.published.items())
             ])
         msg = DiagnosticArray(status=[status])
-        msg.header.stamp = m.time_msg(self._ns(t))
-        self.pub_diag.publish(msg)
+        msg.header.stamp = m.time_msg(max(self._ns(session.t), self._last_ns, 0))
+        self._publish(io.DIAGNOSTICS, msg)
 
     def _publish_diagnostics(self) -> None:
-        if self.state == "failed":
+        state = self.session.state
+        if state is SessionState.FAILED:
             self._diag(DiagnosticStatus.ERROR, f"walker failed: {self.reason}")
-        elif self._wait is not None and self._wait.reported:
+        elif self._hold is Hold.PLACEMENT and self._hold_reported:
+            request = self.session.request
+            self.reason = (self.reason.split("; holding:")[0] + "; holding: "
+                           + self.inbox.diagnose(request.leg, self._ns(request.t)))
             self._diag(DiagnosticStatus.ERROR, self.reason)
-        elif self.state == "done":
+        elif state is SessionState.DONE:
             self._diag(DiagnosticStatus.OK, f"done: {self.reason}")
-        elif self.state == "running" and self._hold_for_subscribers:
+        elif self._hold is Hold.SUBSCRIBERS:
             self._diag(DiagnosticStatus.OK, "waiting: " + (self._missing_subscribers()
                                                            or "subscribers settling"))
         else:
-            self._diag(DiagnosticStatus.OK, f"walking, {self.strides} strides")
+            self._diag(DiagnosticStatus.OK, f"walking, {self.session.strides} strides")
 
 
 def main(args: list[str] | None = None) -> int:
-    """``bslip-simulator`` / ``ros2 run bslip_ros simulator``."""
-    return run_nodes([SimulatorNode], "bslip-simulator", args)
+    """``bslip-simulator`` / ``ros2 run bslip_ros simulator``; the exit status
+    (:mod:`bslip_ros.exit_codes`): a walk that failed under ``shutdown_on_done`` gives
+    EXIT_WALK_FAILED and prints the reason."""
+    finished: list[SimulatorNode] = []
+
+    def on_finished(nodes: list[Node]) -> None:
+        finished.extend(n for n in nodes if isinstance(n, SimulatorNode))
+        for node in finished:
+            if node.exit_status == EXIT_WALK_FAILED:
+                print(f"{PROG}: walk failed: {node.reason}", file=sys.stderr, flush=True)
+
+    status = run_nodes([SimulatorNode], PROG, args, on_finished=on_finished)
+    if status == EXIT_OK and finished:
+        return max(node.exit_status for node in finished)
+    return status
 
 
 if __name__ == "__main__":
-    import sys
-
     sys.exit(main())

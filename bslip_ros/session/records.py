@@ -28,6 +28,9 @@ class SessionState(enum.Enum):
     #: the motion is not a walk any more (fall, flight, ...); only a reset continues
     FAILED = "failed"
 
+    def __str__(self) -> str:
+        return self.value
+
 
 class EventKind(enum.Enum):
     TOUCHDOWN = "touchdown"

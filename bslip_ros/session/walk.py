@@ -263,12 +263,19 @@ class WalkSession:
         self.state = SessionState.AWAITING_PLACEMENT
         self._out.append(request)
         if self.policy is not None:
-            try:
-                placement = self.policy(request.leg, request.t, request.y.copy(),
-                                        walker.params)
-                self._apply(request, placement, PlacementSource.POLICY)
-            except _REFUSED as exc:
-                self._refused(request, (), "policy", f"the policy's placement: {exc}")
+            self.apply_policy()
+
+    def apply_policy(self) -> PlacementRecord | None:
+        """Answer the open request with :attr:`policy` (e.g. after switching to an
+        in-process policy while a request was open); see :meth:`answer`."""
+        request = self.request
+        if request is None or self.policy is None:
+            raise RuntimeError("no swing request is open, or no policy to answer it")
+        try:
+            placement = self.policy(request.leg, request.t, request.y.copy(), self.params)
+            return self._apply(request, placement, PlacementSource.POLICY)
+        except _REFUSED as exc:
+            return self._refused(request, (), "policy", f"the policy's placement: {exc}")
 
     def _apply(self, request: SwingRequest, placement: Placement,
                source: PlacementSource) -> PlacementRecord:
