@@ -16,15 +16,16 @@ from pathlib import Path
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PointStamped, PoseStamped, WrenchStamped
+from geometry_msgs.msg import PointStamped, PoseStamped, Vector3Stamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.msg import ParameterType, ParameterValue
 from rcl_interfaces.srv import DescribeParameters, GetParameters, SetParameters
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from ros_helpers import RosTestNode, call_service, spin_until
 from visualization_msgs.msg import MarkerArray
 
+from bslip_ros import interfaces as io
 from bslip_ros.model import state_to_xc
 
 CONFIG = Path(__file__).resolve().parents[1] / "config"
@@ -66,9 +67,11 @@ def yaw(q) -> float:
 
 
 class WalkerProbe:
-    """Everything the simulator publishes, as received by a test node."""
+    """Everything the simulator publishes (and a controller's placements), as received by a
+    test node."""
 
-    EVENT_TOPICS = ("leg1/touchdown", "leg2/touchdown", "leg1/takeoff", "leg2/takeoff")
+    EVENT_TOPICS = tuple(io.touchdown_topic(leg) for leg in io.LEGS) + tuple(
+        io.takeoff_topic(leg) for leg in io.LEGS)
 
     def __init__(self, handle: RosTestNode, depth: int = 50000) -> None:
         self.handle = handle
@@ -81,6 +84,9 @@ class WalkerProbe:
         self.com_pose: list[PoseStamped] = []
         self.markers: list[MarkerArray] = []
         self.diagnostics: list[DiagnosticArray] = []
+        #: swing requests (simulator) and placements (a controller) per leg
+        self.swing: dict[int, list[Odometry]] = {1: [], 2: []}
+        self.placement: dict[int, list[Vector3Stamped]] = {1: [], 2: []}
         self.odom_arrival: list[float] = []  # time.monotonic() when each odom was taken
         #: resolved topic name -> the list its messages go to (see :meth:`receive_all`)
         self.received: dict[str, list] = {}
@@ -98,6 +104,11 @@ class WalkerProbe:
         subscribe(PoseStamped, "com_pose", self.com_pose)
         subscribe(MarkerArray, "markers", self.markers)
         subscribe(DiagnosticArray, "diagnostics", self.diagnostics)
+        for leg in io.LEGS:
+            subscribe(Odometry, io.swing_topic(leg), self.swing[leg])
+            # not the simulator's: kept out of ``received`` (see receive_all)
+            node.create_subscription(Vector3Stamped, io.placement_topic(leg),
+                                     self.placement[leg].append, qos)
 
     def _on_odom(self, msg: Odometry) -> None:
         self.odom.append(msg)
@@ -168,6 +179,38 @@ class WalkerProbe:
 
     def diagnostic_statuses(self) -> list:
         return [s for array in self.diagnostics for s in array.status]
+
+    def all_stamps(self) -> dict[str, list[int]]:
+        """Stamps (ns) per simulator topic, in arrival order."""
+        return {topic: [ns(msg.header.stamp) if hasattr(msg, "header") else None
+                        for msg in msgs] for topic, msgs in self.received.items()}
+
+
+class ProbeController:
+    """A controller inside the test process: answers each swing request with
+    ``answer(leg, request_odometry) -> (direction, frame, stamp_ns)`` on leg{N}/placement."""
+
+    def __init__(self, handle: RosTestNode, answer, depth: int = 5000) -> None:
+        node = handle.node
+        self.answer = answer
+        self.requests: dict[int, list[Odometry]] = {1: [], 2: []}
+        answers = QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE)
+        requests = QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE,
+                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.pub = {leg: node.create_publisher(Vector3Stamped, io.placement_topic(leg), answers)
+                    for leg in io.LEGS}
+        for leg in io.LEGS:
+            node.create_subscription(Odometry, io.swing_topic(leg),
+                                     lambda msg, leg=leg: self._on_request(leg, msg), requests)
+
+    def _on_request(self, leg: int, msg: Odometry) -> None:
+        self.requests[leg].append(msg)
+        direction, frame, stamp = self.answer(leg, msg)
+        out = Vector3Stamped()
+        out.header.stamp.sec, out.header.stamp.nanosec = divmod(int(stamp), 1_000_000_000)
+        out.header.frame_id = frame
+        out.vector.x, out.vector.y, out.vector.z = (float(c) for c in direction)
+        self.pub[leg].publish(out)
 
 
 def parameter_value(value: object) -> ParameterValue:
