@@ -47,21 +47,10 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from bslip_ros import interfaces as io
 from bslip_ros.model import WalkerParams
 from bslip_ros.nodes import messages as m
-from bslip_ros.nodes.parameters import ParamSpec, Value, declare
+from bslip_ros.nodes.parameters import Value, declare_node_parameters
 from bslip_ros.nodes.runner import run_nodes
-from bslip_ros.nodes.walker_params import (
-    add_walker_validation,
-    policy_from_values,
-    walker_from_parameters,
-    walker_from_values,
-    walker_values,
-)
+from bslip_ros.nodes.walker_params import policy_from_values, walker_from_values, walker_values
 from bslip_ros.session import SwingRequest, frame_name
-
-CONTROLLER_SPECS: tuple[ParamSpec, ...] = (
-    ParamSpec("qos_depth", 5000, "KEEP_LAST depth of leg{N}/swing and leg{N}/placement "
-              "(reliable)", low=1, high=100000, read_only=True),
-)
 
 #: what a controller returns: a direction (3 numbers) and its frame ("world" | "heading")
 PlacementAnswer = tuple[Sequence[float], str]
@@ -133,10 +122,10 @@ class ControllerNode(Node):
         elif not isinstance(controller, PlacementController):
             controller = _FunctionController(controller)
         self.controller = controller
-        self.walker_params = walker_from_parameters(self)  # NodeParameterError if invalid
-        self.cfg = declare(self, CONTROLLER_SPECS)
-        self.controller.configure(self.walker_params, walker_values(self))
-        add_walker_validation(self)
+        values = declare_node_parameters(self, "bslip_controller")  # NodeParameterError
+        self.walker_params = walker_from_values(values)
+        self.cfg = values
+        self.controller.configure(self.walker_params, values)
         self.add_post_set_parameters_callback(self._after_set)
         #: swing requests received and answers published, per leg
         self.requests = {1: 0, 2: 0}
@@ -189,7 +178,8 @@ class ControllerNode(Node):
 
 def main(args: list[str] | None = None) -> int:
     """``bslip-controller`` / ``ros2 run bslip_ros controller``."""
-    return run_nodes([ControllerNode], "bslip-controller", args)
+    return run_nodes([ControllerNode], "bslip-controller", args,
+                     description=__doc__.split("\n\n")[0])
 
 
 if __name__ == "__main__":

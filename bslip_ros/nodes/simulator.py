@@ -63,7 +63,6 @@ from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
 from bslip_ros import interfaces as io
-from bslip_ros.exit_codes import EXIT_OK, EXIT_WALK_FAILED
 from bslip_ros.model import (
     NoSolutionError,
     ParameterError,
@@ -73,14 +72,9 @@ from bslip_ros.model import (
     policy_from_name,
 )
 from bslip_ros.nodes import messages as m
-from bslip_ros.nodes.parameters import ParamSpec, Value, add_validation, current, declare
+from bslip_ros.nodes.parameters import Value, current, declare_node_parameters
 from bslip_ros.nodes.runner import StartupError, run_nodes
-from bslip_ros.nodes.walker_params import (
-    WALKER_SPECS,
-    walker_from_parameters,
-    walker_from_values,
-    walker_values,
-)
+from bslip_ros.nodes.walker_params import WALKER_SPECS, walker_from_values
 from bslip_ros.session import (
     EventKind,
     EventRecord,
@@ -94,50 +88,11 @@ from bslip_ros.session import (
     WalkSession,
 )
 from bslip_ros.session.inbox import Answer, PlacementInbox, seconds
+from bslip_ros.spec.nodes import SIMULATOR_PARAMS
 
 PROG = "bslip-simulator"
 
-SIMULATOR_SPECS: tuple[ParamSpec, ...] = (
-    ParamSpec("leg_placement", "bo", "swing requests answered by: bo / wo (the kernel's "
-              "policies, in-process) or external (a controller on leg1/placement, "
-              "leg2/placement)", choices=("bo", "wo", "external")),
-    ParamSpec("lockstep", True, "external: wait for the placement stamped with each swing "
-              "request (deterministic); false: use the latest placement of that leg"),
-    ParamSpec("command_timeout", 1.0, "wall seconds to wait for a placement before "
-              "reporting it (the simulator then holds and keeps waiting)", low=0.001, high=3600.0),
-    ParamSpec("publish_rate", 500.0, "state publishing rate [Hz of model time]",
-              low=1.0, high=10000.0),
-    ParamSpec("real_time_factor", 1.0, "model seconds per wall second; 0 = as fast as "
-              "possible (use sim time: /clock)", low=0.0, high=1000.0),
-    ParamSpec("publish_clock", True, "publish model time on /clock"),
-    ParamSpec("max_strides", 0, "stop stepping after this many strides (0 = unlimited)",
-              low=0, high=1_000_000_000),
-    ParamSpec("shutdown_on_done", False, "exit the process once max_strides are done (status "
-              "0) or the walk failed (status 3)"),
-    ParamSpec("start", "periodic", "start state: periodic (the core's periodic solution for "
-              "the configured walker, BO) or xc (start_xc)", choices=("periodic", "xc")),
-    ParamSpec("start_xc", (0.93, 0.44, 1.26, 0.95, 0.11), "x_c = [z (m), zdot (m/s), |v| "
-              "(m/s), l1 (m), zeta (rad)] at the start section (start: xc)", length=5),
-    ParamSpec("start_heading_deg", 0.0, "velocity heading at the start section [deg]",
-              low=-360.0, high=360.0),
-    ParamSpec("time_offset", 0.0, "added to model time in every header.stamp [s]; may only "
-              "grow at run time (stamps never move backwards)", low=0.0, high=1.0e9),
-    ParamSpec("frame_id", m.WORLD, "fixed frame of every message"),
-    ParamSpec("markers_rate", 30.0, "marker rate [Hz of model time]; 0 = no markers",
-              low=0.0, high=1000.0),
-    ParamSpec("trail_length", 400, "CoM trail points in the markers", low=0, high=100000),
-    ParamSpec("qos_depth", 5000, "KEEP_LAST depth of the streaming topics (reliable)",
-              low=1, high=100000, read_only=True),
-    ParamSpec("wait_for_subscribers", 0, "before the first sample (and after ~/reset), wait "
-              "until odom has this many subscribers (0 = start at once)", low=0, high=1000),
-    ParamSpec("wait_for_all_topics", False, "before the first sample (and after ~/reset), "
-              "also wait until every topic of this node has a subscriber (a recorder)"),
-    ParamSpec("free_run_batch", 20, "real_time_factor 0: samples published per executor "
-              "turn (use 1 if a SingleThreadedExecutor spins subscribers in the same "
-              "process: it takes one message per subscription per turn)", low=1, high=100000),
-    ParamSpec("diagnostics_period", 1.0, "wall seconds between periodic diagnostics",
-              low=0.05, high=3600.0),
-)
+SIMULATOR_SPECS = SIMULATOR_PARAMS  # declared in bslip_ros.spec.nodes
 
 #: wall seconds of work per timer tick when free-running (keeps services responsive)
 FREE_RUN_SLICE = 0.02
@@ -176,9 +131,10 @@ class SimulatorNode(Node):
     def __init__(self, node_name: str = "bslip_simulator", **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
         self._declare_parameters()
+        #: the process should end (shutdown_on_done after max_strides or a failure) ...
         self.finished = False
-        #: process exit status once finished (EXIT_OK / EXIT_WALK_FAILED)
-        self.exit_status = EXIT_OK
+        #: ... because the walk failed (the runner then exits with EXIT_WALK_FAILED)
+        self.failed = False
         #: every reliable subscriber acknowledged everything (set by the runner's linger;
         #: None if it did not run)
         self.all_acked: bool | None = None
@@ -221,24 +177,26 @@ class SimulatorNode(Node):
         self._diag_timer = self.create_timer(float(self.cfg["diagnostics_period"]),
                                              self._publish_diagnostics, clock=self._steady)
         self._start()  # StartupError if the start state cannot be made
-        self._add_parameter_validation()
+        self.add_post_set_parameters_callback(self._after_set)
 
     # --- parameters (the one place that talks to the parameter layer) ----------------------
     def _declare_parameters(self) -> None:
-        self.walker_params = walker_from_parameters(self)  # NodeParameterError
-        self._walker_values = walker_values(self)
-        self.cfg: dict[str, Value] = declare(self, SIMULATOR_SPECS)
+        values = declare_node_parameters(self, "bslip_simulator", self._check_update)
+        self._walker_values = {p.name: values[p.name] for p in WALKER_SPECS}
+        self.walker_params = walker_from_values(self._walker_values)
+        self.cfg: dict[str, Value] = {p.name: values[p.name] for p in SIMULATOR_SPECS}
 
-    def _add_parameter_validation(self) -> None:
-        add_validation(self, WALKER_SPECS, self._check_walker_update)
-        add_validation(self, SIMULATOR_SPECS, self._check_settings_update)
-        self.add_post_set_parameters_callback(self._after_set)
+    def _check_update(self, values: Mapping[str, Value], changed: frozenset,
+                      startup: bool) -> str | None:
+        """Run-time checks beyond the spec and the core (start-up: ``_start`` checks)."""
+        if startup:
+            return None
+        names = {p.name for p in WALKER_SPECS}
+        return (self._check_walker_update(values) if changed & names else None) or \
+            (self._check_settings_update(values) if changed - names else None)
 
     def _check_walker_update(self, values: Mapping[str, Value]) -> str | None:
-        try:
-            params = walker_from_values(values)
-        except ParameterError as exc:
-            return f"invalid walker: {exc}"
+        params = walker_from_values(values)  # valid: the spec's check ran first
         if self.cfg["start"] == "periodic" and params != self.walker_params:
             try:
                 self.periodic = self._solve(params)
@@ -361,6 +319,7 @@ class SimulatorNode(Node):
         records += self.session.advance()  # (an in-process answer to the start request)
         self._queue.clear()
         self._queue.extend(records)
+        self.failed = False
         self.reason = ""
         self._anchor = None
         self._open_ns = None
@@ -591,15 +550,16 @@ class SimulatorNode(Node):
         self.get_logger().info(f"done: {self.reason}")
         self._publish_diagnostics()
         if self.cfg["shutdown_on_done"]:
-            self.exit_status, self.finished = EXIT_OK, True
+            self.finished = True
 
     def _fail(self, failure: FailureRecord) -> None:
         self.reason = str(failure)
         self.get_logger().error(f"walker failed: {self.reason}; stepping stopped")
         self._queue.clear()
         self._publish_diagnostics()
+        self.failed = True
         if self.cfg["shutdown_on_done"]:
-            self.exit_status, self.finished = EXIT_WALK_FAILED, True
+            self.finished = True  # the runner exits with EXIT_WALK_FAILED and the reason
 
     def destroy_node(self) -> None:
         """Print the publication counts (one JSON line on stderr) and whether every reliable
@@ -671,21 +631,10 @@ class SimulatorNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    """``bslip-simulator`` / ``ros2 run bslip_ros simulator``; the exit status
-    (:mod:`bslip_ros.exit_codes`): a walk that failed under ``shutdown_on_done`` gives
-    EXIT_WALK_FAILED and prints the reason."""
-    finished: list[SimulatorNode] = []
-
-    def on_finished(nodes: list[Node]) -> None:
-        finished.extend(n for n in nodes if isinstance(n, SimulatorNode))
-        for node in finished:
-            if node.exit_status == EXIT_WALK_FAILED:
-                print(f"{PROG}: walk failed: {node.reason}", file=sys.stderr, flush=True)
-
-    status = run_nodes([SimulatorNode], PROG, args, on_finished=on_finished)
-    if status == EXIT_OK and finished:
-        return max(node.exit_status for node in finished)
-    return status
+    """``bslip-simulator`` / ``ros2 run bslip_ros simulator``; the exit status is
+    EXIT_WALK_FAILED (:mod:`bslip_ros.exit_codes`) with the reason on stderr when the walk
+    failed under ``shutdown_on_done``."""
+    return run_nodes([SimulatorNode], PROG, args, description=__doc__.split("\n\n")[0])
 
 
 if __name__ == "__main__":
