@@ -3,7 +3,9 @@
 Each test starts ``bslip-simulator`` (and ``bslip-controller``) in separate processes on this
 session's ROS_DOMAIN_ID and checks what a test node receives on the standard topics against
 physics (energy conservation, push-only legs, event order) and the core's periodic solution
-(``find_periodic``, the same numbers as ``bslip solve``). Free-running tests use
+(``find_periodic``, the same numbers as ``bslip solve``), over the placement contract
+(``leg{N}/swing`` -> ``leg{N}/placement``). The walk's logic itself (refusals, fallbacks,
+strides) is tested without DDS in test_session.py. Free-running tests use
 ``real_time_factor: 0`` (sim time) so they are fast.
 """
 
@@ -26,6 +28,7 @@ from visualization_msgs.msg import Marker
 from walker_probe import (
     CTRL,
     SIM,
+    ProbeController,
     WalkerProbe,
     call,
     describe_parameters,
@@ -37,7 +40,8 @@ from walker_probe import (
     yaw,
 )
 
-from bslip_ros.model import find_periodic, reference_walker
+from bslip_ros.exit_codes import EXIT_WALK_FAILED
+from bslip_ros.model import BO, find_periodic, reference_walker
 
 pytestmark = pytest.mark.ros
 
@@ -76,9 +80,24 @@ def test_free_run_events_forces_energy_and_bo_stays_periodic(launch, ros_node):
     pattern = [("touchdown", 2), ("takeoff", 1), ("touchdown", 1), ("takeoff", 2)]
     assert kinds == pattern * strides
     assert len(probe.strides) == strides + 1  # the start section and every stride
+    # a swing request per takeoff (and leg 2's at the start), stamped at that instant
+    takeoffs = {leg: [s for s, kind, lg, _p in events if kind == "takeoff" and lg == leg]
+                for leg in (1, 2)}
+    requests = {leg: [ns(o.header.stamp) for o in probe.swing[leg]] for leg in (1, 2)}
+    assert requests[1] == takeoffs[1]
+    assert requests[2] == [0] + takeoffs[2][:-1]  # (none after the last stride: done)
+    assert len(requests[1]) + len(requests[2]) == 2 * strides
+    # the holds are logged once when they start and once when they end
+    err = proc.stderr_path.read_text()
+    assert err.count("waiting: odom has 0 of 1 subscribers") == 1, err
+    assert err.count("subscribers matched after") == 1, err
 
     # odom: stamps start at 0, grid of 1/publish_rate plus the event instants, nothing lost
     stamps = [ns(o.header.stamp) for o in probe.odom]
+    for topic, kept in probe.received.items():  # no stamp is ever published twice
+        got = [ns(msg.header.stamp) for msg in kept if hasattr(msg, "header")]
+        if topic not in ("/diagnostics", "/markers"):
+            assert len(got) == len(set(got)), topic
     event_stamps = {s for s, *_ in events}
     assert stamps[0] == 0 and stamps == sorted(set(stamps))
     grid = [s for s in stamps if s % DT_NS == 0]
@@ -163,10 +182,12 @@ def _bslip_solve(*args: str) -> dict:
 )
 def test_lockstep_with_controller_reproduces_the_stride_map(launch, ros_node, config,
                                                             solve_args):
+    """Issue 11: simulator + our controller over leg{N}/swing -> leg{N}/placement in
+    lockstep = ``bslip solve`` (x_c to 1e-8 after 5 strides), 2 requests per stride."""
     probe = WalkerProbe(ros_node)
     strides = 6
     sim = launch(_sim(config, max_strides=strides, shutdown_on_done=True,
-                      wait_for_subscribers=2, command_timeout=1.0, **FREE), "sim")
+                      wait_for_subscribers=1, command_timeout=5.0, **FREE), "sim")
     ctrl = launch(_ctrl(config), "controller")
     solution = _bslip_solve("--config", "A", "--beta0", "0.05", *solve_args)  # meanwhile
     _wait_exit(sim, probe, 90.0)
@@ -185,7 +206,87 @@ def test_lockstep_with_controller_reproduces_the_stride_map(launch, ros_node, co
     else:
         assert 2.0 < abs(solution["radius"]) < 50.0  # a visible circle
         assert radius == pytest.approx(solution["radius"], rel=1e-6)
+    # 2 requests per stride, each answered once with its own stamp, in the heading frame (BO)
+    requests = sorted(ns(o.header.stamp) for leg in (1, 2) for o in probe.swing[leg])
+    assert len(requests) == 2 * strides
+    probe.spin_until(lambda: sum(map(len, probe.placement.values())) >= 2 * strides, 10.0)
+    answers = [a for leg in (1, 2) for a in probe.placement[leg]]
+    assert sorted(ns(a.header.stamp) for a in answers) == requests
+    assert {a.header.frame_id for a in answers} == {"heading"}
     assert stop(ctrl, signal.SIGINT) == 0, node_output(ctrl)
+
+
+def _bo_answer(params, offset_ns: int = 0, bad: set[int] = frozenset()):
+    """A test controller's answer: the kernel's BO placement for the request (stamped
+    ``offset_ns`` later), or pointing up for the ``bad`` request numbers (0, 1, ...)."""
+    count = [0]
+
+    def answer(leg: int, msg):
+        k, count[0] = count[0], count[0] + 1
+        stamp = ns(msg.header.stamp) + offset_ns
+        if k in bad:
+            return (0.3, 0.0, 0.954), "world", stamp
+        y = np.concatenate([xyz(msg.pose.pose.position), xyz(msg.twist.twist.linear)])
+        placement = BO()(leg, stamp * 1e-9, y, params)
+        return placement.direction, str(placement.frame), stamp
+
+    return answer
+
+
+def test_an_impossible_placement_is_refused_with_its_reason_while_the_walk_goes_on(
+        launch, ros_node):
+    probe = WalkerProbe(ros_node)
+    params = reference_walker("A", 0.05)
+    controller = ProbeController(ros_node, _bo_answer(params, bad={2, 5}))
+    strides = 4
+    sim = launch(_sim("walker.yaml", max_strides=strides, shutdown_on_done=True,
+                      wait_for_subscribers=1, **FREE), "sim")
+    _wait_exit(sim, probe, 60.0)
+    assert sum(map(len, controller.requests.values())) == 2 * strides
+    refused = [s for s in probe.diagnostic_statuses()
+               if s.level == s.WARN and "refused" in s.message]
+    assert len(refused) == 2, [s.message for s in probe.diagnostic_statuses()]
+    assert all("does not point down" in s.message and "used the previous one" in s.message
+               for s in refused), refused[0].message
+    assert sim.stderr_path.read_text().count("does not point down") == 2
+    # the previous valid placement (BO's, in the heading frame) replaced it: still periodic
+    solution = find_periodic(params)
+    xcs = probe.section_xcs()
+    assert len(xcs) == strides
+    assert max(np.abs(xc - solution.xc).max() for xc in xcs) < 1e-8
+
+
+def test_a_placement_with_the_wrong_stamp_is_diagnosed_precisely(launch, ros_node):
+    """Issue 11: a controller stamping with now() made the simulator hold with only "no
+    command for leg 2 within 1 s". Now the hold says what arrives and what was asked, once
+    on the console, and never re-publishes a stamp."""
+    probe = WalkerProbe(ros_node)
+    ProbeController(ros_node, _bo_answer(reference_walker("A", 0.05), 12_301_000_000))
+    sim = launch(_sim("walker.yaml", wait_for_subscribers=1, command_timeout=0.3, **FREE),
+                 "sim")
+    text = "placements for leg 2 arrive stamped 12.301 s, the request was 0.000 s"
+
+    def diagnosed() -> bool:
+        return any(s.level == s.ERROR and text in s.message
+                   for s in probe.diagnostic_statuses())
+
+    assert probe.spin_until(diagnosed, 30.0), [s.message for s in probe.diagnostic_statuses()]
+    probe.drain(1.5)  # several command_timeouts
+    err = sim.stderr_path.read_text()
+    assert err.count("no placement for leg 2") == 1 and text in err, err
+    assert len(probe.swing[2]) == 1 and not probe.swing[1]  # the request, once
+    stamps = [ns(o.header.stamp) for o in probe.odom]
+    assert stamps == [0]  # the start sample, then holding: nothing re-published
+    assert sim.poll() is None
+    assert stop(sim) == 0, node_output(sim)
+
+
+def test_a_failed_walk_under_shutdown_on_done_exits_with_the_walk_failed_status(launch):
+    sim = launch(_sim("wo.yaml", leg_placement="wo", shutdown_on_done=True, **FREE), "sim")
+    sim.wait(timeout=120)
+    err = sim.stderr_path.read_text()
+    assert sim.returncode == EXIT_WALK_FAILED, node_output(sim)
+    assert "walk failed: " in err and " at t = " in err and "Traceback" not in err, err
 
 
 def test_wo_drifts_away_and_the_fall_is_reported(launch, ros_node):
@@ -231,7 +332,7 @@ def test_wo_drifts_away_and_the_fall_is_reported(launch, ros_node):
 def test_real_time_rate_and_bad_parameter_updates(launch, ros_node):
     probe = WalkerProbe(ros_node)
     sim = launch(_sim("walker.yaml", leg_placement="bo", real_time_factor=1.0,
-                      publish_rate=500.0), "sim")
+                      publish_rate=500.0, time_offset=100.0), "sim")
     assert probe.spin_until(lambda: len(probe.odom) > 50, 30.0), node_output(sim)
 
     # odom at the configured rate: 500 per model second, and model time paced by the wall
@@ -299,6 +400,19 @@ def test_real_time_rate_and_bad_parameter_updates(launch, ros_node):
     assert get_parameters(ros_node, SIM, "dk")[0].double_value == 200.0  # int -> double
     (result,) = set_parameters(ros_node, SIM, leg_placement="bo")
     assert result.successful, result.reason
+    # stamps only move forward (issue 14): a lower time_offset is refused with its reason ...
+    (result,) = set_parameters(ros_node, SIM, time_offset=50.0)
+    assert not result.successful and "backwards" in result.reason, result.reason
+    assert "time_offset" in result.reason
+    n = len(probe.odom)
+    assert probe.spin_until(lambda: len(probe.odom) > n + 50, 20.0), node_output(sim)
+    # ... and a larger one is taken at once: the stamps jump forward and go on
+    (result,) = set_parameters(ros_node, SIM, time_offset=300.0)
+    assert result.successful, result.reason
+    assert probe.spin_until(lambda: ns(probe.odom[-1].header.stamp) > 300_000_000_000, 20.0)
+    stamps = [ns(o.header.stamp) for o in probe.odom]
+    assert stamps == sorted(set(stamps))
+
     def at_250_hz() -> bool:  # (a loaded probe may still be taking older messages)
         late = [ns(o.header.stamp) for o in probe.odom[-3:]]
         return len(late) == 3 and bool(np.all(np.diff(late) == 2 * DT_NS))
@@ -310,26 +424,27 @@ def test_real_time_rate_and_bad_parameter_updates(launch, ros_node):
     assert "Traceback" not in err and "FATAL" not in err, err
 
 
-def test_without_lockstep_the_latest_command_is_used(launch, ros_node):
-    """Real time, no lockstep: each touchdown takes the controller's latest command
-    (computed from a state up to a few ms old), so the walk is close to, not exactly, the
-    stride map."""
+def test_without_lockstep_the_latest_placement_is_used(launch, ros_node):
+    """Real time, no lockstep: each request takes the latest placement of its leg (the
+    first ones are waited for). BO's heading-frame placement is the same at every step, so
+    even the previous step's answer gives the stride map exactly."""
     probe = WalkerProbe(ros_node)
     sim = launch(_sim("walker.yaml", lockstep=False, real_time_factor=1.0, max_strides=3,
-                      shutdown_on_done=True, wait_for_subscribers=2), "sim")
+                      shutdown_on_done=True, wait_for_subscribers=1, command_timeout=5.0),
+                 "sim")
     ctrl = launch(_ctrl("walker.yaml"), "controller")
     _wait_exit(sim, probe, 60.0)
     solution = find_periodic(reference_walker("A", 0.05))
     xcs = probe.section_xcs()
     assert len(xcs) == 3, node_output(sim)
-    assert max(np.abs(xc - solution.xc).max() for xc in xcs) < 0.1  # walking on, near it
+    assert max(np.abs(xc - solution.xc).max() for xc in xcs) < 1e-8
     assert stop(ctrl) == 0
 
 
 def test_controller_death_in_lockstep_holds_and_recovers(launch, ros_node):
     probe = WalkerProbe(ros_node)
     timeout = 0.5
-    sim = launch(_sim("walker.yaml", command_timeout=timeout, wait_for_subscribers=2, **FREE),
+    sim = launch(_sim("walker.yaml", command_timeout=timeout, wait_for_subscribers=1, **FREE),
                  "sim")
     ctrl = launch(_ctrl("walker.yaml"), "controller")
     assert probe.spin_until(lambda: len(probe.strides) >= 3, 60.0), node_output(sim)
@@ -337,8 +452,8 @@ def test_controller_death_in_lockstep_holds_and_recovers(launch, ros_node):
     killed = time.monotonic()
 
     def holding() -> bool:
-        return any(s.level == s.ERROR and "no command for leg" in s.message
-                   for s in probe.diagnostic_statuses())
+        return any(s.level == s.ERROR and "no placement for leg" in s.message
+                   and "the request was" in s.message for s in probe.diagnostic_statuses())
 
     assert probe.spin_until(holding, 10.0), node_output(sim)
     reported_after = time.monotonic() - killed
@@ -354,15 +469,20 @@ def test_controller_death_in_lockstep_holds_and_recovers(launch, ros_node):
     n_strides = len(probe.strides)
     probe.drain(1.0)
     assert max(ns(o.header.stamp) for o in probe.odom) == held  # ... then it holds ...
-    # ... at the touchdown instant, whose state is re-published for a new controller
-    assert sum(ns(o.header.stamp) == held for o in probe.odom) > 1
+    # ... at a takeoff, with its swing request open; nothing is re-published while holding
+    stamps = [ns(o.header.stamp) for o in probe.odom]
+    assert len(stamps) == len(set(stamps))
+    last_request = max(ns(o.header.stamp) for leg in (1, 2) for o in probe.swing[leg])
+    assert last_request == held
     assert sim.poll() is None, node_output(sim)
+    assert sim.stderr_path.read_text().count("no placement for leg") == 1
 
     probe.diagnostics.clear()
     ctrl2 = launch(_ctrl("walker.yaml"), "controller2")
     assert probe.spin_until(lambda: len(probe.strides) >= n_strides + 3, 60.0), \
         node_output(sim) + node_output(ctrl2)
     assert any(s.level == s.OK for s in probe.diagnostic_statuses())
+    assert "placement received after" in sim.stderr_path.read_text()  # the hold's end
     # still the offline stride map: lockstep lost nothing while holding
     solution = find_periodic(reference_walker("A", 0.05))
     assert max(np.abs(xc - solution.xc).max() for xc in probe.section_xcs()) < 1e-8
