@@ -55,8 +55,8 @@ def stride_solve_ivp(y0: np.ndarray, foot1: np.ndarray, params, rtol: float = 1e
             raise RuntimeError("no touchdown")
         t, y = float(sol.t_events[0][0]), sol.y_events[0][0]
         psi = math.atan2(y[4], y[3])
-        u = np.array([math.cos(alpha[w]) * math.cos(psi + beta[w]),
-                      math.cos(alpha[w]) * math.sin(psi + beta[w]), -math.sin(alpha[w])])
+        u = np.array([math.cos(alpha[w]) * math.cos(psi - beta[w]),
+                      math.cos(alpha[w]) * math.sin(psi - beta[w]), -math.sin(alpha[w])])
         foot = y[:3] + (y[2] / -u[2]) * u
         foot[2] = 0.0
         stance[w] = foot

@@ -123,13 +123,13 @@ def core_only(rate: float, strides: int = 30) -> float:
     xc = find_periodic(params).xc
     walker = Walker.from_xc(params, xc)
     policy = BO()
-    walker.run_phase(dt_out=1.0 / rate)  # compile / warm
-    walker.touchdown_with(policy)
+    walker.run_stride(policy)  # compile / warm
     t0, m0 = time.perf_counter(), walker.t
     while walker.t - m0 < strides * 0.89:
+        if walker.needs_placement is not None:
+            leg = walker.needs_placement
+            walker.place(leg, policy(leg, walker.t, walker.y, params))
         walker.run_phase(dt_out=1.0 / rate)
-        if walker.pending_touchdown is not None:
-            walker.touchdown_with(policy)
     return (walker.t - m0) / (time.perf_counter() - t0)
 
 

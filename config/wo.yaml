@@ -3,7 +3,7 @@
 #
 # The BO gait is carried over to WO with the core's BO -> WO transfer
 # (bslip_ros.model.wo_transfer, MODEL.md "Stability"): the start state is the BO periodic
-# x_c, rotated to the heading below, and each leg's WO azimuth is beta_i + psi_i (psi_i the
+# x_c, rotated to the heading below, and each leg's WO azimuth is beta_i - psi_i (psi_i the
 # velocity heading at that leg's touchdown). Both policies then give the same footholds -
 # for a while: the WO map has an eigenvalue of about 6.8, so the rounding of these numbers
 # (1e-12) grows until the walker visibly drifts off its line after ~10 strides and falls
@@ -37,4 +37,4 @@ bslip_simulator:
     max_strides: 0
     start: xc                   # the BO periodic x_c of A(0.05), not a WO fixed point
     start_xc: [0.9335804264972, 0.4379955670846, 1.2584236738260, 0.9465733138227, 0.1096904590235]
-    start_heading_deg: 0.879030599151
+    start_heading_deg: -0.879030599151

@@ -96,8 +96,8 @@ def pytest_sessionstart(session: pytest.Session) -> None:
 
     sol = find_periodic(reference_walker())
     walker = Walker.from_xc(sol.params, sol.xc)
+    walker.place(2, BO()(2, walker.t, walker.y, sol.params))
     walker.run_phase(0.01)
-    walker.touchdown_with(BO())
     walker.run_phase(0.01)
 
 

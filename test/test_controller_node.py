@@ -70,8 +70,9 @@ def test_controller_answers_with_the_core_policy_and_refuses_bad_updates(launch,
             for stamp, y in zip(stamps, states, strict=True):
                 assert stamp in answers, f"no answer for leg {leg} at {stamp}"
                 cmd = answers[stamp]
-                assert cmd.header.frame_id == "world"
-                expected = policy(leg, y[:3], y[3:], stamp * 1e-9, params)
+                placement = policy(leg, stamp * 1e-9, np.asarray(y, dtype=float), params)
+                assert cmd.header.frame_id == placement.frame.value  # "heading" for BO
+                expected = placement.direction
                 assert np.array_equal(xyz(cmd.vector), expected)  # bit for bit
                 assert math.isclose(np.linalg.norm(expected), 1.0) and expected[2] < 0.0
 

@@ -10,12 +10,15 @@ import pytest
 from bslip_ros.model import (
     BO,
     WO,
+    FailureReason,
+    Frame,
     NoSolutionError,
     ParameterError,
+    Placement,
     Walker,
     energy,
     find_periodic,
-    leg_direction,
+    heading_direction,
     reference_walker,
     stability_6d,
     state_to_xc,
@@ -123,14 +126,14 @@ def test_energy_conserved_along_a_stride():
     w = Walker.from_xc(params, sol.xc)
     worst = 0.0
     for _ in range(4):
+        if w.needs_placement is not None:
+            w.place(w.needs_placement, BO()(w.needs_placement, w.t, w.y, params))
         phase = w.run_phase(dt_out=0.002)
         feet = dict(w.feet)
         if phase.event.kind == "takeoff":  # the trailing foot was in contact during DS
             feet[phase.event.leg] = phase.event.point
         for y in phase.y[:-1]:
             worst = max(worst, abs(energy(y, feet, params) - params.energy) / params.energy)
-        if w.pending_touchdown is not None:
-            w.touchdown_with(BO())
     assert worst < 1e-9
 
 
@@ -150,6 +153,8 @@ def test_legs_only_push_and_events_alternate():
     w = Walker.from_xc(params, sol.xc)
     kinds = []
     for _ in range(8):
+        if w.needs_placement is not None:
+            w.place(w.needs_placement, BO()(w.needs_placement, w.t, w.y, params))
         phase = w.run_phase(dt_out=0.001)
         assert phase.failure is None
         for leg in (1, 2):
@@ -163,11 +168,7 @@ def test_legs_only_push_and_events_alternate():
                 if foot is None:
                     continue
                 assert phase.forces[i, leg - 1] @ (y[:3] - foot) >= -1e-9
-        if w.pending_touchdown is not None:
-            ev = w.touchdown_with(BO())
-        else:
-            ev = phase.event
-        kinds.append((ev.kind, ev.leg))
+        kinds.append((phase.event.kind, phase.event.leg))
     assert kinds == [("touchdown", 2), ("takeoff", 1), ("touchdown", 1), ("takeoff", 2)] * 2
 
 
@@ -205,8 +206,8 @@ def test_custom_policy_seam():
     sol = find_periodic(params)
     y, foot1 = xc_to_state(sol.xc)
 
-    def my_policy(leg, r, v, t, p):
-        return leg_direction(p.alpha[leg - 1], p.beta[leg - 1], math.atan2(v[1], v[0]))
+    def my_policy(leg, t, y, p):
+        return Placement(heading_direction(p.alpha[leg - 1], p.beta[leg - 1]), Frame.HEADING)
 
     a = stride(y, foot1, params, my_policy)
     b = stride(y, foot1, params)
@@ -218,8 +219,8 @@ def test_continuation_finds_the_issue_example_without_a_guess():
     params = reference_walker("A", 0.05, dk=400.0, dalpha=math.radians(0.3), energy=816.0)
     sol = find_periodic(params)
     assert sol.residual < 1e-10
-    # Table 1 slopes predict the curvature to first order (paper sign = -ROS sign)
-    predicted = -(7.554 * 0.4 - 7.953 * 0.3) / 1000.0  # 1/m, ROS sign
+    # Table 1 slopes predict the curvature to first order (paper sign = ROS sign)
+    predicted = (7.554 * 0.4 - 7.953 * 0.3) / 1000.0  # 1/m
     assert sol.metrics.curvature == pytest.approx(predicted, rel=0.05)
     assert sol.metrics.radius == pytest.approx(1.0 / sol.metrics.curvature)
 
@@ -228,8 +229,8 @@ def test_asymmetric_stiffness_turns_and_symmetric_walks_straight():
     straight = find_periodic(reference_walker("A", 0.05))
     turning = find_periodic(reference_walker("A", 0.05, dk=400.0))
     assert straight.metrics.is_straight
-    # a stiffer left leg (dk > 0) turns the walker to the right: Table 1 positive = right
-    assert turning.metrics.curvature < 0.0
+    # a stiffer right leg (dk > 0) turns the walker left: Table 1 positive = left (ROS)
+    assert turning.metrics.curvature == pytest.approx(3.018e-3, rel=2e-3)
     assert not turning.metrics.is_straight
 
 
@@ -245,7 +246,8 @@ def test_falling_walker_reports_a_reason():
     y = y.copy()
     y[5] = -1.5  # thrown downwards: not a walk
     r = stride(y, foot1, params)
-    assert not r.ok and r.failure.reason in {"fall", "flight", "no touchdown", "no takeoff"}
+    assert not r.ok and r.failure.reason in set(FailureReason)
+    assert r.failure.reason.label in str(r.failure)
 
 
 @pytest.mark.parametrize(

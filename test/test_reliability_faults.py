@@ -91,13 +91,13 @@ def test_fall_is_reported_in_log_diagnostics_and_bag(case, launch, ros_node, tmp
     reason, t_fail = values["reason"], float(values["model_time"])
     assert values["state"] == "failed" and live.message == f"walker failed: {reason}"
     kind = reason.split(" at t = ")[0]
-    assert kind in ("fall", "flight", "no touchdown"), reason
+    assert kind in ("fall", "flight", "no_touchdown", "leading_leg_unloaded"), reason
     assert f"at t = {t_fail:.4f} s" in reason and t_fail > 3.0, reason  # several strides
 
     if walker:  # BO from the periodic start: the core's own multi-stride run falls alike
         params = reference_walker("A", 0.05, **walker)
         core = simulate(params, find_periodic(params).xc, n_strides=40, dt_out=0.01).failure
-        assert core is not None and core.reason == kind and abs(core.t - t_fail) < 0.05, \
+        assert core is not None and core.reason.label == kind and abs(core.t - t_fail) < 0.05, \
             (core, reason)
     time.sleep(1.0)  # stepping stopped: nothing more than diagnostics would come now
     assert sim.poll() is None and ana.poll() is None  # both alive after the fall

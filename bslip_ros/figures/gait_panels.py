@@ -44,11 +44,8 @@ def simulate_gait(params, strides: int = 10, dt_out: float = 0.002, guess=None) 
     policy = BO()
     ts = [np.array([walker.t])]
     ys = [np.asarray(walker.y, dtype=float)[None, :]]
-    f0 = np.zeros((1, 2, 3))
     foot1 = np.asarray(walker.feet[1], dtype=float)
-    r0 = np.asarray(walker.y[:3], dtype=float)
-    f0[0, 0] = _spring_force(params, 0, r0, foot1)
-    fs = [f0]
+    fs = [walker.forces()[None]]
     phases: list[tuple[float, float, str]] = []
     footholds: list[tuple[int, np.ndarray]] = [(1, foot1)]
     run = GaitRun(params, solution, np.empty(0), np.empty((0, 6)), np.empty((0, 2, 3)),
@@ -60,17 +57,18 @@ def simulate_gait(params, strides: int = 10, dt_out: float = 0.002, guess=None) 
             stance = tuple(walker.stance)
             label = "DS" if len(stance) == 2 else f"SS{stance[0]}"
             t_start = float(walker.t)
+            leg = walker.needs_placement
+            if leg is not None:
+                walker.place(leg, policy(leg, walker.t, walker.y.copy(), params))
             phase = walker.run_phase(dt_out)
             if phase.failure is not None:
-                raise RuntimeError(f"stride failed: {phase.failure.reason} at t = "
-                                   f"{phase.failure.t:.3f} s")
+                raise RuntimeError(f"stride failed: {phase.failure}")
             ts.append(np.asarray(phase.t, dtype=float))
             ys.append(np.asarray(phase.y, dtype=float))
             fs.append(np.asarray(phase.forces, dtype=float))
             phases.append((t_start, float(walker.t), label))
-            if getattr(walker, "pending_touchdown", None):
-                event = walker.touchdown_with(policy)
-                footholds.append((int(event.leg), np.asarray(event.point, dtype=float)))
+            if phase.event.kind == "touchdown":
+                footholds.append((int(phase.event.leg), phase.event.point.copy()))
         run.section_times.append(float(walker.t))
         run.section_xy.append(np.asarray(walker.y[:2], dtype=float))
     run.t = np.concatenate(ts)
@@ -79,20 +77,12 @@ def simulate_gait(params, strides: int = 10, dt_out: float = 0.002, guess=None) 
     return run
 
 
-def _spring_force(params, leg_index: int, r: np.ndarray, foot: np.ndarray) -> np.ndarray:
-    """Force of a stance leg on the CoM (N): k (l0 - l) along the unit foot -> CoM."""
-    d = r - foot
-    length = float(np.linalg.norm(d))
-    k = params.k[leg_index]
-    l0 = params.l0[leg_index]
-    return max(k * (l0 - length), 0.0) * d / length
-
-
 def heading_frame_forces(run: GaitRun) -> tuple[np.ndarray, np.ndarray]:
     """Vertical and lateral GRF of each leg, (n, 2) each, in N.
 
     Lateral = component along the horizontal left normal of the CoM velocity heading
-    (positive towards the walker's left, i.e. towards leg 1's side).
+    (positive towards the walker's left, i.e. towards leg 2's side; leg 1 is the right leg,
+    whose lateral force points left during its single support).
     """
     psi = np.arctan2(run.y[:, 4], run.y[:, 3])
     left = np.stack([-np.sin(psi), np.cos(psi)], axis=1)  # (n, 2)

@@ -25,6 +25,9 @@ GAIT_FIGSIZE = (12.0, 6.0)  # gait: 1800 x 900 px
 #: Walking radii (m) drawn as contour lines, both turning directions.
 RADIUS_LEVELS = (10.0, 20.0, 50.0, 100.0, 200.0)
 
+#: Legend names of the legs (MODEL.md: leg 1 is the right leg)
+LEG_LABELS = {1: "leg 1 (right)", 2: "leg 2 (left)"}
+
 
 def _save(fig: Figure, path: str | os.PathLike) -> str:
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
@@ -165,7 +168,7 @@ def plot_gait(run, path: str | os.PathLike, title: str) -> str:
         if len(pts):
             pts = view(pts)
             top.plot(pts[:, 0], pts[:, 1], "o", ms=4, color=colours[leg],
-                     label=f"foothold leg {leg} ({'left' if leg == 1 else 'right'})")
+                     label=f"foothold {LEG_LABELS[leg]}")
     sections = view(sections_w)
     top.plot(sections[:, 0], sections[:, 1], "k+", ms=6, label="stride start (section)")
     kappa = float(run.solution.metrics.curvature)
@@ -211,9 +214,9 @@ def plot_gait(run, path: str | os.PathLike, title: str) -> str:
         ax.grid(alpha=0.3)
     for leg in (1, 2):
         fz_ax.plot(run.t[sel] - t0, vertical[sel, leg - 1], color=colours[leg],
-                   label=f"leg {leg}")
+                   label=LEG_LABELS[leg])
         fl_ax.plot(run.t[sel] - t0, lateral[sel, leg - 1], color=colours[leg],
-                   label=f"leg {leg}")
+                   label=LEG_LABELS[leg])
     fz_ax.set_ylabel("vertical GRF [N]")
     fz_ax.set_title("leg forces over one stride (white: single, grey: double support)",
                     fontsize=10)

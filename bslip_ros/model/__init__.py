@@ -1,7 +1,9 @@
 """The numerical core of bslip_ros: the 3D BSLIP walker of Maus & Seyfarth.
 
 Pure Python + NumPy/SciPy/Numba, never rclpy. SI units, angles in radians, REP 103 world
-frame (x forward, y left, z up); leg 1 = left, leg 2 = right. See docs/core_api.md.
+frame (x forward, y left, z up); leg 1 = the right leg, leg 2 = the left leg; azimuths β, ζ
+towards the right (MODEL.md). One compiled kernel (:mod:`.kernel`) holds contact, events,
+failure reasons and sensitivities. See docs/core_api.md.
 """
 
 from .coords import energy, heading, reduced, state_to_xc, wrap_angle, xc_from_reduced, xc_to_state
@@ -17,19 +19,32 @@ from .periodic import (
     reference_solution,
     solve_from,
 )
-from .policies import BO, WO, Policy, foot_on_ground, leg_direction, policy_from_name
+from .policies import (
+    BO,
+    WO,
+    Frame,
+    Placement,
+    PlacementError,
+    Policy,
+    heading_direction,
+    leg_direction,
+    policy_from_name,
+    validate_placement,
+)
+from .results import Event, FailureReason, Phase, StrideFailure, StrideResult
 from .stability import FullStability, WOTransfer, full_state_eigenvalues, stability_6d, wo_transfer
-from .stride import Event, StrideFailure, StrideResult, stride
+from .stride import stride
 from .trajectory import Trajectory, simulate
-from .walker import Phase, Walker, leg_forces
+from .walker import Walker, leg_forces
 
 __all__ = [
-    "BO", "CONFIGS", "WO", "Event", "FullStability", "GaitMetrics", "NoSolutionError",
-    "ParameterError", "PeriodicSolution", "Phase", "Policy", "ReducedMap", "StrideFailure",
-    "StrideResult", "Trajectory", "WOTransfer", "Walker", "WalkerParams", "continue_to",
-    "curvature_from_sections", "energy", "find_periodic", "foot_on_ground",
-    "full_state_eigenvalues", "gait_metrics", "heading", "leg_direction", "leg_forces",
-    "newton", "policy_from_name", "radius_from_curvature", "reduced", "reference_solution",
-    "reference_walker", "simulate", "solve_from", "stability_6d", "state_to_xc", "stride",
-    "wo_transfer", "wrap_angle", "xc_from_reduced", "xc_to_state",
+    "BO", "CONFIGS", "WO", "Event", "FailureReason", "Frame", "FullStability", "GaitMetrics",
+    "NoSolutionError", "ParameterError", "PeriodicSolution", "Phase", "Placement",
+    "PlacementError", "Policy", "ReducedMap", "StrideFailure", "StrideResult", "Trajectory",
+    "WOTransfer", "Walker", "WalkerParams", "continue_to", "curvature_from_sections", "energy",
+    "find_periodic", "full_state_eigenvalues", "gait_metrics", "heading", "heading_direction",
+    "leg_direction", "leg_forces", "newton", "policy_from_name", "radius_from_curvature",
+    "reduced", "reference_solution", "reference_walker", "simulate", "solve_from",
+    "stability_6d", "state_to_xc", "stride", "validate_placement", "wo_transfer",
+    "wrap_angle", "xc_from_reduced", "xc_to_state",
 ]

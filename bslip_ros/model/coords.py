@@ -2,8 +2,9 @@
 
 At the Poincaré section (single support on leg 1, foot p_1 on the ground):
 ``z`` CoM height (m), ``ż`` vertical velocity (m/s), ``|v|`` speed (m/s), ``l1 = |r - p_1|``
-(m), ``ζ`` = azimuth of the horizontal CoM -> foot direction minus the velocity heading
-(rad, counter-clockwise, wrapped to (-π, π]). Euclidean state ``y = [x, y, z, vx, vy, vz]``.
+(m), ``ζ`` = the velocity heading minus the azimuth of the horizontal CoM -> foot
+direction (rad, clockwise positive: the foot lies ζ to the right of the heading; wrapped to
+(-π, π]). Euclidean state ``y = [x, y, z, vx, vy, vz]``.
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ def state_to_xc(y: Sequence[float], foot1: Sequence[float]) -> np.ndarray:
     y = np.asarray(y, dtype=float)
     d = y[:3] - np.asarray(foot1, dtype=float)
     l1 = float(np.linalg.norm(d))
-    zeta = wrap_angle(math.atan2(-d[1], -d[0]) - heading(y[3:]))
+    zeta = wrap_angle(heading(y[3:]) - math.atan2(-d[1], -d[0]))
     return np.array([y[2], y[5], float(np.linalg.norm(y[3:])), l1, zeta])
 
 
@@ -47,7 +48,7 @@ def xc_to_state(xc: Sequence[float], heading: float = 0.0,
         raise ValueError(f"x_c is inconsistent: need |v| > |zdot| (|v| = {speed}, zdot = {zd})")
     rho = math.sqrt(l1 * l1 - z * z)
     vh = math.sqrt(speed * speed - zd * zd)
-    ang = heading + zeta
+    ang = heading - zeta  # the foot lies zeta to the right of the heading
     foot1 = np.array([float(foot[0]), float(foot[1]), 0.0])
     y = np.array([foot1[0] - rho * math.cos(ang), foot1[1] - rho * math.sin(ang), z,
                   vh * math.cos(heading), vh * math.sin(heading), zd])

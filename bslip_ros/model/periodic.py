@@ -19,9 +19,11 @@ import numpy as np
 
 from .coords import reduced, section_kinetic_energy, state_to_xc, xc_to_state
 from .gait import GaitMetrics, gait_metrics
+from .kernel import OK
 from .params import BETA0_VALUES, CONFIGS, ParameterError, WalkerParams, reference_walker
 from .policies import BO, WO
-from .stride import ATOL, FAILURE_REASONS, OK, RTOL, stride_fast
+from .results import FailureReason
+from .stride import ATOL, RTOL, policy_frame, stride_fast
 
 #: Newton stops when max|S(x) - x| is below this (m, m/s, rad).
 NEWTON_TOL = 1e-12
@@ -127,9 +129,9 @@ class ReducedMap:
         if xc is None:
             return None
         y0, foot1 = xc_to_state(xc)
-        st, t, y, f1, ev_t, ev_y, ev_p, _n = stride_fast(
+        st, t, y, f1, ev_t, ev_y, ev_p, _n, *_ = stride_fast(
             y0, foot1, self._k, self._l0, self._alpha, self._beta, self.params.m,
-            self.params.g, self.policy.kind, self.policy.psi0, self.rtol, self.atol)
+            self.params.g, policy_frame(self.policy), self.policy.psi0, self.rtol, self.atol)
         return st, y0, y, f1, ev_t, ev_y, ev_p, t
 
     def __call__(self, x4: Sequence[float]) -> np.ndarray | None:
@@ -215,8 +217,8 @@ def _solution(smap: ReducedMap, x4: np.ndarray, residual: float, iterations: int
     eig = np.linalg.eigvals(jac)
     eig = eig[np.argsort(-np.abs(eig), kind="stable")]
     st, y0, y1, _f1, ev_t, _ev_y, ev_p, t = smap.run(x4)
-    if st != OK:
-        raise NoSolutionError(f"the periodic stride fails: {FAILURE_REASONS[st]}")
+    if st != 0:
+        raise NoSolutionError(f"the periodic stride fails: {FailureReason(st).label}")
     footholds = [np.zeros(3), ev_p[0], ev_p[2]]
     metrics = gait_metrics(y0, y1, footholds, t)
     return PeriodicSolution(smap.params, smap.xc(x4), residual, eig, metrics, iterations,

@@ -1,52 +1,125 @@
-"""Leg-placement policies: where the swing leg points at touchdown.
+"""Leg placement: where a swing leg points, decided at the start of its swing.
 
-A policy is any callable ``policy(leg, r, v, t, params) -> u``: the unit leg direction
-(CoM -> foot, world frame, shape (3,), u_z < 0) for swing leg ``leg`` (1 or 2), from the CoM
-position ``r`` (m), velocity ``v`` (m/s) and time ``t`` (s) at touchdown. This is the seam a
-user's own controller plugs into (offline here, or over ROS through the controller node).
+A policy is any callable ``policy(leg, t, y, params) -> Placement``, called at the START of
+leg ``leg``'s swing (its takeoff; for leg 2 at the Poincaré section) with the CoM state
+``y`` (6,) (m, m/s, world) at time ``t`` (s). The :class:`Placement` is a unit direction
+CoM -> foot in a :class:`Frame`: ``world``, or ``heading`` (x along the horizontal CoM
+velocity AT TOUCHDOWN, y left, z up). The leg touches down when its foot point
+``r + l0 u`` reaches the ground (the CoM descending through ``z = -l0 u_z``; a heading-frame
+``u`` is rotated about z by the velocity heading at that instant, so ``u_z`` is unchanged),
+so every admissible direction gives a physical touchdown with no energy injected.
 
-The leg touches the ground when the CoM descends through ``l0_w sin(alpha_w)``; its foot is
-placed where the ray ``r + s u`` meets the ground, which is exactly ``l0_w`` away when ``u``
-has elevation ``alpha_w`` (as BO and WO do).
+With MODEL.md's convention (leg 1 right, azimuths β towards the right) the foot lands at
+``r + l0 [cos α cos(ψ - β), cos α sin(ψ - β), -sin α]``: :class:`BO` is the heading-frame
+placement from α_leg, β_leg (ψ = the velocity heading at touchdown), :class:`WO` the
+world-frame one (ψ = ψ_0).
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
+from enum import StrEnum
 from typing import Protocol
 
 import numpy as np
 
 from .params import WalkerParams
 
-POLICY_BO = 0
-POLICY_WO = 1
+
+class Frame(StrEnum):
+    """Frame of a placement direction (a ``str`` Enum)."""
+
+    WORLD = "world"
+    #: x along the horizontal CoM velocity at touchdown, y left, z up
+    HEADING = "heading"
+
+
+class PlacementError(ValueError):
+    """A placement the walker cannot use; the message says why."""
+
+
+@dataclass(frozen=True)
+class Placement:
+    """Unit direction ``direction`` (3,) CoM -> foot, in ``frame``."""
+
+    direction: np.ndarray
+    frame: Frame = Frame.WORLD
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "direction", np.array(self.direction, dtype=float).reshape(-1))
+        object.__setattr__(self, "frame", Frame(self.frame))
+
+    def world_direction(self, v: np.ndarray) -> np.ndarray:
+        """The world-frame direction for CoM velocity ``v`` (m/s) at touchdown."""
+        u = self.direction
+        if self.frame is Frame.WORLD:
+            return u.copy()
+        psi = math.atan2(v[1], v[0])
+        c, s = math.cos(psi), math.sin(psi)
+        return np.array([c * u[0] - s * u[1], s * u[0] + c * u[1], u[2]])
+
+
+def validate_placement(placement: Placement, z_now: float, l0: float) -> Placement:
+    """Return ``placement`` if the walker can use it, else raise :class:`PlacementError`.
+
+    Refused: a non-finite or non-unit direction (| |u| - 1 | > 1e-6), one that does not
+    point down (u_z >= 0), and one whose touchdown height ``-l0 u_z`` (m) is not below the
+    CoM height ``z_now`` (m): the foot could never reach the ground while the CoM descends."""
+    if not isinstance(placement, Placement):
+        raise PlacementError(f"placement = {placement!r} is not a Placement")
+    u = placement.direction
+    if u.shape != (3,):
+        raise PlacementError(f"placement direction has shape {u.shape}: must be (3,)")
+    if not np.all(np.isfinite(u)):
+        raise PlacementError(f"placement direction {u.tolist()} is not finite")
+    norm = float(np.linalg.norm(u))
+    if abs(norm - 1.0) > 1e-6:
+        raise PlacementError(f"placement direction {u.tolist()} is not a unit vector "
+                             f"(|u| = {norm:.9g}; must be within 1e-6 of 1)")
+    if not u[2] < 0.0:
+        raise PlacementError(f"placement direction {u.tolist()} does not point down "
+                             "(u_z must be < 0)")
+    height = -l0 * float(u[2])
+    if height >= z_now:
+        raise PlacementError(
+            f"placement touchdown height -l0 u_z = {height:.4f} m is not below the CoM "
+            f"height {z_now:.4f} m: the leg cannot touch down while the CoM descends")
+    return placement
 
 
 class Policy(Protocol):
-    """The touchdown leg-direction contract (see module docstring)."""
+    """The leg-placement contract (see module docstring)."""
 
-    def __call__(self, leg: int, r: np.ndarray, v: np.ndarray, t: float,
-                 params: WalkerParams) -> np.ndarray: ...
+    def __call__(self, leg: int, t: float, y: np.ndarray,
+                 params: WalkerParams) -> Placement: ...
+
+
+def heading_direction(alpha: float, beta: float) -> np.ndarray:
+    """Unit CoM -> foot direction in the heading frame: elevation ``alpha`` below the
+    horizontal, azimuth ``beta`` towards the right (rad)."""
+    ca = math.cos(alpha)
+    return np.array([ca * math.cos(beta), -ca * math.sin(beta), -math.sin(alpha)])
 
 
 def leg_direction(alpha: float, beta: float, psi: float) -> np.ndarray:
-    """Unit vector CoM -> foot with elevation ``alpha`` below the horizontal and azimuth
-    ``psi + beta`` (rad, counter-clockwise from world x)."""
+    """World unit vector CoM -> foot: [cos α cos(ψ - β), cos α sin(ψ - β), -sin α] for a
+    reference heading ``psi`` (rad, counter-clockwise from world x) and azimuth ``beta``
+    towards the right of it (rad)."""
     ca = math.cos(alpha)
-    return np.array([ca * math.cos(psi + beta), ca * math.sin(psi + beta), -math.sin(alpha)])
+    return np.array([ca * math.cos(psi - beta), ca * math.sin(psi - beta), -math.sin(alpha)])
 
 
 class BO:
     """Body-oriented placement: α, β relative to the CoM velocity heading at touchdown."""
 
-    kind = POLICY_BO
+    frame = Frame.HEADING
     psi0 = 0.0
 
-    def __call__(self, leg: int, r: np.ndarray, v: np.ndarray, t: float,
-                 params: WalkerParams) -> np.ndarray:
-        psi = math.atan2(v[1], v[0])
-        return leg_direction(params.alpha[leg - 1], params.beta[leg - 1], psi)
+    def __call__(self, leg: int, t: float, y: np.ndarray,
+                 params: WalkerParams) -> Placement:
+        return Placement(heading_direction(params.alpha[leg - 1], params.beta[leg - 1]),
+                         Frame.HEADING)
 
     def __repr__(self) -> str:
         return "BO()"
@@ -55,16 +128,17 @@ class BO:
 class WO:
     """World-oriented placement: α, β relative to a fixed world heading ``psi0`` (rad)."""
 
-    kind = POLICY_WO
+    frame = Frame.WORLD
 
     def __init__(self, psi0: float = 0.0) -> None:
         if not math.isfinite(psi0):
             raise ValueError(f"psi0 = {psi0} is out of range: must be a finite angle (rad)")
         self.psi0 = float(psi0)
 
-    def __call__(self, leg: int, r: np.ndarray, v: np.ndarray, t: float,
-                 params: WalkerParams) -> np.ndarray:
-        return leg_direction(params.alpha[leg - 1], params.beta[leg - 1], self.psi0)
+    def __call__(self, leg: int, t: float, y: np.ndarray,
+                 params: WalkerParams) -> Placement:
+        return Placement(leg_direction(params.alpha[leg - 1], params.beta[leg - 1],
+                                       self.psi0), Frame.WORLD)
 
     def __repr__(self) -> str:
         return f"WO(psi0={self.psi0!r})"
@@ -78,16 +152,3 @@ def policy_from_name(name: str, psi0: float = 0.0) -> BO | WO:
     if key == "wo":
         return WO(psi0)
     raise ValueError(f"policy = {name!r} is unknown: must be one of bo, wo")
-
-
-def foot_on_ground(r: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """Where the ray from the CoM ``r`` along ``u`` meets the ground z = 0 (m)."""
-    u = np.asarray(u, dtype=float)
-    norm = float(np.linalg.norm(u))
-    if not math.isfinite(norm) or norm == 0.0:
-        raise ValueError(f"leg direction {u!r} is not a finite non-zero vector")
-    u = u / norm
-    if u[2] >= -1e-9:
-        raise ValueError(f"leg direction {u!r} does not point down (u_z must be < 0)")
-    s = r[2] / -u[2]
-    return np.array([r[0] + s * u[0], r[1] + s * u[1], 0.0])

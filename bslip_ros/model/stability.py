@@ -18,7 +18,8 @@ from .coords import heading, xc_to_state
 from .params import WalkerParams
 from .periodic import PeriodicSolution
 from .policies import BO, WO
-from .stride import FAILURE_REASONS, OK, stride_fast
+from .results import FailureReason
+from .stride import policy_frame, stride_fast
 
 FD_6D = 1e-6
 
@@ -31,9 +32,9 @@ def _full_map(params: WalkerParams, policy: BO | WO):
         y0 = s.copy()  # leg-1 foot at the origin: position relative to it is absolute
         foot1 = np.zeros(3)
         st, _t, y, f1, *_ = stride_fast(y0, foot1, k, l0, alpha, beta, params.m, params.g,
-                                        policy.kind, policy.psi0)
-        if st != OK:
-            raise ValueError(f"a perturbed stride fails: {FAILURE_REASONS[st]}")
+                                        policy_frame(policy), policy.psi0)
+        if st != 0:
+            raise ValueError(f"a perturbed stride fails: {FailureReason(st).label}")
         out = y.copy()
         out[0] -= f1[0]
         out[1] -= f1[1]
@@ -75,25 +76,26 @@ class WOTransfer:
 
 def wo_transfer(solution: PeriodicSolution) -> WOTransfer:
     """Rotate the BO periodic state about the vertical so that after one stride the CoM's
-    world-y is unchanged; β_i^WO = β_i + ψ_i with ψ_i the velocity heading at leg i's
-    touchdown in that stride (ψ_0 = 0). Both policies then give the same footholds."""
+    world-y is unchanged; β_i^WO = β_i - (ψ_i - ψ_0) with ψ_i the velocity heading at leg
+    i's touchdown in that stride (ψ_0 = 0; azimuths towards the right, MODEL.md). Both
+    policies then give the same footholds."""
     p = solution.params
     k, l0 = np.array(p.k), np.array(p.l0)
     alpha, beta = np.array(p.alpha), np.array(p.beta)
     y0, foot1 = xc_to_state(solution.xc)
-    st, _t, y1, _f1, _ev_t, _ev_y, _ev_p, _n = stride_fast(
-        y0, foot1, k, l0, alpha, beta, p.m, p.g, BO.kind, 0.0)
-    if st != OK:
-        raise ValueError(f"the BO stride fails: {FAILURE_REASONS[st]}")
+    st, _t, y1, _f1, _ev_t, _ev_y, _ev_p, *_ = stride_fast(
+        y0, foot1, k, l0, alpha, beta, p.m, p.g, policy_frame(BO()), 0.0)
+    if st != 0:
+        raise ValueError(f"the BO stride fails: {FailureReason(st).label}")
     theta = -math.atan2(y1[1] - y0[1], y1[0] - y0[0])
     y0r, foot1r = xc_to_state(solution.xc, heading=theta)
-    st, _t, _y1, _f1, _ev_t, ev_y, _ev_p, _n = stride_fast(
-        y0r, foot1r, k, l0, alpha, beta, p.m, p.g, BO.kind, 0.0)
-    if st != OK:
-        raise ValueError(f"the rotated BO stride fails: {FAILURE_REASONS[st]}")
+    st, _t, _y1, _f1, _ev_t, ev_y, _ev_p, *_ = stride_fast(
+        y0r, foot1r, k, l0, alpha, beta, p.m, p.g, policy_frame(BO()), 0.0)
+    if st != 0:
+        raise ValueError(f"the rotated BO stride fails: {FailureReason(st).label}")
     psi2 = heading(ev_y[0, 3:])  # TD of leg 2 (event 0)
     psi1 = heading(ev_y[2, 3:])  # TD of leg 1 (event 2)
-    wo_params = p.replace(beta1=p.beta1 + psi1, beta2=p.beta2 + psi2)
+    wo_params = p.replace(beta1=p.beta1 - psi1, beta2=p.beta2 - psi2)
     return WOTransfer(wo_params, y0r, theta, (psi1, psi2))
 
 

@@ -3,7 +3,8 @@ difference parameters at the symmetric gaits, in the paper's units and sign.
 
 Each derivative is a central difference of re-solved periodic gaits at ±h around the
 symmetric solution (MODEL.md: h = 100 N/m, 0.1°, 0.1°, 0.5 mm reach the printed digits).
-Paper sign: a turn to the right (towards leg 2) is positive, i.e. -(ROS curvature).
+Sign: Table 1 counts a turn towards leg 2's side (the left) as positive, which is our ROS
+sign (MODEL.md, "Walking radius"): no flip anywhere.
 Units: 1/km per kN/m (Δk), per degree (Δα, Δβ), per mm (Δl0).
 """
 
@@ -77,8 +78,7 @@ def curvature_derivative(config: str, beta0: float, parameter: str) -> float:
     for sign in (+1.0, -1.0):
         sol = solve_from(reference_walker(config, beta0, **{parameter: sign * h}), xc0)
         kappas.append(sol.metrics.curvature)
-    ros = (kappas[0] - kappas[1]) / (2.0 * h)
-    return -ros * factor
+    return (kappas[0] - kappas[1]) / (2.0 * h) * factor
 
 
 def table1_case(config: str, beta0: float) -> list[Table1Entry]:

@@ -15,7 +15,7 @@ import numpy as np
 
 from .params import WalkerParams
 from .policies import BO, Policy
-from .stride import Event, StrideFailure
+from .results import Event, StrideFailure
 from .walker import Walker
 
 
@@ -64,6 +64,9 @@ def simulate(params: WalkerParams, xc: Sequence[float], n_strides: int = 1,
     failure = None
     for _ in range(int(n_strides)):
         for _phase in range(4):
+            leg = walker.needs_placement
+            if leg is not None:
+                walker.place(leg, policy(leg, walker.t, walker.y.copy(), params))
             phase = walker.run_phase(dt_out)
             contact = np.zeros((len(phase.t), 2), dtype=bool)
             for leg in phase.stance:
@@ -75,10 +78,7 @@ def simulate(params: WalkerParams, xc: Sequence[float], n_strides: int = 1,
             if phase.failure is not None:
                 failure = phase.failure
                 break
-            if walker.pending_touchdown is not None:
-                events.append(walker.touchdown_with(policy))
-            else:
-                events.append(phase.event)
+            events.append(phase.event)
         if failure is not None:
             break
         sections.append(walker.y.copy())

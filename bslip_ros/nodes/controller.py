@@ -4,10 +4,12 @@
 Everything else (parameters, topics, stamps) can stay as it is.
 
 What it does: for every ``odom`` message (CoM state, frame ``world``) it publishes, for both
-legs, the unit leg direction (CoM -> foot, frame ``world``) the leg should have if it touched
-down now, on ``leg1/command`` and ``leg2/command`` (geometry_msgs/Vector3Stamped). Each
-command carries **the stamp of the odometry it answers**: the simulator in ``lockstep`` mode
-matches the command to its touchdown instant by that stamp, so copy it unchanged.
+legs, the placement the leg would get if its swing started now: a unit leg direction (CoM ->
+foot) on ``leg1/command`` (leg 1 = the right leg) and ``leg2/command``
+(geometry_msgs/Vector3Stamped) with ``frame_id`` ``world`` or ``heading`` (relative to the CoM
+velocity at touchdown). Each command carries **the stamp of the odometry it answers**: the
+simulator in ``lockstep`` mode matches the command to the swing start by that stamp, so copy
+it unchanged.
 
 The built-in rule is the core's policy object, so the node reproduces the offline stride map
 exactly:
@@ -37,7 +39,9 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Header
 
+from bslip_ros.model import Frame, Placement
 from bslip_ros.nodes import messages as m
 from bslip_ros.nodes.runner import run_nodes
 from bslip_ros.nodes.walker_params import (
@@ -66,12 +70,12 @@ class ControllerNode(Node):
         self.get_logger().info(f"controller ready: policy {self.policy!r}")
 
     # --- change this for your own controller ---------------------------------------------
-    def leg_direction(self, leg: int, r: np.ndarray, v: np.ndarray, t: float) -> np.ndarray:
-        """Unit leg direction (CoM -> foot, world, u_z < 0) for ``leg`` (1 = left,
-        2 = right) touching down at CoM position ``r`` (m), velocity ``v`` (m/s), time ``t``
-        (s, the odometry stamp). Here: the core's BO / WO policy with this walker's
-        alpha_i, beta_i."""
-        return self.policy(leg, r, v, t, self.walker_params)
+    def leg_direction(self, leg: int, r: np.ndarray, v: np.ndarray, t: float) -> Placement:
+        """Placement (unit direction CoM -> foot, u_z < 0, frame world or heading) for
+        ``leg`` (1 = right, 2 = left) whose swing starts at CoM position ``r`` (m), velocity
+        ``v`` (m/s), time ``t`` (s, the odometry stamp). Here: the core's BO / WO policy
+        with this walker's alpha_i, beta_i."""
+        return self.policy(leg, t, np.concatenate([r, v]), self.walker_params)
 
     # --- plumbing -------------------------------------------------------------------------
     def _on_odom(self, msg: Odometry) -> None:
@@ -82,12 +86,16 @@ class ControllerNode(Node):
             return
         t = m.seconds_of(msg.header.stamp)
         for leg in (1, 2):
-            u = np.asarray(self.leg_direction(leg, y[:3], y[3:], t), dtype=float)
+            placement = self.leg_direction(leg, y[:3], y[3:], t)
+            u = np.asarray(placement.direction, dtype=float)
             norm = float(np.linalg.norm(u))
             if not (math.isfinite(norm) and norm > 0.0):
                 continue  # never publish garbage
             # unchanged: the simulator normalises, exactly as the core does offline
-            command = Vector3Stamped(header=msg.header, vector=m.vector3(u))
+            header = Header(stamp=msg.header.stamp, frame_id=(
+                Frame.HEADING.value if placement.frame is Frame.HEADING
+                else msg.header.frame_id))
+            command = Vector3Stamped(header=header, vector=m.vector3(u))
             self.pub_command[leg].publish(command)
 
     def _after_set(self, params: list[Parameter]) -> None:

@@ -24,18 +24,20 @@ Stamps: ``header.stamp`` of every message = model time + ``time_offset`` (s, def
 walk starts at stamp 0). The state at an event instant is always published as a sample, so
 ``odom`` holds the exact touchdown / takeoff states.
 
-Leg placement (``leg_placement``): ``bo`` / ``wo`` place each touchdown in-process with the
-core's ``BO()`` / ``WO(psi0)``; ``external`` takes the leg direction from ``leg1/command``,
-``leg2/command`` (geometry_msgs/Vector3Stamped, unit CoM -> foot, frame ``world`` or empty).
+Leg placement (``leg_placement``): ``bo`` / ``wo`` place each swing leg in-process at its
+swing start with the core's ``BO()`` / ``WO(psi0)``; ``external`` takes the placement from
+``leg1/command``, ``leg2/command`` (geometry_msgs/Vector3Stamped, unit CoM -> foot; frame
+``world`` (or empty), or ``heading``: relative to the CoM velocity at touchdown, which is BO).
+The leg touches down when its foot point r + l0 u reaches the ground (leg 1 = right leg).
 
-- ``lockstep: true``: at each touchdown the node publishes the touchdown-instant ``odom``
-  (stamp = event time) and waits for a command of that leg whose ``header.stamp`` equals it
-  exactly. A simulator + external controller run is then the offline stride map.
+- ``lockstep: true``: at each swing start (a takeoff; leg 2 at the start section) the node
+  waits for a command of the swinging leg whose ``header.stamp`` equals that instant's
+  ``odom`` exactly. A simulator + external controller run is then the offline stride map.
 - ``lockstep: false``: the latest command received for that leg is used (real-time
   prototyping); before the first command arrives the node waits as in lockstep.
 - Waiting never hangs silently: after ``command_timeout`` (wall s) it reports
   ``no command for leg N within X s`` (log + diagnostics, ERROR), holds, and re-publishes the
-  touchdown ``odom`` every ``command_timeout`` so a restarted controller can answer; it
+  swing-start ``odom`` every ``command_timeout`` so a restarted controller can answer; it
   continues as soon as a command arrives (diagnostic back to OK).
 
 A walker that fails (fall, flight, no touchdown) is reported with reason and model time (log
@@ -75,8 +77,11 @@ from visualization_msgs.msg import MarkerArray
 from bslip_ros.model import (
     BO,
     WO,
+    Frame,
     NoSolutionError,
     ParameterError,
+    Placement,
+    PlacementError,
     Walker,
     WalkerParams,
     find_periodic,
@@ -96,7 +101,7 @@ SIMULATOR_SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("leg_placement", "bo", "touchdown placement: bo / wo (the core's policies, "
               "in-process) or external (leg1/command, leg2/command)",
               choices=("bo", "wo", "external")),
-    ParamSpec("lockstep", True, "external: wait at each touchdown for the command stamped "
+    ParamSpec("lockstep", True, "external: wait at each swing start for the command stamped "
               "with that instant (deterministic); false: use the latest command"),
     ParamSpec("command_timeout", 1.0, "wall seconds to wait for a leg command before "
               "reporting it (the simulator then holds and keeps waiting)", low=0.001, high=3600.0),
@@ -162,7 +167,8 @@ class _Item:
 
 @dataclass
 class _Wait:
-    """A touchdown waiting for an external command."""
+    """A swing start (the leg's takeoff, or the section for leg 2) waiting for an external
+    command: the leg's placement."""
 
     leg: int
     t: float
@@ -361,20 +367,23 @@ class SimulatorNode(Node):
     # --- commands ---------------------------------------------------------------------------
     def _on_command(self, leg: int, msg: Vector3Stamped) -> None:
         u = m.xyz(msg.vector)
-        if msg.header.frame_id not in ("", self.frame):
+        if msg.header.frame_id not in ("", self.frame, Frame.HEADING.value):
             self.get_logger().warning(
                 f"leg{leg}/command ignored: frame_id {msg.header.frame_id!r}, expected "
-                f"{self.frame!r}", throttle_duration_sec=5.0)
+                f"{self.frame!r} or {Frame.HEADING.value!r}", throttle_duration_sec=5.0)
             return
         if not np.all(np.isfinite(u)) or not np.linalg.norm(u) > 0.0:
             self.get_logger().warning(f"leg{leg}/command ignored: not a finite non-zero "
                                       f"vector {u.tolist()}", throttle_duration_sec=5.0)
             return
+        frame = Frame.HEADING if msg.header.frame_id == Frame.HEADING.value else Frame.WORLD
+        # normalised here, as the core's policies give unit vectors
+        placement = Placement(u / np.linalg.norm(u), frame)
         memory = self._commands[leg]
-        memory[m.ns_of(msg.header.stamp)] = u
+        memory[m.ns_of(msg.header.stamp)] = placement
         while len(memory) > COMMAND_MEMORY:
             memory.popitem(last=False)
-        self._latest[leg] = u
+        self._latest[leg] = placement
 
     # --- the loop -------------------------------------------------------------------------
     def _missing_subscribers(self) -> str:
@@ -443,6 +452,13 @@ class SimulatorNode(Node):
 
     def _run_phase(self) -> None:
         walker = self._walker
+        leg = walker.needs_placement
+        if leg is not None:  # a swing starts: its placement first
+            if str(self.cfg["leg_placement"]) == "external":
+                self._wait = _Wait(leg, walker.t, self._ns(walker.t), walker.y.copy())
+                self._wait.next_report = self._wait.since + float(self.cfg["command_timeout"])
+                return
+            walker.place(leg, self._policy()(leg, walker.t, walker.y.copy(), walker.params))
         dt = 1.0 / float(self.cfg["publish_rate"])
         feet = {leg: p.copy() for leg, p in walker.feet.items()}
         phase = walker.run_phase(dt_out=dt)
@@ -458,7 +474,7 @@ class SimulatorNode(Node):
             self._queue.append(_Item(float(phase.t[i]), "sample", (y, f, i == n - 1)))
         if phase.failure is not None:
             fail = phase.failure
-            self._queue.append(_Item(fail.t, "failure", (fail.reason, fail.t, fail.detail)))
+            self._queue.append(_Item(fail.t, "failure", (fail.reason.label, fail.t, fail.detail)))
         elif phase.event.kind == "touchdown":
             self._queue.append(_Item(phase.event.t, "touchdown", phase.event))
         else:
@@ -530,15 +546,14 @@ class SimulatorNode(Node):
             if self.cfg["shutdown_on_done"]:
                 self.finished = True
 
+    def _policy(self):
+        """The in-process policy of ``leg_placement`` (bo, or wo with psi0_deg)."""
+        if str(self.cfg["leg_placement"]) == "wo":
+            return WO(math.radians(float(self._walker_values["psi0_deg"])))
+        return BO()
+
     def _touchdown(self, event) -> None:
-        placement = str(self.cfg["leg_placement"])
-        if placement == "external":
-            self._wait = _Wait(event.leg, event.t, self._ns(event.t), event.y.copy())
-            self._wait.next_report = self._wait.since + float(self.cfg["command_timeout"])
-            return
-        values = self._walker_values
-        policy = WO(math.radians(float(values["psi0_deg"]))) if placement == "wo" else BO()
-        self._placed(self._walker.touchdown_with(policy))
+        self._placed(event)
 
     def _placed(self, ev) -> None:
         self.pub_td[ev.leg].publish(m.point_stamped(self._ns(ev.t), ev.point, self.frame))
@@ -550,17 +565,15 @@ class SimulatorNode(Node):
         wait = self._wait
         placement = str(self.cfg["leg_placement"])
         if placement != "external":  # switched to an in-process policy while waiting
-            psi0 = math.radians(float(self._walker_values["psi0_deg"]))
-            u = (WO(psi0) if placement == "wo" else BO())(
-                wait.leg, wait.y[:3].copy(), wait.y[3:].copy(), wait.t, self._walker.params)
+            u = self._policy()(wait.leg, wait.t, wait.y.copy(), self._walker.params)
         elif self.cfg["lockstep"]:
             u = self._commands[wait.leg].pop(wait.ns, None)
         else:
             u = self._latest[wait.leg]
         if u is not None:
             try:
-                ev = self._walker.touchdown(u)
-            except ValueError as exc:
+                self._walker.place(wait.leg, u)
+            except PlacementError as exc:
                 self._latest[wait.leg] = None
                 self._diag(DiagnosticStatus.WARN, f"command for leg {wait.leg} refused: {exc}")
                 self.get_logger().warning(f"command for leg {wait.leg} at t = {wait.t:.4f} s "
@@ -569,7 +582,6 @@ class SimulatorNode(Node):
             waited = time.monotonic() - wait.since
             self._wait = None
             self._anchor = None
-            self._placed(ev)
             if wait.reported:
                 self.get_logger().info(f"command for leg {wait.leg} received after "
                                        f"{waited:.2f} s; continuing")
@@ -581,11 +593,11 @@ class SimulatorNode(Node):
             timeout = float(self.cfg["command_timeout"])
             wait.reported = True
             wait.next_report = now + timeout
-            self.reason = (f"no command for leg {wait.leg} within {timeout:g} s (touchdown at "
+            self.reason = (f"no command for leg {wait.leg} within {timeout:g} s (swing start at "
                            f"model time t = {wait.t:.4f} s); holding")
             self.get_logger().error(self.reason, throttle_duration_sec=10.0)
             self._publish_diagnostics()
-            # let a (re)started controller answer: the touchdown state again, same stamp
+            # let a (re)started controller answer: the swing-start state again, same stamp
             self.pub_odom.publish(m.odometry(wait.ns, wait.y, self.frame))
         return False
 
