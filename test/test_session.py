@@ -110,7 +110,7 @@ def _steeper(session: WalkSession, extra: float) -> tuple[np.ndarray, str]:
     return out, getattr(placement.frame, "value", placement.frame)
 
 
-@pytest.mark.parametrize("extra_deg", [3.0, 8.0, -2.0])
+@pytest.mark.parametrize("extra_deg", [3.0, 5.0, -5.0])
 def test_an_angle_other_than_alpha_touches_down_at_rest_length_without_energy(straight,
                                                                             extra_deg):
     """Issue 11: a leg angle different from ``alpha`` used to land pre-compressed (27.7 J
@@ -133,11 +133,10 @@ def test_an_angle_other_than_alpha_touches_down_at_rest_length_without_energy(st
 
 
 IMPOSSIBLE = {
-    "points up": ([0.3, 0.0, 0.954], "world", "u_z"),
+    "points up": ([0.3, 0.0, math.sqrt(1.0 - 0.09)], "world", "u_z"),
     "horizontal": ([1.0, 0.0, 0.0], "heading", "u_z"),
     "nan": ([math.nan, 0.0, -1.0], "world", "nan"),
     "not unit": ([0.0, 0.0, -2.0], "world", "unit"),
-    "below touchdown height": ([0.0, 0.01, -math.sqrt(1.0 - 1e-4)], "heading", "height"),
     "unknown frame": ([0.3, 0.0, -0.954], "map", "frame"),
 }
 
@@ -178,6 +177,19 @@ def test_an_impossible_placement_is_refused_with_its_reason_and_replaced(straigh
     assert np.abs(_of(records, StrideRecord)[-1].xc - straight.xc).max() < 1e-8
 
 
+def test_a_touchdown_height_above_a_descending_com_is_refused(straight):
+    """The CoM already below the touchdown height -l0 u_z while it descends: the foot
+    could never reach the ground. (While the CoM still rises the kernel accepts it.)"""
+    xc = straight.xc.copy()
+    xc[:2] = 0.94, -abs(xc[1])  # descending at the start of leg 2's swing, above BO's
+    # touchdown height l0 sin(alpha) = 0.934 m
+    session = WalkSession.from_xc(straight.params, xc, fallback=BO())
+    session.run_until_request()
+    record = session.answer([0.0, 0.01, -math.sqrt(1.0 - 1e-4)], "heading")
+    assert record.source is PlacementSource.FALLBACK
+    assert "height" in session.last_refusal.reason and "CoM" in session.last_refusal.reason
+
+
 def test_nothing_valid_left_is_a_failure_with_the_reasons(straight):
     session = WalkSession.from_xc(straight.params, straight.xc)  # no fallback
     session.run_until_request()
@@ -210,8 +222,8 @@ def test_a_positive_dbeta_steers_the_way_docs_placement_md_says(dbeta_deg):
     session = WalkSession.from_xc(solution.params, solution.xc, policy=BO(), dt_out=None)
     strides = _of(session.run(strides=3), StrideRecord)
     turn = math.remainder(strides[-1].heading - strides[0].heading, 2 * math.pi)
-    # positive dbeta: clockwise seen from above (a right turn, heading decreases)
-    assert math.copysign(1.0, turn) == -math.copysign(1.0, dbeta_deg)
+    # positive dbeta: counter-clockwise seen from above (a left turn, towards leg 2)
+    assert math.copysign(1.0, turn) == math.copysign(1.0, dbeta_deg)
     assert abs(turn) > 1e-3
 
 

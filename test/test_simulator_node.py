@@ -225,7 +225,7 @@ def _bo_answer(params, offset_ns: int = 0, bad: set[int] = frozenset()):
         k, count[0] = count[0], count[0] + 1
         stamp = ns(msg.header.stamp) + offset_ns
         if k in bad:
-            return (0.3, 0.0, 0.954), "world", stamp
+            return (0.3, 0.0, math.sqrt(1.0 - 0.09)), "world", stamp
         y = np.concatenate([xyz(msg.pose.pose.position), xyz(msg.twist.twist.linear)])
         placement = BO()(leg, stamp * 1e-9, y, params)
         return placement.direction, str(placement.frame), stamp
