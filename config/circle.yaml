@@ -1,9 +1,9 @@
 # An asymmetric walker that walks a circle: configuration A, beta0 = 0.05 rad, both legs'
 # azimuth turned by dbeta = 2 deg. The core's periodic solution is stable and turns
-# clockwise (to the right, towards leg 2) with a radius of about 11.6 m: one lap takes about
+# counter-clockwise (to the left, towards leg 2) with a radius of about 11.6 m: one lap takes about
 # 55 strides (~50 s) - watch it in RViz / Foxglove (fixed frame `world`, topic `markers`).
-# Other asymmetries turn more gently, e.g. dk: 400.0 (r ~ 330 m) or dalpha_deg: 0.3
-# (r ~ 420 m, counter-clockwise).
+# Other asymmetries turn more gently, e.g. dk: 400.0 (r ~ 330 m, counter-clockwise) or
+# dalpha_deg: 0.3 (r ~ 420 m, clockwise).
 /**:
   ros__parameters:
     config: A

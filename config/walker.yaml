@@ -1,8 +1,9 @@
 # The default walker: configuration A, beta0 = 0.05 rad, symmetric legs, BO leg placement.
 # Three nodes from this one file (bslip-bringup, or each executable with
 # --ros-args --params-file config/walker.yaml): the simulator places no leg itself
-# (leg_placement: external) and waits at every touchdown for the controller's command for
-# that instant (lockstep), so the run reproduces the offline stride map exactly.
+# (leg_placement: external): at every takeoff it sends a swing request (leg{N}/swing) and
+# waits for the controller's placement stamped with it (lockstep, docs/placement.md), so the
+# run reproduces the offline stride map exactly.
 #
 # `/**:` (every node) holds the shared walker; it must come first (a later block wins).
 # Angles in degrees here, radians in the core; beta0 in rad (as in the paper).
@@ -22,9 +23,9 @@
 
 bslip_simulator:
   ros__parameters:
-    leg_placement: external   # bo | wo (in-process) | external (leg1/command, leg2/command)
+    leg_placement: external   # bo | wo (in-process) | external (leg1/placement, leg2/placement)
     lockstep: true
-    command_timeout: 1.0      # s (wall) before "no command for leg N" is reported
+    command_timeout: 1.0      # s (wall) before "no placement for leg N" is reported
     publish_rate: 500.0       # Hz of model time
     real_time_factor: 1.0     # 0 = as fast as possible (sim time on /clock)
     publish_clock: true
