@@ -111,7 +111,7 @@ def test_records_1khz_without_loss_and_closes_on_signal(launch, ros_node, tmp_pa
     counts = check_bag(bag, ALL_TYPES)
     assert_no_loss(published, counts)
     assert published["/odom"] == 1000 * seconds + 1
-    assert counts["/leg1/command"] == 0  # no controller here: present, with its type, empty
+    assert counts["/leg1/placement"] == 0  # no controller here: present, with its type, empty
     assert counts[WALKER_INFO_TOPIC] == 1
 
 
@@ -292,7 +292,7 @@ def test_end_to_end_simulator_controller_analyzer(launch, ros_node, tmp_path):
     cfg = yaml.safe_load(CIRCLE.read_text())
     cfg["bslip_simulator"]["ros__parameters"].update(
         max_strides=n_strides, shutdown_on_done=True, real_time_factor=1.0,
-        wait_for_subscribers=2, wait_for_all_topics=True)
+        wait_for_subscribers=1, wait_for_all_topics=True)
     run_yaml = tmp_path / "run.yaml"
     run_yaml.write_text(yaml.safe_dump(cfg))
     sim = launch(["bslip-simulator", "--ros-args", "--params-file", str(run_yaml)], "simulator")
@@ -308,7 +308,8 @@ def test_end_to_end_simulator_controller_analyzer(launch, ros_node, tmp_path):
     assert_no_loss(published, counts, bag)
     assert counts["/stride"] >= n_strides + 1, counts  # start pose + one per stride
     for topic in ("/odom", "/com_pose", "/leg1/wrench", "/leg2/wrench", "/leg1/touchdown",
-                  "/leg2/touchdown", "/leg1/command", "/leg2/command", "/markers",
+                  "/leg2/touchdown", "/leg1/swing", "/leg2/swing", "/leg1/placement",
+                  "/leg2/placement", "/markers",
                   "/diagnostics", "/clock"):
         assert counts[topic] > 0, topic
     report = bslip_json("analyze-bag", str(bag))

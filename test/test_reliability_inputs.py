@@ -387,11 +387,12 @@ def test_bad_runtime_updates_are_refused_and_the_node_keeps_running(node, runnin
         core = find_periodic(reference_walker("A", 0.05)).xc
         assert abs(xc["v"] - core[2]) < 1e-9 and abs(xc["z"] - core[0]) < 1e-9
     else:
-        topic, msg_type = ("odom", Odometry) if node == SIM else ("leg1/command",
+        # the controller answers the simulator's swing requests (2 per stride)
+        topic, msg_type = ("odom", Odometry) if node == SIM else ("leg1/placement",
                                                                     Vector3Stamped)
         got: list = []
         ros_node.node.create_subscription(msg_type, topic, got.append, 100)
-        assert spin_until(ros_node.executor, lambda: len(got) >= 5, 20.0), node_output(proc)
+        assert spin_until(ros_node.executor, lambda: len(got) >= 2, 20.0), node_output(proc)
     assert proc.poll() is None, node_output(proc)
 
 
