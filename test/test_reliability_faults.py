@@ -127,9 +127,10 @@ def test_fall_is_reported_in_log_diagnostics_and_bag(case, launch, ros_node, tmp
 def test_analyzer_started_late_and_restarted_recovers_without_restarting_the_others(
         launch, ros_node, tmp_path):
     out = tmp_path / "bags"
+    # no odom subscriber to wait for: the controller listens to the swing requests
+    # (TRANSIENT_LOCAL: it gets the first one even when it starts after the simulator)
     sim = launch(node_args("bslip-simulator", SIM, "walker.yaml", real_time_factor=4.0,
-                           publish_rate=100.0, markers_rate=0.0, wait_for_subscribers=1),
-                 "sim")
+                           publish_rate=100.0, markers_rate=0.0), "sim")
     ctrl = launch(node_args("bslip-controller", CTRL, "walker.yaml"), "ctrl")  # lockstep
     strides: list[PoseStamped] = []
     ros_node.node.create_subscription(PoseStamped, "stride", strides.append, 100)
