@@ -245,3 +245,27 @@ def test_inbox_matches_stamps_and_says_why_nothing_fits():
     inbox.put(1, Answer(12_301_000_000, (0.0, 0.0, -1.0), "world"))
     assert inbox.diagnose(1, 274_000_000) == \
         "placements for leg 1 arrive stamped 12.301 s, the request was 0.274 s"
+
+
+def test_the_swing_hook_sets_each_steps_parameters_from_the_nominal_ones(straight):
+    """The seam for motor noise: called once per swing start, before its request, with the
+    nominal parameters; the step then walks with what it set (energy unchanged: in swing)."""
+    calls = []
+
+    def hook(walker, leg, nominal):
+        calls.append((walker.t, leg, nominal))
+        walker.params = nominal.replace(**{f"k{leg}": nominal.k[leg - 1] + 100.0 * len(calls)})
+
+    session = WalkSession.from_xc(straight.params, straight.xc, policy=BO(), max_strides=2,
+                                  swing_hook=hook)
+    records = session.run()
+    requests = _of(records, SwingRequest)
+    assert [(t, leg) for t, leg, _ in calls] == [(r.t, r.leg) for r in requests]
+    assert all(nominal is straight.params for *_, nominal in calls)
+    last_leg = calls[-1][1]
+    assert session.params.k[last_leg - 1] == straight.params.k[last_leg - 1] + 100.0 * len(calls)
+    session.set_max_strides(3)  # walking on from DONE: the next swing's draw, once
+    session.set_max_strides(3)
+    requests += _of(session.run(), SwingRequest)
+    assert [(t, leg) for t, leg, _ in calls] == [(r.t, r.leg) for r in requests]
+    assert len(requests) == 2 * 3

@@ -18,10 +18,10 @@ from .records import (
     StrideRecord,
     SwingRequest,
 )
-from .walk import PlacementPolicy, WalkSession, frame_name, make_placement
+from .walk import PlacementPolicy, SwingHook, WalkSession, frame_name, make_placement
 
 __all__ = [
     "EventKind", "EventRecord", "FailureRecord", "PlacementPolicy", "PlacementRecord",
     "PlacementSource", "Record", "Refusal", "Sample", "SessionState", "StrideRecord",
-    "SwingRequest", "WalkSession", "frame_name", "make_placement",
+    "SwingHook", "SwingRequest", "WalkSession", "frame_name", "make_placement",
 ]

@@ -53,6 +53,11 @@ from .records import (
 #: called when ``leg`` starts its swing at model time ``t`` (s) with CoM state ``y`` (6,).
 PlacementPolicy = Callable[[int, float, np.ndarray, WalkerParams], Placement]
 
+#: Called at the start of each swing, before its request opens:
+#: ``swing_hook(walker, leg, nominal)`` may set ``walker.params`` for that step from the
+#: nominal parameters (e.g. motor noise, :mod:`bslip_ros.analysis.noise`: ``noise.apply``).
+SwingHook = Callable[[Walker, int, WalkerParams], None]
+
 #: The answer errors that mean "this placement cannot touch down" (the kernel's reason).
 _REFUSED = (PlacementError, ValueError)
 
@@ -87,13 +92,16 @@ class WalkSession:
     previous valid placement (None: the walk then fails). ``dt_out`` (s) is the sampling
     interval of the :class:`Sample` records on the absolute model-time grid (None: only the
     event instants). ``max_strides`` > 0 ends the walk (state DONE) at that section.
+    ``swing_hook`` (:data:`SwingHook`) runs at every swing start with the nominal parameters
+    (:attr:`nominal`: the walker's at the start, then each :meth:`set_params`).
     """
 
     def __init__(self, walker: Walker, *, policy: PlacementPolicy | None = None,
                  fallback: PlacementPolicy | None = None, dt_out: float | None = None,
-                 max_strides: int = 0) -> None:
+                 max_strides: int = 0, swing_hook: SwingHook | None = None) -> None:
         self.policy = policy
         self.fallback = fallback
+        self.swing_hook = swing_hook
         self.dt_out = dt_out
         self.max_strides = int(max_strides)
         self._begin(walker)
@@ -109,6 +117,9 @@ class WalkSession:
 
     def _begin(self, walker: Walker) -> None:
         self.walker = walker
+        #: the walker's parameters without what ``swing_hook`` changes per step
+        self.nominal = walker.params
+        self._hooked: tuple[float, int] | None = None
         self.state = SessionState.WALKING
         #: the open swing request (None when none is open)
         self.request: SwingRequest | None = None
@@ -239,7 +250,7 @@ class WalkSession:
         if ev.kind == EventKind.TAKEOFF.value and ev.leg == 2:
             self.strides += 1
             if self._pending_params is not None:
-                self.walker.params = self._pending_params
+                self.walker.params = self.nominal = self._pending_params
                 self._pending_params = None
             self._section()
         self._open_request()
@@ -257,6 +268,9 @@ class WalkSession:
         if self.max_strides and self.strides >= self.max_strides:
             self.state = SessionState.DONE
             return
+        if self.swing_hook is not None and self._hooked != (walker.t, walker.swing_leg):
+            self._hooked = (walker.t, walker.swing_leg)  # once per swing
+            self.swing_hook(walker, int(walker.swing_leg), self.nominal)
         request = SwingRequest(int(walker.swing_leg), float(walker.t), walker.y.copy())
         self.request = request
         self.requests += 1
