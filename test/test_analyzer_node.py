@@ -312,6 +312,10 @@ def test_end_to_end_simulator_controller_analyzer(launch, ros_node, tmp_path):
                   "/leg2/placement", "/markers",
                   "/diagnostics", "/clock"):
         assert counts[topic] > 0, topic
+    # the controller's topics lose nothing either: one recorded answer per request
+    for leg in (1, 2):
+        assert counts[f"/leg{leg}/placement"] == counts[f"/leg{leg}/swing"] \
+            == published[f"/leg{leg}/swing"], counts
     report = bslip_json("analyze-bag", str(bag))
     solve = bslip_json("solve", "--dbeta", "2")
     model_radius = solve["radius"]
