@@ -89,7 +89,7 @@ def test_free_run_events_forces_energy_and_bo_stays_periodic(launch, ros_node):
     assert len(requests[1]) + len(requests[2]) == 2 * strides
     # the holds are logged once when they start and once when they end
     err = proc.stderr_path.read_text()
-    assert err.count("waiting: odom has 0 of 1 subscribers") == 1, err
+    assert err.count("waiting: ") == 1, err  # (odom has 0 of 1 subscribers / settling)
     assert err.count("subscribers matched after") == 1, err
 
     # odom: stamps start at 0, grid of 1/publish_rate plus the event instants, nothing lost

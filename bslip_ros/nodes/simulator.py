@@ -79,7 +79,6 @@ from bslip_ros.session import (
     EventKind,
     EventRecord,
     FailureRecord,
-    PlacementRecord,
     Refusal,
     Sample,
     SessionState,
@@ -158,7 +157,7 @@ class SimulatorNode(Node):
         self._hold = Hold.NONE
         self._hold_since = 0.0
         self._hold_reported = False
-        self._open_ns: int | None = None  # stamp of the published, unanswered request
+        self.session: WalkSession | None = None
 
         self.frame = str(self.cfg["frame_id"])
         self._msgs = m.StateMessages(self.frame)
@@ -309,21 +308,21 @@ class SimulatorNode(Node):
                 f"periodic solution x_c = {np.array2string(solution.xc, precision=10)} "
                 f"(residual {solution.residual:.1e}, max |eigenvalue| "
                 f"{solution.max_abs_eigenvalue:.4f})")
-        if getattr(self, "session", None) is None:
-            self.session = WalkSession(walker, dt_out=1.0 / float(self.cfg["publish_rate"]),
+        policy, fallback = self._policies()
+        if self.session is None:
+            self.session = WalkSession(walker, policy=policy, fallback=fallback,
+                                       dt_out=1.0 / float(self.cfg["publish_rate"]),
                                        max_strides=int(self.cfg["max_strides"]))
             records = self.session.advance()
         else:
+            self.session.policy, self.session.fallback = policy, fallback
             records = self.session.reset(walker)
-        self._set_policies()
-        records += self.session.advance()  # (an in-process answer to the start request)
         self._queue.clear()
         self._queue.extend(records)
         self.failed = False
         self.reason = ""
         self._anchor = None
-        self._open_ns = None
-        self._end_hold()
+        self._hold = Hold.NONE  # (a reset ends any hold)
         if int(self.cfg["wait_for_subscribers"]) > 0 or bool(self.cfg["wait_for_all_topics"]):
             self._begin_hold(Hold.SUBSCRIBERS)
             self._subscribers_seen: float | None = None
@@ -332,13 +331,16 @@ class SimulatorNode(Node):
         self._feet_now = {leg: p.copy() for leg, p in walker.feet.items()}
         self._publish_diagnostics()
 
-    def _set_policies(self) -> None:
-        """In-process answers (leg_placement bo / wo) and the fallback (the walker's policy)."""
+    def _policies(self):
+        """(in-process policy or None, fallback): leg_placement bo / wo answer the swing
+        requests in-process (external: None); the fallback is the walker's ``policy``."""
         psi0 = math.radians(float(self._walker_values["psi0_deg"]))
         placement = str(self.cfg["leg_placement"])
-        session = self.session
-        session.fallback = policy_from_name(str(self._walker_values["policy"]), psi0)
-        session.policy = None if placement == "external" else policy_from_name(placement, psi0)
+        fallback = policy_from_name(str(self._walker_values["policy"]), psi0)
+        return (None if placement == "external" else policy_from_name(placement, psi0)), fallback
+
+    def _set_policies(self) -> None:
+        self.session.policy, self.session.fallback = self._policies()
 
     def _make_timer(self) -> None:
         if self._timer is not None:
@@ -509,9 +511,8 @@ class SimulatorNode(Node):
             if self.session.state is SessionState.DONE and not self._queue:
                 self._done(record)
         elif isinstance(record, SwingRequest):
-            self._open_ns = self._ns(record.t)
             self._publish(io.swing_topic(record.leg),
-                          m.odometry(self._open_ns, record.y, self.frame))
+                          m.odometry(self._ns(record.t), record.y, self.frame))
         elif isinstance(record, Refusal):
             used = "nothing valid" if record.used is None else f"the {record.used.value} one"
             text = (f"placement for leg {record.leg} (request t = {record.t:.4f} s, frame "
@@ -519,8 +520,6 @@ class SimulatorNode(Node):
                     f"{record.reason}; used {used}")
             self.get_logger().warning(text)
             self._diag(DiagnosticStatus.WARN, text)
-        elif isinstance(record, PlacementRecord):
-            self._open_ns = None
         elif isinstance(record, FailureRecord):
             self._fail(record)
 
