@@ -16,9 +16,11 @@ from bslip_ros.spec.help import handle_help
 #: executable -> (module with main(), one-line description for --help)
 TARGETS = {
     "bslip-simulator": ("bslip_ros.nodes.simulator", "Simulator node: the 3D BSLIP walker "
-                        "advanced by the core, published on standard topics."),
+                        "advanced by the walk session, published on standard topics; swing "
+                        "requests on leg{N}/swing, placements from leg{N}/placement."),
     "bslip-controller": ("bslip_ros.nodes.controller", "Leg-placement controller node: answers "
-                         "every odom with a leg command per leg (the core's BO / WO policy)."),
+                         "each swing request (leg{N}/swing) on leg{N}/placement (the core's "
+                         "BO / WO policy, or your PlacementController)."),
     "bslip-analyzer": ("bslip_ros.nodes.analyzer", "Analyzer node: records the walker's topics "
                        "into an MCAP bag and answers gait questions."),
     "bslip-heartbeat": ("bslip_ros.nodes.heartbeat", "Heartbeat node: publishes "
