@@ -66,6 +66,11 @@ def yaw(q) -> float:
     return 2.0 * math.atan2(q.z, q.w)
 
 
+def odometry_state(o: Odometry) -> np.ndarray:
+    """[x, y, z, vx, vy, vz] of an Odometry (odom or a swing request)."""
+    return np.concatenate([xyz(o.pose.pose.position), xyz(o.twist.twist.linear)])
+
+
 class WalkerProbe:
     """Everything the simulator publishes (and a controller's placements), as received by a
     test node."""
@@ -159,14 +164,14 @@ class WalkerProbe:
         return sorted(out, key=lambda e: e[0])
 
     def odom_by_stamp(self) -> dict[int, np.ndarray]:
-        return {ns(o.header.stamp): np.concatenate([xyz(o.pose.pose.position),
-                                                    xyz(o.twist.twist.linear)])
-                for o in self.odom}
+        return {ns(o.header.stamp): odometry_state(o) for o in self.odom}
 
     def section_xcs(self) -> list[np.ndarray]:
-        """x_c at each stride pose after the start, from odom (the state at that stamp) and
-        the last leg-1 touchdown point before it (MODEL.md: l1 = |r - p1|, zeta)."""
+        """x_c at each stride pose after the start, from the state at that stamp (odom, or
+        leg 2's swing request, which is opened at the section) and the last leg-1 touchdown
+        point before it (MODEL.md: l1 = |r - p1|, zeta)."""
         states = self.odom_by_stamp()
+        states.update((ns(o.header.stamp), odometry_state(o)) for o in self.swing[2])
         td1 = sorted((ns(p.header.stamp), xyz(p.point)) for p in self.events["leg1/touchdown"])
         out = []
         for pose in self.strides[1:]:

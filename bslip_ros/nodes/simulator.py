@@ -158,6 +158,8 @@ class SimulatorNode(Node):
         self._hold_since = 0.0
         self._hold_reported = False
         self.session: WalkSession | None = None
+        self._ended: SessionState | None = None  # DONE / FAILED once published
+        self._strides = 0  # strides published
 
         self.frame = str(self.cfg["frame_id"])
         self._msgs = m.StateMessages(self.frame)
@@ -239,7 +241,7 @@ class SimulatorNode(Node):
                 was_done = self.session.state is SessionState.DONE
                 self.session.set_max_strides(int(self.cfg["max_strides"]))
                 if was_done and self.session.state is not SessionState.DONE:
-                    self.reason, self._anchor = "", None
+                    self.reason, self._anchor, self._ended = "", None, None
                     self.get_logger().info(f"max_strides = {self.cfg['max_strides']}: "
                                            "walking on")
         self._set_policies()
@@ -320,6 +322,7 @@ class SimulatorNode(Node):
         self._queue.clear()
         self._queue.extend(records)
         self.failed = False
+        self._ended = None
         self.reason = ""
         self._anchor = None
         self._hold = Hold.NONE  # (a reset ends any hold)
@@ -353,8 +356,13 @@ class SimulatorNode(Node):
 
     @property
     def state(self) -> SessionState:
-        """The walk's state (the session's)."""
-        return self.session.state
+        """The walk's state as published so far: DONE / FAILED once that record went out
+        (the session itself may have run a phase ahead of the publications)."""
+        if self._ended is not None:
+            return self._ended
+        state = self.session.state
+        return SessionState.WALKING if state in (SessionState.DONE, SessionState.FAILED) \
+            else state
 
     # --- placements ---------------------------------------------------------------------------
     def _on_placement(self, leg: int, msg: Vector3Stamped) -> None:
@@ -506,6 +514,7 @@ class SimulatorNode(Node):
             msg = m.com_pose(self._ns(record.t), record.y, self.frame)
             self.stride_poses.append(msg)
             self._publish(io.STRIDE, msg)
+            self._strides = record.index
             if record.index > 0:
                 self.section_xc.append(record.xc)
             if self.session.state is SessionState.DONE and not self._queue:
@@ -546,6 +555,7 @@ class SimulatorNode(Node):
     def _done(self, record: StrideRecord) -> None:
         limit = int(self.cfg["max_strides"])
         self.reason = f"max_strides = {limit} reached at t = {record.t:.4f} s"
+        self._ended = SessionState.DONE
         self.get_logger().info(f"done: {self.reason}")
         self._publish_diagnostics()
         if self.cfg["shutdown_on_done"]:
@@ -553,6 +563,7 @@ class SimulatorNode(Node):
 
     def _fail(self, failure: FailureRecord) -> None:
         self.reason = str(failure)
+        self._ended = SessionState.FAILED
         self.get_logger().error(f"walker failed: {self.reason}; stepping stopped")
         self._queue.clear()
         self._publish_diagnostics()
@@ -587,7 +598,7 @@ class SimulatorNode(Node):
 
     # --- diagnostics --------------------------------------------------------------------------
     def _state_label(self) -> str:
-        return self._hold.value if self._hold is not Hold.NONE else self.session.state.value
+        return self._hold.value if self._hold is not Hold.NONE else self.state.value
 
     def _diag(self, level: bytes, message: str) -> None:
         session = self.session
@@ -595,8 +606,8 @@ class SimulatorNode(Node):
             level=level, name=f"{self.get_fully_qualified_name()}: walker", message=message,
             hardware_id="bslip_ros", values=[
                 KeyValue(key="state", value=self._state_label()),
-                KeyValue(key="model_time", value=f"{session.t:.6f}"),
-                KeyValue(key="strides", value=str(session.strides)),
+                KeyValue(key="model_time", value=f"{self._last_t:.6f}"),
+                KeyValue(key="strides", value=str(self._strides)),
                 KeyValue(key="leg_placement", value=str(self.cfg["leg_placement"])),
                 KeyValue(key="requests", value=str(session.requests)),
                 KeyValue(key="refusals", value=str(session.refusals)),
@@ -608,11 +619,11 @@ class SimulatorNode(Node):
                 for name, n in sorted(self.published.items())
             ])
         msg = DiagnosticArray(status=[status])
-        msg.header.stamp = m.time_msg(max(self._ns(session.t), self._last_ns, 0))
+        msg.header.stamp = m.time_msg(max(self._last_ns, self._ns(self._last_t)))
         self._publish(io.DIAGNOSTICS, msg)
 
     def _publish_diagnostics(self) -> None:
-        state = self.session.state
+        state = self.state
         if state is SessionState.FAILED:
             self._diag(DiagnosticStatus.ERROR, f"walker failed: {self.reason}")
         elif self._hold is Hold.PLACEMENT and self._hold_reported:
@@ -626,7 +637,7 @@ class SimulatorNode(Node):
             self._diag(DiagnosticStatus.OK, "waiting: " + (self._missing_subscribers()
                                                            or "subscribers settling"))
         else:
-            self._diag(DiagnosticStatus.OK, f"walking, {self.session.strides} strides")
+            self._diag(DiagnosticStatus.OK, f"walking, {self._strides} strides")
 
 
 def main(args: list[str] | None = None) -> int:

@@ -322,7 +322,8 @@ class WalkSession:
                 applied = self._apply(request, make(), source)
                 break
             except _REFUSED as exc:
-                reasons.append(f"{source.value}: {exc}")
+                same = str(exc) in reason  # (e.g. the fallback is the refused policy)
+                reasons.append(f"{source.value}: " + ("the same" if same else str(exc)))
         refusal = Refusal(request.leg, request.t, direction, frame, reason,
                           None if applied is None else applied.source)
         self.last_refusal = refusal
