@@ -168,3 +168,16 @@ def test_bounded_worker_shares_equal_jobs_and_refuses_beyond_its_limit():
     with pytest.raises(ZeroDivisionError):
         failing.result(timeout=10)
     worker.shutdown()
+
+
+@pytest.mark.ros
+def test_rapid_resets_of_the_simulator_each_answered(launch, tmp_path):
+    """30 ~/reset requests from 2 processes at once (issue 14: 10 of 20 answered)."""
+    from walker_probe import node_args
+
+    sim = launch(node_args("bslip-simulator", "bslip_simulator", "walker.yaml",
+                           publish_rate=100.0, markers_rate=0.0), "sim")
+    answers = _flood(["/bslip_simulator/reset"], [14, 16], settle=1.0)
+    assert len(answers) == 30 and all(a is not None for a in answers), answers
+    assert all(a[0] or a[1].startswith("busy: ") for a in answers), answers
+    assert sim.poll() is None, node_output(sim)

@@ -74,6 +74,7 @@ from bslip_ros.model import (
 from bslip_ros.nodes import messages as m
 from bslip_ros.nodes.parameters import Value, current, declare_node_parameters
 from bslip_ros.nodes.runner import StartupError, run_nodes
+from bslip_ros.nodes.service_qos import service_qos
 from bslip_ros.nodes.walker_params import WALKER_SPECS, walker_from_values
 from bslip_ros.session import (
     EventKind,
@@ -170,7 +171,7 @@ class SimulatorNode(Node):
             self.create_subscription(Vector3Stamped, io.placement_topic(leg),
                                      lambda msg, leg=leg: self._on_placement(leg, msg),
                                      place_qos)
-        self.create_service(Trigger, "~/reset", self._on_reset)
+        self.create_service(Trigger, "~/reset", self._on_reset, qos_profile=service_qos())
 
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._timer = None
