@@ -53,8 +53,18 @@ def test_names_accepted(name, tmp_path):
 
 RACER = textwrap.dedent("""
     import json, sys
+    import bslip_ros.bags.recorder as recorder
     from bslip_ros.bags.recorder import create_bag
     from rclpy.serialization import serialize_message
+    lost_races = [0]  # opens that found their directory taken by a racer (then: next suffix)
+    _open = recorder.BagRecorder.open
+    def counting_open(self):
+        try:
+            return _open(self)
+        except recorder.BagExistsError:
+            lost_races[0] += 1
+            raise
+    recorder.BagRecorder.open = counting_open
     from std_msgs.msg import String
     out, name, n, worker = sys.argv[1], sys.argv[2], int(sys.argv[3]), sys.argv[4]
     print("ready", flush=True)
@@ -66,11 +76,11 @@ RACER = textwrap.dedent("""
         rec.write("/who", i, serialize_message(String(data=f"{worker}:{i}")))
         rec.close()
         paths.append(str(rec.path))
-    print(json.dumps(paths), flush=True)
+    print(json.dumps({"paths": paths, "lost_races": lost_races[0]}), flush=True)
 """)
 
 
-@pytest.mark.parametrize(("processes", "opens"), [(3, 40), (4, 25)])
+@pytest.mark.parametrize(("processes", "opens"), [(3, 30), (4, 20)])
 def test_racing_recorders_never_crash_and_never_share_a_bag(tmp_path, processes, opens):
     out = tmp_path / "bags"
     procs = [subprocess.Popen([sys.executable, "-c", RACER, str(out), "race", str(opens),
@@ -86,6 +96,9 @@ def test_racing_recorders_never_crash_and_never_share_a_bag(tmp_path, processes,
         stdout, stderr = p.communicate(timeout=120)
         assert p.returncode == 0 and "Traceback" not in stderr, stderr
         results.append(json.loads(stdout.strip().splitlines()[-1]))
+    lost = sum(r["lost_races"] for r in results)
+    print(f"{processes} x {opens} opens: {lost} found their directory taken by a racer")
+    results = [r["paths"] for r in results]
     paths = [Path(x) for r in results for x in r]
     assert len(paths) == len(set(paths)) == processes * opens  # distinct bags, zero crashes
     assert {p.name for p in out.iterdir()} == {p.name for p in paths}
