@@ -206,3 +206,23 @@ def test_mcap_that_is_a_directory_empty_or_foreign(clean, tmp_path, capsys):
     (bag / "walk.mcap").write_bytes(b"PK\x03\x04 this is a zip file" * 10)
     for cmd in (["analyze-bag"], ["replay"], ["bag-reindex"]):
         _one_line_error(_run(capsys, [*cmd, str(bag)]), "not an MCAP file")
+
+
+def test_random_flips_in_metadata_yaml_never_a_traceback(clean, tmp_path, capsys):
+    """metadata.yaml carries no checksum: a flipped byte there is refused (YAML error, a
+    count that disagrees with the .mcap, an unknown type) or harmless, never a traceback."""
+    meta = (clean["bag"] / "metadata.yaml").read_bytes()
+    for seed in range(30):
+        rnd = random.Random(seed + 500)
+        data = bytearray(meta)
+        for _ in range(rnd.choice((1, 2, 5))):
+            data[rnd.randrange(len(data))] ^= 1 << rnd.randrange(8)
+        bag = _copy(clean, tmp_path / str(seed), clean["data"])
+        (bag / "metadata.yaml").write_bytes(bytes(data))
+        status, out, err = _run(capsys, ["analyze-bag", str(bag), "--json"])
+        if status == 0:
+            report = _json((status, out, err))
+            assert report["strides"] == clean["report"]["strides"], seed
+            assert report["radius"] == clean["report"]["radius"], seed
+        else:
+            _one_line_error((status, out, err), "cannot open bag")

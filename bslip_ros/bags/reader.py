@@ -105,7 +105,12 @@ def open_reader(path: Path) -> AnyReader:
         probe.close()
         return AnyReader([path], default_typestore=TYPESTORE)
     except Exception as exc:  # noqa: BLE001 - rosbags raises several types
-        raise BagReadError(f"{path}: cannot open bag: {exc}") from exc
+        raise BagReadError(f"{path}: cannot open bag: {_one_line(exc)}") from exc
+
+
+def _one_line(exc: BaseException) -> str:
+    """An exception's text on one line (rosbags' YAML errors span several)."""
+    return " ".join(str(exc).split()) or type(exc).__name__
 
 
 #: relative walker topic names read by :func:`read_walker_bag`
@@ -115,7 +120,17 @@ _WANTED = ("odom", "leg1/wrench", "leg2/wrench", "leg1/touchdown", "leg2/touchdo
 
 def _rows_from_rosbags(path: Path) -> tuple[dict[str, str], dict[str, int], list]:
     """(topics, counts, [(topic, type, t_ns, raw)]) of the walker topics, read by rosbags."""
-    with open_reader(path) as reader:
+    reader = open_reader(path)
+    try:
+        return _read_rows(reader)
+    except BagReadError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - e.g. a metadata.yaml that names a wrong type
+        raise BagReadError(f"{path}: cannot open bag: {_one_line(exc)}") from exc
+
+
+def _read_rows(reader: AnyReader) -> tuple[dict[str, str], dict[str, int], list]:
+    with reader:
         topics = {c.topic: c.msgtype for c in reader.connections}
         counts: dict[str, int] = {}
         for c in reader.connections:
@@ -182,7 +197,7 @@ def read_walker_bag(path: str | Path, allow_corrupt: bool = False) -> WalkerBag:
             msg = TYPESTORE.deserialize_cdr(raw, msgtype)
         except Exception as exc:  # noqa: BLE001 - a message that passed the CRCs but not CDR
             raise BagReadError(f"{path}: {topic} message at {t_ns} ns cannot be decoded as "
-                               f"{msgtype}: {exc}") from exc
+                               f"{msgtype}: {_one_line(exc)}") from exc
         wanted[keys[topic]].append((t_ns, msg))
 
     def series(key: str, extract) -> Series | None:  # noqa: ANN001

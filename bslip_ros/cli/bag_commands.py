@@ -86,8 +86,9 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     try:
         report = analyze(bag)
     except Exception as exc:  # noqa: BLE001 - e.g. too little data left in a damaged bag
+        text = " ".join(str(exc).split())
         raise UsageError(f"{args.bag}: cannot analyse the recorded data: "
-                         f"{type(exc).__name__}: {exc}") from exc
+                         f"{type(exc).__name__}: {text}") from exc
     if args.plot:
         try:
             report["plots"] = plot(bag, args.plot)
