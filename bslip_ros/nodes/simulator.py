@@ -160,6 +160,7 @@ class SimulatorNode(Node):
         self.session: WalkSession | None = None
         self._ended: SessionState | None = None  # DONE / FAILED once published
         self._strides = 0  # strides published
+        self._request_ns = 0  # stamp of the last swing request published
 
         self.frame = str(self.cfg["frame_id"])
         self._msgs = m.StateMessages(self.frame)
@@ -377,7 +378,7 @@ class SimulatorNode(Node):
         if session.policy is not None:  # switched to an in-process policy meanwhile
             session.apply_policy()
         else:
-            ns = self._ns(request.t)
+            ns = self._request_ns
             answer = self.inbox.take(request.leg, ns, bool(self.cfg["lockstep"]))
             if answer is None:
                 self._holding_for(request, ns)
@@ -520,8 +521,10 @@ class SimulatorNode(Node):
             if self.session.state is SessionState.DONE and not self._queue:
                 self._done(record)
         elif isinstance(record, SwingRequest):
+            # the answer must carry this stamp, even if time_offset changes meanwhile
+            self._request_ns = self._ns(record.t)
             self._publish(io.swing_topic(record.leg),
-                          m.odometry(self._ns(record.t), record.y, self.frame))
+                          m.odometry(self._request_ns, record.y, self.frame))
         elif isinstance(record, Refusal):
             used = "nothing valid" if record.used is None else f"the {record.used.value} one"
             text = (f"placement for leg {record.leg} (request t = {record.t:.4f} s, frame "
@@ -629,7 +632,7 @@ class SimulatorNode(Node):
         elif self._hold is Hold.PLACEMENT and self._hold_reported:
             request = self.session.request
             self.reason = (self.reason.split("; holding:")[0] + "; holding: "
-                           + self.inbox.diagnose(request.leg, self._ns(request.t)))
+                           + self.inbox.diagnose(request.leg, self._request_ns))
             self._diag(DiagnosticStatus.ERROR, self.reason)
         elif state is SessionState.DONE:
             self._diag(DiagnosticStatus.OK, f"done: {self.reason}")
