@@ -186,10 +186,11 @@ def test_lockstep_with_controller_reproduces_the_stride_map(launch, ros_node, co
     lockstep = ``bslip solve`` (x_c to 1e-8 after 5 strides), 2 requests per stride."""
     probe = WalkerProbe(ros_node)
     strides = 6
-    sim = launch(_sim(config, max_strides=strides, shutdown_on_done=True,
-                      wait_for_subscribers=1, command_timeout=5.0, **FREE), "sim")
     ctrl = launch(_ctrl(config), "controller")
     solution = _bslip_solve("--config", "A", "--beta0", "0.05", *solve_args)  # meanwhile
+    assert probe.sees_a_controller(), node_output(ctrl)  # (to count its answers)
+    sim = launch(_sim(config, max_strides=strides, shutdown_on_done=True,
+                      wait_for_subscribers=1, command_timeout=5.0, **FREE), "sim")
     _wait_exit(sim, probe, 90.0)
     assert ctrl.poll() is None, node_output(ctrl)
     xc_solve = np.array(solution["xc"])

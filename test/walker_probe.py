@@ -95,6 +95,7 @@ class WalkerProbe:
         self.odom_arrival: list[float] = []  # time.monotonic() when each odom was taken
         #: resolved topic name -> the list its messages go to (see :meth:`receive_all`)
         self.received: dict[str, list] = {}
+        self._placement_subs: list = []
 
         def subscribe(msg_type, topic: str, kept: list, callback=None) -> None:
             sub = node.create_subscription(msg_type, topic, callback or kept.append, qos)
@@ -112,8 +113,14 @@ class WalkerProbe:
         for leg in io.LEGS:
             subscribe(Odometry, io.swing_topic(leg), self.swing[leg])
             # not the simulator's: kept out of ``received`` (see receive_all)
-            node.create_subscription(Vector3Stamped, io.placement_topic(leg),
-                                     self.placement[leg].append, qos)
+            self._placement_subs.append(node.create_subscription(
+                Vector3Stamped, io.placement_topic(leg), self.placement[leg].append, qos))
+
+    def sees_a_controller(self, timeout: float = 30.0) -> bool:
+        """Spin until both placement subscriptions matched a controller's publisher
+        (placements are VOLATILE: answers sent before that are not received)."""
+        return self.spin_until(lambda: all(sub.get_publisher_count() >= 1
+                                           for sub in self._placement_subs), timeout)
 
     def _on_odom(self, msg: Odometry) -> None:
         self.odom.append(msg)

@@ -50,7 +50,7 @@ class PlacementSource(enum.Enum):
     FALLBACK = "fallback"
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Sample:
     """The CoM state ``y`` (6,) at ``t`` and the force of each leg on it ``forces`` (2, 3)
     (zero in swing); ``feet`` maps the legs in contact during this phase to their foot

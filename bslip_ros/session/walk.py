@@ -232,13 +232,16 @@ class WalkSession:
         feet = self._contact_feet()
         phase = walker.run_phase(dt_out=self.dt_out)
         n = len(phase.t)
-        for i in range(n):
-            y, f = phase.y[i], phase.forces[i]
-            t = float(phase.t[i])
-            if not (np.all(np.isfinite(y)) and np.all(np.isfinite(f))):
-                self._fail("numerical", t, "non-finite state from the integrator")
-                return
-            self._out.append(Sample(t, y, f, feet, i == n - 1))
+        finite = np.isfinite(phase.y).all(axis=1) & np.isfinite(phase.forces).all(axis=(1, 2))
+        good = n if finite.all() else int(np.argmin(finite))
+        out = self._out
+        last = n - 1
+        for i, (t, y, f) in enumerate(zip(phase.t[:good].tolist(), phase.y, phase.forces,
+                                          strict=False)):
+            out.append(Sample(t, y, f, feet, i == last))
+        if good < n:
+            self._fail("numerical", float(phase.t[good]), "non-finite state from the integrator")
+            return
         if phase.failure is not None:
             f = phase.failure
             self._fail(getattr(f.reason, "label", str(f.reason)), float(f.t), f.detail,
