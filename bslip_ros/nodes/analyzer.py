@@ -15,11 +15,17 @@ Recording
     The walker parameters of the analyzer (JSON) go into the bag on ``/bslip/walker``
     (std_msgs/String, once at the first recorded stamp and again after each change) and into
     metadata.yaml ``custom_data["bslip.walker"]``.
+    A storage failure (disk full, I/O error, bag removed) stops the bag, not the node: an
+    ERROR in the log and on ``diagnostics``; the bag keeps its complete chunks
+    (docs/reliability.md).
 
 Services (std_srvs/Trigger; the answer is JSON in ``message``, schema in README "Analyzer
-and bags")
+and bags"; request queues KEEP_LAST 1000, :mod:`bslip_ros.nodes.service_qos`)
     ``~/start_recording``, ``~/stop_recording``, ``~/find_periodic_solution``,
     ``~/walking_radius``. Failures give ``success: false`` and the reason; the node keeps running.
+    The two queries are served by a helper node ``<name>_queries`` in its own thread, solves
+    by a bounded worker (``busy: N requests queued`` beyond it), so every request is answered
+    and recording never waits for a solve.
 
 Topics published
     ``~/periodic_solution`` (std_msgs/Float64MultiArray, transient local, reliable, depth 1):
@@ -46,7 +52,9 @@ from collections import deque
 from pathlib import Path
 
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
+from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
@@ -64,13 +72,16 @@ from bslip_ros.bags.recorder import (
     WALKER_TOPIC_TYPES,
     BagNameError,
     BagRecorder,
-    bag_directory,
+    StorageError,
     check_bag_name,
+    create_bag,
     default_bag_name,
     header_stamp_ns,
 )
 from bslip_ros.nodes.parameters import NodeParameterError, declare_node_parameters
+from bslip_ros.nodes.request_worker import BoundedWorker, Busy, Pending
 from bslip_ros.nodes.runner import preflight
+from bslip_ros.nodes.service_qos import service_qos
 from bslip_ros.nodes.walker_params import (
     policy_from_values,
     walker_from_values,
@@ -80,6 +91,13 @@ from bslip_ros.spec.nodes import ANALYZER_PARAMS
 
 #: Default recorded topics: every simulator and controller topic (relative names) and /clock.
 DEFAULT_TOPICS: tuple[str, ...] = tuple(WALKER_TOPIC_TYPES)
+
+#: A bag is started only with room for this many chunks (else ~/start_recording says "no
+#: space": a bag that would fail at once is not worth opening)
+MIN_FREE_CHUNKS = 4
+
+#: Distinct periodic solves allowed to wait for the worker; beyond: "busy: N requests queued"
+QUERY_QUEUE_LIMIT = 8
 
 #: Extra messages a callback takes from its subscription's queue (SingleThreadedExecutor).
 DRAIN_BATCH = 16
@@ -145,6 +163,7 @@ class AnalyzerNode(Node):
         self._walker_pending = True  # write /bslip/walker at the next recorded stamp
         self._lock = threading.Lock()  # recorder access (executor thread vs. shutdown)
         self.strides: deque[tuple[int, float, float, float]] = deque(maxlen=100_000)
+        self._strides_lock = threading.Lock()  # appended here, read by the query services
         self._solution_cache: tuple[str, dict] | None = None
         self._solve_lock = threading.Lock()  # one solve at a time (service and background)
 
@@ -180,10 +199,13 @@ class AnalyzerNode(Node):
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.solution_pub = self.create_publisher(Float64MultiArray, "~/periodic_solution",
                                                   latched)
-        self.create_service(Trigger, "~/start_recording", self._srv_start)
-        self.create_service(Trigger, "~/stop_recording", self._srv_stop)
-        self.create_service(Trigger, "~/find_periodic_solution", self._srv_periodic)
-        self.create_service(Trigger, "~/walking_radius", self._srv_radius)
+        #: storage failures (ERROR) are reported here, next to the simulator's diagnostics
+        self.diagnostics_pub = self.create_publisher(DiagnosticArray, "diagnostics", 100)
+        self.recording_failure: str | None = None
+        qos = service_qos()
+        self.create_service(Trigger, "~/start_recording", self._srv_start, qos_profile=qos)
+        self.create_service(Trigger, "~/stop_recording", self._srv_stop, qos_profile=qos)
+        self._start_query_services(qos)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(0.05, self._tick, clock=steady)
 
@@ -240,7 +262,9 @@ class AnalyzerNode(Node):
                                 self._write_walker(stamp)
                             rec.write(topic, stamp, data)
                             self.last_stamp_ns = stamp
-            except Exception as exc:  # noqa: BLE001 - e.g. disk full: log, never crash
+            except StorageError as exc:  # disk full, I/O error, bag removed: stop this bag
+                self._storage_failed(rec, exc)
+            except Exception as exc:  # noqa: BLE001 - never crash on one message
                 self.write_errors += 1
                 self.get_logger().error(f"{topic}: message not recorded: {exc}",
                                         throttle_duration_sec=5.0)
@@ -280,17 +304,21 @@ class AnalyzerNode(Node):
             if self.recorder is not None:
                 return False, f"already recording into {self.recorder.path}"
             name = str(self.values["bag_name"]) or default_bag_name()
-            try:
-                path = bag_directory(str(self.values["output_dir"]), name)
-                path.parent.mkdir(parents=True, exist_ok=True)
-                rec = BagRecorder(path, chunk_bytes=int(self.values["chunk_bytes"]),
-                                  chunk_seconds=float(self.values["chunk_seconds"])).open()
+            try:  # the bag directory is claimed atomically (racing recorders: next suffix)
+                chunk_bytes = int(self.values["chunk_bytes"])
+                rec = create_bag(str(self.values["output_dir"]), name,
+                                 min_free_bytes=MIN_FREE_CHUNKS * chunk_bytes,
+                                 chunk_bytes=chunk_bytes,
+                                 chunk_seconds=float(self.values["chunk_seconds"]))
                 for topic, msgtype in self.topic_types.items():
                     rec.add_topic(topic, msgtype)
                 rec.add_topic(WALKER_INFO_TOPIC, WALKER_INFO_TYPE)
-            except (BagNameError, OSError, ValueError) as exc:
+            except Exception as exc:  # noqa: BLE001 - any reason is an answer, never a crash
+                kind = "" if isinstance(exc, (BagNameError, StorageError, OSError)) \
+                    else f"{type(exc).__name__}: "
                 return False, (f"cannot start recording (output_dir = "
-                               f"{str(self.values['output_dir'])!r}): {exc}")
+                               f"{str(self.values['output_dir'])!r}): {kind}{exc}")
+            path = rec.path
             self.recorder = rec
             self._walker_pending = True
             self.last_bag = path
@@ -330,11 +358,20 @@ class AnalyzerNode(Node):
             rec, self.recorder = self.recorder, None
             if rec is None:
                 return False, "not recording"
-            if self._walker_pending and self.last_stamp_ns is not None:
-                self.recorder = rec
-                self._write_walker(self.last_stamp_ns)
+            failed = None
+            try:
+                if self._walker_pending and self.last_stamp_ns is not None:
+                    self.recorder = rec
+                    self._write_walker(self.last_stamp_ns)
+                rec.close()
+            except StorageError as exc:
+                failed = exc
+            finally:
                 self.recorder = None
-            rec.close()
+        if failed is not None:
+            self._report_failure(rec, failed)
+            return False, (f"bag {rec.path} stopped with an error: {failed}; its complete "
+                           f"chunks are on disk: run 'bslip bag-reindex {rec.path}'")
         stats = rec.stats
         info = {
             "bag": str(rec.path),
@@ -354,24 +391,56 @@ class AnalyzerNode(Node):
     def _tick(self) -> None:
         rec = self.recorder
         if rec is not None:
-            with self._lock:
-                if self.recorder is not None:
-                    rec.tick()
+            try:
+                with self._lock:
+                    if self.recorder is not None:
+                        rec.tick()
+            except StorageError as exc:
+                self._storage_failed(rec, exc)
+
+    def _storage_failed(self, rec: BagRecorder | None, exc: StorageError) -> None:
+        """The bag ``rec`` cannot be written: stop it (once), log an ERROR and publish it on
+        ``diagnostics``; the node and its services stay up, ``~/start_recording`` may retry."""
+        with self._lock:
+            if rec is None or self.recorder is not rec:
+                return  # already handled
+            self.recorder = None
+        self._report_failure(rec, exc)
+
+    def _report_failure(self, rec: BagRecorder, exc: StorageError) -> None:
+        self.write_errors += 1
+        n = sum(rec.counts.values())
+        text = (f"recording stopped: {exc}; {rec.path} keeps its complete chunks (run "
+                f"'bslip bag-reindex {rec.path}' for metadata.yaml); the node keeps running")
+        self.recording_failure = text
+        self.get_logger().error(text)
+        status = DiagnosticStatus(level=DiagnosticStatus.ERROR, name=f"{self.get_name()}: recorder",
+                                  message=f"recording stopped: {exc}", hardware_id="bslip")
+        status.values = [KeyValue(key="bag", value=str(rec.path)),
+                         KeyValue(key="reason", value=str(exc)),
+                         KeyValue(key="messages written", value=str(n))]
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        with contextlib.suppress(Exception):  # never let reporting crash the node
+            self.diagnostics_pub.publish(msg)
 
     # -- strides and radius --------------------------------------------------------------------
     def _on_stride(self, data: bytes) -> None:
         msg = deserialize_message(data, PoseStamped)
         stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-        if self.strides and stamp < self.strides[-1][0]:
-            self.strides.clear()  # sim time went backwards: a new run (or a replay)
         q = msg.pose.orientation
-        self.strides.append((stamp, msg.pose.position.x, msg.pose.position.y,
-                             yaw_from_quaternion(q.x, q.y, q.z, q.w)))
+        pose = (stamp, msg.pose.position.x, msg.pose.position.y,
+                yaw_from_quaternion(q.x, q.y, q.z, q.w))
+        with self._strides_lock:
+            if self.strides and stamp < self.strides[-1][0]:
+                self.strides.clear()  # sim time went backwards: a new run (or a replay)
+            self.strides.append(pose)
 
     def measured_radius(self) -> dict:
         """Measured radius of the last ``radius_window`` strides (raises ValueError if < 1)."""
         n_window = int(self.values["radius_window"])
-        poses = list(self.strides)[-(n_window + 1):]
+        with self._strides_lock:
+            poses = list(self.strides)[-(n_window + 1):]
         if len(poses) < 2:
             raise ValueError(f"need at least 2 stride poses on 'stride' to measure a radius, "
                              f"have {len(poses)}")
@@ -403,6 +472,14 @@ class AnalyzerNode(Node):
         """The periodic solution of the configured walker (cached per parameter set)."""
         with self._solve_lock:
             return self._periodic_solution()
+
+    def _walker_key(self) -> str:
+        return json.dumps(walker_values(self), sort_keys=True, default=str)
+
+    def cached_solution(self) -> dict | None:
+        """The periodic solution of the current walker if it is solved already, else None."""
+        cache = self._solution_cache
+        return cache[1] if cache is not None and cache[0] == self._walker_key() else None
 
     def _periodic_solution(self) -> dict:
         from bslip_ros.model import find_periodic
@@ -462,16 +539,70 @@ class AnalyzerNode(Node):
         response.success, response.message = self.stop_recording()
         return response
 
-    def _srv_periodic(self, request: Trigger.Request, response: Trigger.Response):  # noqa: ANN201
+    # -- query services: their own node and thread, heavy work in a bounded worker ----------
+    def _start_query_services(self, qos: QoSProfile) -> None:
+        """``~/find_periodic_solution`` and ``~/walking_radius`` (this node's names) are served
+        by a helper node (``<name>_queries``, no global arguments) spun by its own
+        SingleThreadedExecutor in a daemon thread: a request is taken at once whatever this
+        node's executor is doing (recording), the solve runs in :attr:`worker` (requests for
+        the same walker share one solve; beyond :data:`QUERY_QUEUE_LIMIT` distinct solves
+        waiting the answer is ``busy: N requests queued``); every request gets one answer."""
+        base = self.get_fully_qualified_name()
+        self._query_node = Node(f"{self.get_name()}_queries", namespace=self.get_namespace(),
+                                context=self.context, use_global_arguments=False,
+                                start_parameter_services=False)
+        # reentrant: a request waiting for the worker (a pending coroutine) must not hold a
+        # mutually exclusive group, or the wake-up and every other request would wait too
+        group = ReentrantCallbackGroup()
+        wake = self._query_node.create_guard_condition(lambda: None, callback_group=group)
+        self.worker = BoundedWorker(QUERY_QUEUE_LIMIT, "bslip_analyzer_solve", wake.trigger)
+        self._query_node.create_service(Trigger, f"{base}/find_periodic_solution",
+                                        self._srv_periodic, qos_profile=qos,
+                                        callback_group=group)
+        self._query_node.create_service(Trigger, f"{base}/walking_radius", self._srv_radius,
+                                        qos_profile=qos, callback_group=group)
+        self._query_executor = SingleThreadedExecutor(context=self.context)
+        self._query_executor.add_node(self._query_node)
+
+        self._queries_stop = threading.Event()
+
+        def spin() -> None:  # until destroy_node; a failed callback never ends the loop
+            while not self._queries_stop.is_set() and self.context.ok():
+                try:
+                    self._query_executor.spin_once(timeout_sec=0.1)
+                except Exception as exc:  # noqa: BLE001 - e.g. a response not deliverable
+                    if self._queries_stop.is_set() or not self.context.ok():
+                        break
+                    with contextlib.suppress(Exception):
+                        self.get_logger().warning(f"query service: {type(exc).__name__}: "
+                                                  f"{exc}", throttle_duration_sec=5.0)
+
+        self._query_thread = threading.Thread(target=spin, name="bslip_analyzer_queries",
+                                              daemon=True)
+        self._query_thread.start()
+
+    async def _solution(self) -> dict:
+        """The current walker's periodic solution: cached, or solved by the worker (raises
+        :class:`Busy` at once when its queue is full)."""
+        cached = self.cached_solution()
+        if cached is not None:
+            return cached
+        return await Pending(self.worker.submit(self._walker_key(), self.periodic_solution))
+
+    async def _srv_periodic(self, request: Trigger.Request,
+                            response: Trigger.Response) -> Trigger.Response:
         try:
-            response.message = json.dumps(self.periodic_solution())
+            response.message = json.dumps(await self._solution())
             response.success = True
+        except Busy as exc:
+            response.success, response.message = False, str(exc)
         except Exception as exc:  # noqa: BLE001 - any failure is an answer, never a crash
             response.success = False
             response.message = f"no periodic solution: {type(exc).__name__}: {exc}"
         return response
 
-    def _srv_radius(self, request: Trigger.Request, response: Trigger.Response):  # noqa: ANN201
+    async def _srv_radius(self, request: Trigger.Request,
+                          response: Trigger.Response) -> Trigger.Response:
         try:
             measured = self.measured_radius()
         except ValueError as exc:
@@ -479,17 +610,29 @@ class AnalyzerNode(Node):
             response.message = str(exc)
             return response
         try:
-            sol = self.periodic_solution()
+            sol = await self._solution()
             model = {"radius": sol["radius"], "curvature": sol["curvature"],
                      "straight": sol["straight"]}
-        except Exception as exc:  # noqa: BLE001
-            model = {"error": f"{type(exc).__name__}: {exc}"}
+        except Exception as exc:  # noqa: BLE001 - busy or no solution: still an answer
+            model = {"error": str(exc) if isinstance(exc, Busy)
+                     else f"{type(exc).__name__}: {exc}"}
         measured["model"] = model
         if measured.get("radius_mean") is not None and model.get("radius"):
             measured["relative_difference"] = measured["radius_mean"] / model["radius"] - 1.0
         response.success = True
         response.message = json.dumps(measured)
         return response
+
+    def destroy_node(self) -> None:
+        """Stop the query services' thread and worker, then this node."""
+        with contextlib.suppress(Exception):
+            self._queries_stop.set()
+            self._query_thread.join(timeout=3.0)  # out of rcl before the context goes
+            self._query_executor.shutdown(timeout_sec=2.0)
+            self._query_node.destroy_node()
+        with contextlib.suppress(Exception):
+            self.worker.shutdown()
+        super().destroy_node()
 
 
 def main(args: list[str] | None = None) -> int:

@@ -68,7 +68,8 @@ ANALYZER_PARAMS: tuple[Param, ...] = (
     Param("record", True, "record from start-up (else wait for ~/start_recording)"),
     Param("output_dir", "bags", "directory that receives one bag directory per recording"),
     Param("bag_name", "", "name of the next bag directory ('' = UTC start time "
-          "YYYY-MM-DDTHH-MM-SS); one plain name, no '/' or '..'; _1, _2 .. added if taken"),
+          "YYYY-MM-DDTHH-MM-SS); one plain name of letters, digits and '_-.:', at most 128 "
+          "characters, no '/' or '..'; _1, _2 .. added if taken"),
     Param("clock_best_effort", False, "record /clock BEST_EFFORT (for a best-effort "
           "/clock publisher; then /clock is outside the zero-loss guarantee)",
           read_only=True),
