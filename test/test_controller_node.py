@@ -148,3 +148,51 @@ def test_a_users_controller_is_one_function(ros_node):
     finally:
         ros_node.executor.remove_node(node)
         node.destroy_node()
+
+
+def test_placements_are_recorded_without_loss_through_a_recorder_stall(launch, tmp_path):
+    """Issue 14: the controller's topics meet the simulator's zero-loss rule. Simulator
+    (1 kHz, real time, lockstep) + controller + analyzer; the analyzer is stopped (SIGSTOP)
+    for 4 s mid-walk: the bag still holds every swing request, every placement (one per
+    request) and every simulator message."""
+    import time
+
+    import yaml
+    from bag_checks import check_bag
+    from ros_helpers import published_per_topic
+    from walker_probe import CONFIG
+
+    out = tmp_path / "bags"
+    analyzer = launch(["bslip-analyzer", "--ros-args", "--params-file",
+                       str(CONFIG / "walker.yaml"), "-p", f"output_dir:={out}",
+                       "-p", "bag_name:=stall"], "analyzer")
+    controller = launch(node_args("bslip-controller", CTRL, "walker.yaml"), "controller")
+    cfg = yaml.safe_load((CONFIG / "walker.yaml").read_text())
+    strides = 6
+    cfg["bslip_simulator"]["ros__parameters"].update(
+        max_strides=strides, shutdown_on_done=True, real_time_factor=1.0,
+        publish_rate=1000.0, wait_for_subscribers=1, wait_for_all_topics=True)
+    run_yaml = tmp_path / "run.yaml"
+    run_yaml.write_text(yaml.safe_dump(cfg))
+    sim = launch(["bslip-simulator", "--ros-args", "--params-file", str(run_yaml)], "sim")
+    deadline = time.monotonic() + 60.0
+    while "subscribers matched" not in sim.stderr_path.read_text():
+        assert time.monotonic() < deadline and sim.poll() is None, node_output(sim)
+        time.sleep(0.05)
+    time.sleep(1.0)
+    analyzer.send_signal(signal.SIGSTOP)
+    time.sleep(4.0)
+    analyzer.send_signal(signal.SIGCONT)
+    assert sim.wait(timeout=120) == 0, node_output(sim)
+    published = published_per_topic(sim)
+    assert "all acknowledged: true" in sim.stderr_path.read_text(), node_output(sim)
+    assert stop(analyzer, signal.SIGINT) == 0, node_output(analyzer)
+    assert stop(controller) == 0, node_output(controller)
+
+    counts = check_bag(out / "stall")
+    for leg in io.LEGS:
+        assert published[f"/leg{leg}/swing"] == strides
+        assert counts[f"/leg{leg}/placement"] == counts[f"/leg{leg}/swing"] == strides, counts
+    lost = {t: (n, counts[t]) for t, n in published.items()
+            if t != "/diagnostics" and counts[t] != n}
+    assert not lost, f"published != recorded: {lost}"
