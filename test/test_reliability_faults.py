@@ -91,13 +91,13 @@ def test_fall_is_reported_in_log_diagnostics_and_bag(case, launch, ros_node, tmp
     reason, t_fail = values["reason"], float(values["model_time"])
     assert values["state"] == "failed" and live.message == f"walker failed: {reason}"
     kind = reason.split(" at t = ")[0]
-    assert kind in ("fall", "flight", "no touchdown"), reason
+    assert kind in ("fall", "flight", "no_touchdown", "leading_leg_unloaded"), reason
     assert f"at t = {t_fail:.4f} s" in reason and t_fail > 3.0, reason  # several strides
 
     if walker:  # BO from the periodic start: the core's own multi-stride run falls alike
         params = reference_walker("A", 0.05, **walker)
         core = simulate(params, find_periodic(params).xc, n_strides=40, dt_out=0.01).failure
-        assert core is not None and core.reason == kind and abs(core.t - t_fail) < 0.05, \
+        assert core is not None and core.reason.label == kind and abs(core.t - t_fail) < 0.05, \
             (core, reason)
     time.sleep(1.0)  # stepping stopped: nothing more than diagnostics would come now
     assert sim.poll() is None and ana.poll() is None  # both alive after the fall
@@ -127,9 +127,10 @@ def test_fall_is_reported_in_log_diagnostics_and_bag(case, launch, ros_node, tmp
 def test_analyzer_started_late_and_restarted_recovers_without_restarting_the_others(
         launch, ros_node, tmp_path):
     out = tmp_path / "bags"
+    # no odom subscriber to wait for: the controller listens to the swing requests
+    # (TRANSIENT_LOCAL: it gets the first one even when it starts after the simulator)
     sim = launch(node_args("bslip-simulator", SIM, "walker.yaml", real_time_factor=4.0,
-                           publish_rate=100.0, markers_rate=0.0, wait_for_subscribers=1),
-                 "sim")
+                           publish_rate=100.0, markers_rate=0.0), "sim")
     ctrl = launch(node_args("bslip-controller", CTRL, "walker.yaml"), "ctrl")  # lockstep
     strides: list[PoseStamped] = []
     ros_node.node.create_subscription(PoseStamped, "stride", strides.append, 100)

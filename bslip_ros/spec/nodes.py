@@ -8,16 +8,18 @@ only), the analyzer and the heartbeat. :data:`NODES` maps each node name to its 
 
 from __future__ import annotations
 
+from bslip_ros.interfaces import WALKER_TOPICS
 from bslip_ros.spec.params import Param
 from bslip_ros.spec.walker import WALKER_PARAMS
 
 SIMULATOR_PARAMS: tuple[Param, ...] = (
-    Param("leg_placement", "bo", "touchdown placement: bo / wo (the core's policies, "
-          "in-process) or external (leg1/command, leg2/command)",
-          choices=("bo", "wo", "external")),
-    Param("lockstep", True, "external: wait at each touchdown for the command stamped "
-          "with that instant (deterministic); false: use the latest command"),
-    Param("command_timeout", 1.0, "wall time to wait for a leg command before reporting it "
+    Param("leg_placement", "bo", "who answers the swing requests: bo / wo (the kernel's "
+          "policies, in-process) or external (a controller on leg1/placement, "
+          "leg2/placement; docs/placement.md)", choices=("bo", "wo", "external")),
+    Param("lockstep", True, "external: wait for the placement stamped with each swing "
+          "request (deterministic: the offline stride map); false: use the latest "
+          "placement of that leg"),
+    Param("command_timeout", 1.0, "wall time to wait for a placement before reporting it "
           "(the simulator then holds and keeps waiting)", low=0.001, high=3600.0, unit="s"),
     Param("publish_rate", 500.0, "state publishing rate (of model time)",
           low=1.0, high=10000.0, unit="Hz"),
@@ -34,8 +36,8 @@ SIMULATOR_PARAMS: tuple[Param, ...] = (
           "(m/s), l1 (m), zeta (rad)] at the start section (start: xc)", length=5),
     Param("start_heading_deg", 0.0, "velocity heading at the start section",
           low=-360.0, high=360.0, unit="deg"),
-    Param("time_offset", 0.0, "added to model time in every header.stamp",
-          low=0.0, high=1.0e9, unit="s"),
+    Param("time_offset", 0.0, "added to model time in every header.stamp; at run time it "
+          "may only grow (stamps never move backwards)", low=0.0, high=1.0e9, unit="s"),
     Param("frame_id", "world", "fixed frame of every message"),
     Param("markers_rate", 30.0, "marker rate (of model time); 0 = no markers",
           low=0.0, high=1000.0, unit="Hz"),
@@ -53,19 +55,21 @@ SIMULATOR_PARAMS: tuple[Param, ...] = (
 )
 
 #: the topics the analyzer records by default: every simulator and controller topic
-#: (relative names) and /clock; the keys of ``bslip_ros.bags.recorder.WALKER_TOPIC_TYPES``
-#: (a test keeps them equal; the recorder module is not imported here, it loads rosbags)
-DEFAULT_TOPICS = (
-    "odom", "com_pose", "leg1/wrench", "leg2/wrench", "leg1/touchdown", "leg2/touchdown",
-    "leg1/takeoff", "leg2/takeoff", "stride", "markers", "diagnostics", "leg1/command",
-    "leg2/command", "/clock",
+#: (relative names) and /clock (bslip_ros.interfaces.WALKER_TOPICS)
+DEFAULT_TOPICS = tuple(WALKER_TOPICS)
+
+#: the controller's own parameters (besides the walker)
+CONTROLLER_PARAMS: tuple[Param, ...] = (
+    Param("qos_depth", 5000, "KEEP_LAST depth of leg{N}/swing and leg{N}/placement "
+          "(reliable)", low=1, high=100000, read_only=True),
 )
 
 ANALYZER_PARAMS: tuple[Param, ...] = (
     Param("record", True, "record from start-up (else wait for ~/start_recording)"),
     Param("output_dir", "bags", "directory that receives one bag directory per recording"),
     Param("bag_name", "", "name of the next bag directory ('' = UTC start time "
-          "YYYY-MM-DDTHH-MM-SS); one plain name, no '/' or '..'; _1, _2 .. added if taken"),
+          "YYYY-MM-DDTHH-MM-SS); one plain name of letters, digits and '_-.:', at most 128 "
+          "characters, no '/' or '..'; _1, _2 .. added if taken"),
     Param("clock_best_effort", False, "record /clock BEST_EFFORT (for a best-effort "
           "/clock publisher; then /clock is outside the zero-loss guarantee)",
           read_only=True),
@@ -97,7 +101,7 @@ ROS_BUILTIN = (Param("use_sim_time", False, "take the time from /clock (rclpy's 
 #: node name -> (group title, its parameters) in declaration order
 NODES: dict[str, tuple[tuple[str, tuple[Param, ...]], ...]] = {
     "bslip_simulator": (("walker", WALKER_PARAMS), ("simulator", SIMULATOR_PARAMS)),
-    "bslip_controller": (("walker", WALKER_PARAMS),),
+    "bslip_controller": (("walker", WALKER_PARAMS), ("controller", CONTROLLER_PARAMS)),
     "bslip_analyzer": (("walker", WALKER_PARAMS), ("analyzer", ANALYZER_PARAMS)),
     "bslip_heartbeat": (("heartbeat", HEARTBEAT_PARAMS),),
 }
