@@ -1,0 +1,568 @@
+"""Branch continuation of periodic BO gaits in one parameter (pseudo-arclength).
+
+Unknowns u = (x / SIGMA_X, p / scale) with x = [z, ż, l1, ζ] the free coordinates at fixed
+energy and p the continued parameter (SI; ``scale`` per parameter, :data:`PARAMETERS`).
+A step predicts u + h t along the unit tangent t (the null vector of
+d(S(x; p) - x)/du, oriented along the direction of travel) and corrects with Newton on
+[S(x; p) - x = 0, t . (u - u_pred) = 0], so the branch is followed through folds. Step
+control: h grows by 1.5 after an easy corrector (<= 2 iterations, up to ``h_max``) and halves
+after a failed one.
+
+Eigenvalues of the 4D reduced map are computed at every point (``solve_from`` at the point).
+Where max|λ| crosses 1 between two points the crossing is located by bisection in arclength
+(to ``tol`` in the parameter's SI units, or a tiny arclength at a fold) and classified by the
+critical eigenvalue: **fold** (real, through +1), **flip** (real, through -1),
+**neimark_sacker** (a complex pair through |λ| = 1). Where the corrector fails even at the
+smallest step the branch has an **existence boundary**: it is located by bisection in
+arclength and its cause is the constraint that ended the strides of the failing corrector
+(``flight``, ``fall``, ``leading_leg_unloaded``, ``no_touchdown``, ``no_takeoff``, ...; or
+``no_solution`` when Newton failed without any stride failing). ``limit``: the requested
+range, the parameter's valid range or the point budget ended first.
+
+Sensitivities: :func:`sensitivities` is the one place that computes S, ∂S/∂x and ∂S/∂p
+(forward differences on :class:`~bslip_ros.model.ReducedMap`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+#: scale of the free coordinates in the arclength (m, m/s, m, rad)
+SIGMA_X = 0.01
+CORRECTOR_TOL = 1e-12
+ACCEPT_TOL = 1e-10
+CORRECTOR_MAX_ITER = 8
+FD_X = 1e-7
+FD_P = 1e-7  # relative to the parameter's scale
+
+STABILITY_CAUSES = ("fold", "flip", "neimark_sacker")
+
+
+@dataclass(frozen=True)
+class ParamDef:
+    """A continuable parameter: CLI unit and factor (CLI value * to_si = SI value), arclength
+    ``scale`` (SI), default range (SI) and whether it is a difference parameter."""
+
+    unit: str
+    to_si: float
+    scale: float
+    default_range: tuple[float, float]
+
+
+_DEG = math.pi / 180.0
+PARAMETERS: dict[str, ParamDef] = {
+    "dk": ParamDef("N/m", 1.0, 1000.0, (-20000.0, 20000.0)),
+    "dalpha": ParamDef("deg", _DEG, _DEG, (-40 * _DEG, 40 * _DEG)),
+    "dbeta": ParamDef("deg", _DEG, _DEG, (-40 * _DEG, 40 * _DEG)),
+    "dl0": ParamDef("m", 1.0, 0.01, (-0.3, 0.3)),
+    "energy": ParamDef("J", 1.0, 10.0, (700.0, 1200.0)),
+    "beta0": ParamDef("rad", 1.0, 0.01, (-0.6, 0.6)),
+    "k1": ParamDef("N/m", 1.0, 1000.0, (1000.0, 60000.0)),
+    "k2": ParamDef("N/m", 1.0, 1000.0, (1000.0, 60000.0)),
+    "alpha1": ParamDef("deg", _DEG, _DEG, (40 * _DEG, 89 * _DEG)),
+    "alpha2": ParamDef("deg", _DEG, _DEG, (40 * _DEG, 89 * _DEG)),
+    "beta1": ParamDef("deg", _DEG, _DEG, (-40 * _DEG, 40 * _DEG)),
+    "beta2": ParamDef("deg", _DEG, _DEG, (-40 * _DEG, 40 * _DEG)),
+    "l01": ParamDef("m", 1.0, 0.01, (0.7, 1.3)),
+    "l02": ParamDef("m", 1.0, 0.01, (0.7, 1.3)),
+}
+_REFERENCE_ARGS = ("beta0", "dk", "dalpha", "dbeta", "dl0", "energy")
+
+
+@dataclass(frozen=True)
+class BranchSpec:
+    """What to continue: the walker ``config`` (A/B/C) with ``beta0`` (rad), difference
+    parameters ``dk`` (N/m), ``dalpha``, ``dbeta`` (rad), ``dl0`` (m), ``energy`` (J); the
+    parameter ``param`` (a key of :data:`PARAMETERS`) from its value in this walker within
+    [``lo``, ``hi``] (SI; None = the parameter's default range). ``h0``, ``h_max``,
+    ``h_min``: arclength steps; ``tol``: bisection tolerance in the parameter (SI; None:
+    1e-4 x scale); ``max_points`` per direction; ``stop_at_instability``: end a direction at
+    the first loss of stability (``bslip ranges``) instead of following the branch on."""
+
+    config: str = "A"
+    beta0: float = 0.05
+    dk: float = 0.0
+    dalpha: float = 0.0
+    dbeta: float = 0.0
+    dl0: float = 0.0
+    energy: float = 816.0
+    param: str = "dk"
+    lo: float | None = None
+    hi: float | None = None
+    h0: float = 0.2
+    h_max: float = 1.0
+    h_min: float = 1e-4
+    tol: float | None = None
+    max_points: int = 200
+    stop_at_instability: bool = False
+
+    def __post_init__(self) -> None:
+        if self.param not in PARAMETERS:
+            raise ValueError(f"param = {self.param!r} is unknown: must be one of "
+                             f"{', '.join(PARAMETERS)}")
+
+    @property
+    def pdef(self) -> ParamDef:
+        return PARAMETERS[self.param]
+
+    @property
+    def bounds(self) -> tuple[float, float]:
+        lo, hi = self.pdef.default_range
+        return (lo if self.lo is None else self.lo, hi if self.hi is None else self.hi)
+
+    @property
+    def tolerance(self) -> float:
+        return 1e-4 * self.pdef.scale if self.tol is None else self.tol
+
+    def walker(self, value: float | None = None):
+        """WalkerParams with the parameter at ``value`` (SI; None: the base walker).
+        Raises ParameterError outside the walker's valid range."""
+        from bslip_ros.model import reference_walker
+
+        args = {name: getattr(self, name) for name in _REFERENCE_ARGS}
+        if value is not None and self.param in args:
+            args[self.param] = value
+        params = reference_walker(self.config, **args)
+        if value is not None and self.param not in args:
+            params = params.replace(**{self.param: float(value)})
+        return params
+
+    def start_value(self) -> float:
+        if self.param in _REFERENCE_ARGS:
+            return float(getattr(self, self.param))
+        return float(getattr(self.walker(), self.param))
+
+
+@dataclass
+class BranchPoint:
+    """A converged point: parameter ``value`` (SI), the PeriodicSolution ``solution``,
+    arclength ``s`` from the start (signed by direction)."""
+
+    value: float
+    solution: Any
+    s: float = 0.0
+
+    @property
+    def max_abs_eigenvalue(self) -> float:
+        return float(self.solution.max_abs_eigenvalue)
+
+    @property
+    def stable(self) -> bool:
+        return bool(self.solution.stable)
+
+
+@dataclass
+class BranchEnd:
+    """An end: parameter ``value`` (SI), ``cause``, ``max_abs_eigenvalue`` there (None if the
+    end has no solution at that value), ``tolerance`` (SI) of its location, ``direction``
+    (-1/+1 along the parameter's start direction) and a ``detail`` line."""
+
+    value: float
+    cause: str
+    max_abs_eigenvalue: float | None
+    tolerance: float
+    direction: int
+    detail: str = ""
+
+
+@dataclass
+class Branch:
+    """A continued branch: ``points`` in branch order (the -1 direction reversed, the start,
+    the +1 direction), ``ends`` = the two ends of the stable interval around the start
+    (low direction first), ``bifurcations`` met along the branch, ``branch_ends`` where each
+    direction stopped."""
+
+    spec: BranchSpec
+    points: list[BranchPoint]
+    ends: list[BranchEnd]
+    bifurcations: list[BranchEnd] = field(default_factory=list)
+    branch_ends: list[BranchEnd] = field(default_factory=list)
+
+
+def failure_label(status: Any) -> str:
+    """snake_case label of a stride failure code/reason (model FailureReason or string)."""
+    label = getattr(status, "label", None)
+    if label is not None:
+        return str(label)
+    from bslip_ros.model.stride import FAILURE_REASONS
+
+    if isinstance(status, (int, np.integer)) and int(status) in FAILURE_REASONS:
+        status = FAILURE_REASONS[int(status)]
+    text = str(status)
+    if text.startswith("integration"):
+        return "numerical"
+    return text.replace(" ", "_")
+
+
+class _Probe:
+    """S(x; p) for a branch, remembering the last stride failure it saw."""
+
+    def __init__(self, spec: BranchSpec) -> None:
+        self.spec = spec
+        self.last_failure: str | None = None
+        self._maps: dict[float, Any] = {}
+
+    def smap(self, value: float):
+        from bslip_ros.model import ReducedMap
+
+        m = self._maps.get(value)
+        if m is None:
+            if len(self._maps) > 64:
+                self._maps.clear()
+            m = self._maps[value] = ReducedMap(self.spec.walker(value))
+        return m
+
+    def __call__(self, x: np.ndarray, value: float) -> np.ndarray | None:
+        from bslip_ros.model import ParameterError
+
+        try:
+            smap = self.smap(value)
+        except ParameterError:
+            self.last_failure = "invalid_parameter"
+            return None
+        out = smap.run(x)
+        if out is None:
+            self.last_failure = "unreachable_state"
+            return None
+        if out[0] != 0:
+            self.last_failure = failure_label(out[0])
+            return None
+        return smap(x)
+
+
+def sensitivities(probe: _Probe, x: np.ndarray, value: float
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """(S, ∂S/∂x (4, 4), ∂S/∂p (4,)) at (x, value), or None when a stride fails. The single
+    place to switch to the model's exact sensitivities."""
+    s0 = probe(x, value)
+    if s0 is None:
+        return None
+    jac = probe.smap(value).jacobian(x, h=FD_X, central=False, s0=s0)
+    if jac is None:
+        probe.last_failure = probe.last_failure or "no_solution"
+        return None
+    hp = FD_P * probe.spec.pdef.scale
+    sp = probe(x, value + hp)
+    if sp is None:
+        return None
+    return s0, jac, (sp - s0) / hp
+
+
+def _scaled_jacobian(jx: np.ndarray, jp: np.ndarray, scale: float) -> np.ndarray:
+    """d G / d u for G = (S - x) / SIGMA_X, u = (x / SIGMA_X, p / scale): (4, 5)."""
+    return np.hstack([jx - np.eye(4), (jp * scale / SIGMA_X)[:, None]])
+
+
+def _tangent(jac45: np.ndarray, previous: np.ndarray | None, direction: int) -> np.ndarray:
+    _u, _s, vt = np.linalg.svd(jac45)
+    t = vt[-1]
+    if previous is not None:
+        if t @ previous < 0:
+            t = -t
+    elif t[4] * direction < 0:
+        t = -t
+    return t / np.linalg.norm(t)
+
+
+def _to_u(x: np.ndarray, value: float, scale: float) -> np.ndarray:
+    return np.append(x / SIGMA_X, value / scale)
+
+
+def _from_u(u: np.ndarray, scale: float) -> tuple[np.ndarray, float]:
+    return u[:4] * SIGMA_X, float(u[4] * scale)
+
+
+def correct(probe: _Probe, u_pred: np.ndarray, tangent: np.ndarray
+            ) -> tuple[np.ndarray, np.ndarray, int] | None:
+    """Newton on the pseudo-arclength system from ``u_pred``; returns (u, new tangent,
+    iterations) or None (``probe.last_failure`` then says why a stride failed, if one did)."""
+    scale = probe.spec.pdef.scale
+    u = u_pred.copy()
+    probe.last_failure = None
+    for it in range(CORRECTOR_MAX_ITER + 1):
+        x, value = _from_u(u, scale)
+        sens = sensitivities(probe, x, value)
+        if sens is None:
+            return None
+        s0, jx, jp = sens
+        g = (s0 - x) / SIGMA_X
+        res = float(np.max(np.abs(s0 - x)))
+        jac45 = _scaled_jacobian(jx, jp, scale)
+        if res < CORRECTOR_TOL or (it == CORRECTOR_MAX_ITER and res < ACCEPT_TOL):
+            return u, _tangent(jac45, tangent, 1), it
+        if it == CORRECTOR_MAX_ITER:
+            break
+        big = np.vstack([jac45, tangent])
+        rhs = np.append(g, tangent @ (u - u_pred))
+        try:
+            du = np.linalg.solve(big, rhs)
+        except np.linalg.LinAlgError:
+            break
+        if not np.all(np.isfinite(du)) or np.max(np.abs(du[:4])) * SIGMA_X > 0.05:
+            break
+        u = u - du
+    probe.last_failure = probe.last_failure or "no_solution"
+    return None
+
+
+def _point(spec: BranchSpec, probe: _Probe, u: np.ndarray, s: float) -> BranchPoint | None:
+    """A BranchPoint with eigenvalues and metrics at a corrected u, or None when the
+    eigenvalues cannot be computed: then a stride of the eigenvalue probe (x ± FD_EIG e_j)
+    fails, i.e. the gait grazes a constraint, named in ``probe.last_failure``."""
+    from bslip_ros.model import NoSolutionError, ParameterError, ReducedMap, solve_from
+    from bslip_ros.model.periodic import FD_EIG
+
+    x, value = _from_u(u, spec.pdef.scale)
+    try:
+        params = spec.walker(value)
+        xc = ReducedMap(params).xc(x)
+        if xc is None:
+            probe.last_failure = "unreachable_state"
+            return None
+        return BranchPoint(value, solve_from(params, xc), s)
+    except ParameterError:
+        probe.last_failure = "invalid_parameter"
+    except NoSolutionError:
+        probe.last_failure = None
+        for j in range(8):
+            e = np.zeros(4)
+            e[j // 2] = FD_EIG if j % 2 == 0 else -FD_EIG
+            if probe(x + e, value) is None:
+                break
+        probe.last_failure = probe.last_failure or "no_solution"
+    return None
+
+
+#: l1 - z (m) at the section below which the x_c chart counts as singular (the CoM almost
+#: above the stance foot: ζ turns fast and finite differences in the chart mislead)
+CHART_SINGULAR = 1e-3
+
+
+def _budget_cause(point: BranchPoint, otherwise: str = "limit") -> str:
+    """"chart_singularity" when a branch stalls with the section state almost above the
+    stance foot (l1 - z < CHART_SINGULAR), else ``otherwise``."""
+    xc = point.solution.xc
+    return "chart_singularity" if xc[3] - xc[0] < CHART_SINGULAR else otherwise
+
+
+def _critical_cause(sol) -> str:
+    """fold / flip / neimark_sacker from the eigenvalue nearest the unit circle."""
+    eig = np.asarray(sol.eigenvalues)
+    lam = eig[int(np.argmin(np.abs(np.abs(eig) - 1.0)))]
+    if abs(lam.imag) > 1e-6 * max(1.0, abs(lam)):
+        return "neimark_sacker"
+    return "fold" if lam.real > 0 else "flip"
+
+
+def _walk(spec: BranchSpec, probe: _Probe, start: BranchPoint, u0: np.ndarray,
+          t0: np.ndarray, direction: int) -> tuple[list[BranchPoint], list[BranchEnd],
+                                                   BranchEnd | None, BranchEnd]:
+    """Follow one direction. Returns (points, bifurcations, stability end or None,
+    branch end)."""
+    scale = spec.pdef.scale
+    lo_b, hi_b = spec.bounds
+    points: list[BranchPoint] = []
+    bifs: list[BranchEnd] = []
+    stable_end: BranchEnd | None = None
+    u, t, prev, s = u0, t0, start, 0.0
+    h = spec.h0
+
+    def attempt(hh: float):
+        res = correct(probe, u + hh * t, t)
+        if res is None:
+            return None
+        pt = _point(spec, probe, res[0], s + direction * hh)
+        return None if pt is None else (res, pt)
+
+    while True:
+        if len(points) >= spec.max_points:
+            end = BranchEnd(prev.value, _budget_cause(prev), prev.max_abs_eigenvalue, 0.0,
+                            direction, f"point budget ({spec.max_points}) used")
+            if stable_end is None and prev.stable:
+                stable_end = end
+            return points, bifs, stable_end, end
+        got = attempt(h)
+        if got is None:
+            if h > spec.h_min:
+                h = max(0.5 * h, spec.h_min)
+                continue
+            # existence boundary: the corrector fails even at the smallest step, so the
+            # branch ends within h_min (arclength) of the last point; the step halvings that
+            # led here are a bisection from the last good point
+            cause = probe.last_failure or _budget_cause(prev, "no_solution")
+            end = BranchEnd(prev.value, cause, prev.max_abs_eigenvalue, spec.h_min * scale,
+                            direction, "existence boundary (the corrector fails beyond)")
+            if stable_end is None and prev.stable:
+                stable_end = end
+            return points, bifs, stable_end, end
+        (u_new, t_new, iters), pt = got
+        value = pt.value
+        if not lo_b <= value <= hi_b:
+            bound = hi_b if value > hi_b else lo_b
+            end_pt = _fixed_value(spec, prev, pt, bound)
+            if end_pt is not None:
+                if end_pt.stable != prev.stable:
+                    _record_crossing(spec, prev, end_pt, direction, bifs)
+                points.append(end_pt)
+                prev = end_pt
+            end = BranchEnd(bound, "limit", prev.max_abs_eigenvalue if end_pt else None,
+                            0.0, direction, "requested range ended")
+            if stable_end is None and (end_pt is None or end_pt.stable):
+                stable_end = end
+            return points, bifs, stable_end, end
+        if pt.stable != prev.stable:
+            crossing = _locate_crossing(spec, probe, u, t, prev, pt, h, direction, s)
+            bifs.append(crossing)
+            if prev.stable and stable_end is None:
+                stable_end = crossing
+                if spec.stop_at_instability:
+                    points.append(pt)
+                    return points, bifs, stable_end, crossing
+        points.append(pt)
+        u, t, prev, s = u_new, t_new, pt, pt.s
+        h = min(h * 1.5, spec.h_max) if iters <= 2 else (0.7 * h if iters >= 5 else h)
+        h = max(h, spec.h_min)
+
+
+def _record_crossing(spec: BranchSpec, a: BranchPoint, b: BranchPoint, direction: int,
+                     bifs: list[BranchEnd]) -> None:
+    unstable = b if a.stable else a
+    bifs.append(BranchEnd(b.value, _critical_cause(unstable.solution),
+                          b.max_abs_eigenvalue, abs(b.value - a.value), direction,
+                          "stability changes within this interval (not refined)"))
+
+
+def _locate_crossing(spec: BranchSpec, probe: _Probe, u: np.ndarray, t: np.ndarray,
+                     a: BranchPoint, b: BranchPoint, h: float, direction: int,
+                     s: float) -> BranchEnd:
+    """Bisection in arclength between a (at u, tangent t) and b (step h) for max|λ| = 1."""
+    scale = spec.pdef.scale
+    lo, hi = 0.0, h
+    p_lo, p_hi = a, b
+    tol = spec.tolerance
+    for _ in range(60):
+        if abs(p_hi.value - p_lo.value) < tol and hi - lo < max(tol / scale, 1e-9):
+            break
+        mid = 0.5 * (lo + hi)
+        res = correct(probe, u + mid * t, t)
+        pt = _point(spec, probe, res[0], s + direction * mid) if res is not None else None
+        if pt is None:  # the corrector failed inside: keep the bracket found so far
+            break
+        if pt.stable == a.stable:
+            lo, p_lo = mid, pt
+        else:
+            hi, p_hi = mid, pt
+    stable_pt, unstable_pt = (p_lo, p_hi) if a.stable else (p_hi, p_lo)
+    return BranchEnd(stable_pt.value, _critical_cause(unstable_pt.solution),
+                     stable_pt.max_abs_eigenvalue, abs(p_hi.value - p_lo.value), direction,
+                     "max|λ| crosses 1")
+
+
+def _fixed_value(spec: BranchSpec, a: BranchPoint, b: BranchPoint, value: float
+                 ) -> BranchPoint | None:
+    """The solution at exactly ``value`` between points a and b (Newton at fixed p)."""
+    from bslip_ros.model import NoSolutionError, ParameterError, solve_from
+
+    w = (value - a.value) / (b.value - a.value) if b.value != a.value else 0.0
+    xc = (1 - w) * np.asarray(a.solution.xc) + w * np.asarray(b.solution.xc)
+    try:
+        return BranchPoint(value, solve_from(spec.walker(value), xc),
+                           a.s + w * (b.s - a.s))
+    except (NoSolutionError, ParameterError):
+        return None
+
+
+def continue_branch(spec: BranchSpec, directions: tuple[int, ...] = (-1, +1)) -> Branch:
+    """Follow the branch through the base walker's periodic gait in both directions of the
+    parameter (see module doc). Raises NoSolutionError when the start has no gait."""
+    from bslip_ros.model import NoSolutionError, find_periodic, reduced
+
+    probe = _Probe(spec)
+    p0 = spec.start_value()
+    lo_b, hi_b = spec.bounds
+    if not lo_b <= p0 <= hi_b:
+        raise ValueError(f"the start value {p0:g} of {spec.param} lies outside the requested "
+                         f"range [{lo_b:g}, {hi_b:g}] (SI units)")
+    start_sol = find_periodic(spec.walker(p0))
+    start = BranchPoint(p0, start_sol, 0.0)
+    scale = spec.pdef.scale
+    x0 = np.asarray(reduced(start_sol.xc))
+    sens = sensitivities(probe, x0, p0)
+    if sens is None:
+        raise NoSolutionError("a stride near the starting gait fails (no tangent)")
+    jac45 = _scaled_jacobian(sens[1], sens[2], scale)
+    u0 = _to_u(x0, p0, scale)
+    sides: dict[int, tuple] = {}
+    for d in directions:
+        t0 = _tangent(jac45, None, d)
+        sides[d] = _walk(spec, probe, start, u0, t0, d)
+    points: list[BranchPoint] = []
+    ends: list[BranchEnd] = []
+    bifs: list[BranchEnd] = []
+    branch_ends: list[BranchEnd] = []
+    for d in directions:
+        pts, b, stable_end, end = sides[d]
+        if d < 0:
+            points.extend(reversed(pts))
+        bifs.extend(b)
+        branch_ends.append(end)
+        if start.stable:
+            ends.append(stable_end if stable_end is not None else end)
+        if d < 0:
+            points.append(start)
+        else:
+            points.extend(pts)
+    return Branch(spec, points, ends, bifs, branch_ends)
+
+
+# --- output -----------------------------------------------------------------------------
+
+def _num(x: float | None) -> float | None:
+    return None if x is None or not math.isfinite(x) else float(x)
+
+
+def point_row(spec: BranchSpec, p: BranchPoint) -> dict[str, Any]:
+    """One point in the CLI's units (the parameter in its CLI unit; SI otherwise)."""
+    sol = p.solution
+    m = sol.metrics
+    speed = m.stride_length / m.stride_duration if m.stride_duration > 0 else math.nan
+    xc = [float(v) for v in sol.xc]
+    return {
+        "value": p.value / spec.pdef.to_si, "s": p.s,
+        "z": xc[0], "zdot": xc[1], "v": xc[2], "l1": xc[3], "zeta": xc[4],
+        "max_abs_eigenvalue": p.max_abs_eigenvalue, "stable": p.stable,
+        "curvature": m.curvature, "radius": _num(m.radius), "step_width": m.step_width,
+        "speed": speed, "stride_duration": m.stride_duration,
+    }
+
+
+def end_dict(spec: BranchSpec, e: BranchEnd) -> dict[str, Any]:
+    return {"value": e.value / spec.pdef.to_si, "cause": e.cause,
+            "max_abs_eigenvalue": _num(e.max_abs_eigenvalue),
+            "tolerance": e.tolerance / spec.pdef.to_si,
+            "direction": e.direction, "detail": e.detail}
+
+
+def branch_dict(branch: Branch) -> dict[str, Any]:
+    """The ``bslip continue --json`` document (strict JSON: null for missing numbers)."""
+    spec = branch.spec
+    return {
+        "param": spec.param, "unit": spec.pdef.unit,
+        "walker": {"config": spec.config, "beta0": spec.beta0, "dk": spec.dk,
+                   "dalpha_deg": math.degrees(spec.dalpha),
+                   "dbeta_deg": math.degrees(spec.dbeta), "dl0": spec.dl0,
+                   "energy": spec.energy},
+        "points": [{k: (_num(v) if isinstance(v, float) else v)
+                    for k, v in point_row(spec, p).items()} for p in branch.points],
+        "ends": [end_dict(spec, e) for e in branch.ends],
+        "bifurcations": [end_dict(spec, e) for e in branch.bifurcations],
+        "branch_ends": [end_dict(spec, e) for e in branch.branch_ends],
+    }
+
+
+def with_param(spec: BranchSpec, **changes: Any) -> BranchSpec:
+    return replace(spec, **changes)
