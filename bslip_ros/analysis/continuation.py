@@ -188,14 +188,14 @@ def failure_label(status: Any) -> str:
     label = getattr(status, "label", None)
     if label is not None:
         return str(label)
-    from bslip_ros.model.stride import FAILURE_REASONS
+    from bslip_ros.model import FailureReason
 
-    if isinstance(status, (int, np.integer)) and int(status) in FAILURE_REASONS:
-        status = FAILURE_REASONS[int(status)]
-    text = str(status)
-    if text.startswith("integration"):
-        return "numerical"
-    return text.replace(" ", "_")
+    if isinstance(status, (int, np.integer)):
+        try:
+            return FailureReason(int(status)).label
+        except ValueError:
+            return f"code_{int(status)}"
+    return str(status).replace(" ", "_")
 
 
 class _Probe:
@@ -349,13 +349,19 @@ def _budget_cause(point: BranchPoint, otherwise: str = "limit") -> str:
     return "chart_singularity" if xc[3] - xc[0] < CHART_SINGULAR else otherwise
 
 
-def _critical_cause(sol) -> str:
-    """fold / flip / neimark_sacker from the eigenvalue nearest the unit circle."""
-    eig = np.asarray(sol.eigenvalues)
+def classify_crossing(eigenvalues: np.ndarray) -> str:
+    """How stability is lost, from the eigenvalues (4,) on the unstable side of a crossing
+    of max|λ| = 1: the eigenvalue nearest the unit circle is the critical one; complex:
+    "neimark_sacker", real > 0: "fold" (through +1), real < 0: "flip" (through -1)."""
+    eig = np.asarray(eigenvalues, dtype=complex)
     lam = eig[int(np.argmin(np.abs(np.abs(eig) - 1.0)))]
     if abs(lam.imag) > 1e-6 * max(1.0, abs(lam)):
         return "neimark_sacker"
     return "fold" if lam.real > 0 else "flip"
+
+
+def _critical_cause(sol) -> str:
+    return classify_crossing(sol.eigenvalues)
 
 
 def _walk(spec: BranchSpec, probe: _Probe, start: BranchPoint, u0: np.ndarray,

@@ -91,16 +91,17 @@ def noisy_walk(task: WalkTask) -> Walk:
     times = [walker.t]
     failure: str | None = None
     try:
-        noise.apply(walker, 2, nominal)
+        noise.apply(walker, 2, nominal)  # leg 2 is in swing at the section
         for _ in range(task.strides):
             for _phase in range(4):
+                leg = walker.needs_placement
+                if leg is not None:  # swing start: place with the leg's current values
+                    walker.place(leg, policy(leg, walker.t, walker.y.copy(), walker.params))
                 phase = walker.run_phase()
                 if phase.failure is not None:
                     failure = _reason(phase.failure)
                     break
-                if walker.pending_touchdown is not None:
-                    walker.touchdown_with(policy)
-                elif phase.event is not None and phase.event.kind == "takeoff":
+                if phase.event is not None and phase.event.kind == "takeoff":
                     noise.apply(walker, phase.event.leg, nominal)
             if failure is not None:
                 break
