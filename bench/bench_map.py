@@ -22,7 +22,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from bslip_ros.figures import radius_map  # noqa: E402
-from bslip_ros.figures.plotting import plot_map  # noqa: E402
+from bslip_ros.figures.map_figure import plot_map  # noqa: E402
 from bslip_ros.figures.radius_map import COLUMNS, MapSpec, compute_map, map_grid  # noqa: E402
 from bslip_ros.sweep import engine_context  # noqa: E402
 from bslip_ros.sweep.store import ResultsFile  # noqa: E402

@@ -114,6 +114,9 @@ def register(subparsers) -> None:
     p.add_argument("--out", default="out", help="output directory (default out/)")
     p.add_argument("--resume", action="store_true",
                    help="continue an interrupted map from its data file in --out")
+    p.add_argument("--mark", action="append", default=[], metavar="NAME:DALPHA,DK",
+                   help="a labelled marker at Δα [deg], Δk [N/m] (repeatable), e.g. "
+                        "A1:-1.86,-2000")
     _engine_args(p)
     p.set_defaults(func=run_map)
 
@@ -144,7 +147,7 @@ def _tag(config: str, beta0: float) -> str:
 
 
 def run_map(args: argparse.Namespace) -> int:
-    from bslip_ros.figures.plotting import plot_map
+    from bslip_ros.figures.map_figure import parse_mark, plot_map
     from bslip_ros.figures.radius_map import COLUMNS, MapSpec, compute_map, map_grid
     from bslip_ros.sweep import engine_context
     from bslip_ros.sweep.store import ResultsFile, ResumeMismatchError
@@ -155,6 +158,10 @@ def run_map(args: argparse.Namespace) -> int:
     _finite("--dk-step", args.dk_step, positive=True)
     _finite("--dalpha-max", args.dalpha_max, nonneg=True)
     _finite("--dk-max", args.dk_max, nonneg=True)
+    try:
+        marks = [parse_mark(m) for m in args.mark]
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
     out = _out_dir(args)
     spec = MapSpec(config=args.config, beta0=args.beta0, energy=args.energy,
                    dalpha_step_deg=args.dalpha_step, dk_step=args.dk_step,
@@ -176,7 +183,7 @@ def run_map(args: argparse.Namespace) -> int:
         store.close()
     png = plot_map(map_grid(points), out / f"{stem}.png",
                    f"BO-model {args.config} (β0 = {args.beta0:g} rad), E = {args.energy:g} J: "
-                   "stable periodic gaits")
+                   "stable periodic gaits", boundary=points, marks=marks)
     n_stable = sum(1 for p in points if p["stable"])
     if not args.quiet:
         print(f"{len(points)} points, {n_stable} stable", file=sys.stderr)

@@ -1,4 +1,5 @@
-"""Matplotlib (Agg, no display) PNGs of the Figure 3 maps, Figure 4 gaits and energy scans.
+"""Matplotlib (Agg, no display) PNGs of the Figure 4 gaits and energy scans (the Figure 3
+maps: :mod:`.map_figure`).
 
 Every figure has a fixed size in pixels (:data:`FIGSIZE` inches at :data:`DPI`), so a PNG's
 pixel size is known in advance: 1500 x 1050 px for maps and energy scans, 1800 x 900 px for
@@ -22,9 +23,6 @@ DPI = 150
 FIGSIZE = (10.0, 7.0)  # map and energy: 1500 x 1050 px
 GAIT_FIGSIZE = (12.0, 6.0)  # gait: 1800 x 900 px
 
-#: Walking radii (m) drawn as contour lines, both turning directions.
-RADIUS_LEVELS = (10.0, 20.0, 50.0, 100.0, 200.0)
-
 #: Legend names of the legs (MODEL.md: leg 1 is the right leg)
 LEG_LABELS = {1: "leg 1 (right)", 2: "leg 2 (left)"}
 
@@ -40,51 +38,6 @@ def _nice_length(x: float) -> float:
     """The largest of 1, 2, 5 x 10^n not above ``x`` (scale bars)."""
     base = 10 ** math.floor(math.log10(max(x, 1e-3)))
     return max(m * base for m in (1, 2, 5) if m * base <= max(x, base))
-
-
-def _radius_label(curvature: float) -> str:
-    if curvature == 0:
-        return "straight"
-    return f"{1.0 / curvature:+.0f} m"
-
-
-def plot_map(grid: dict[str, np.ndarray], path: str | os.PathLike, title: str) -> str:
-    """Figure 3 panel: colour = largest |eigenvalue| of the stable points, contour lines =
-    walking radius (signed, ROS sign: + = counter-clockwise / turning left), thick line =
-    straight walking (curvature 0). Points without a stable solution stay blank."""
-    dk = grid["dk"]
-    da = grid["dalpha_deg"]
-    stable = grid["stable"]
-    eig = np.ma.masked_where(~stable | ~np.isfinite(grid["max_abs_eig"]), grid["max_abs_eig"])
-    kappa = np.ma.masked_where(~stable | ~np.isfinite(grid["curvature"]), grid["curvature"])
-
-    fig, ax = plt.subplots(figsize=FIGSIZE)
-    if eig.count():
-        vmin = float(eig.min())
-        mesh = ax.pcolormesh(dk, da, eig, shading="nearest", cmap="viridis",
-                             vmin=min(vmin, 0.999), vmax=1.0)
-        fig.colorbar(mesh, ax=ax, label="largest eigenvalue magnitude |λ|max")
-    if kappa.count() >= 4 and min(kappa.shape) >= 2:
-        levels = sorted([-1.0 / r for r in RADIUS_LEVELS] + [1.0 / r for r in RADIUS_LEVELS])
-        styles = ["--" if level < 0 else "-" for level in levels]
-        lines = ax.contour(dk, da, kappa, levels=levels, colors="k", linewidths=0.8,
-                           linestyles=styles)
-        if lines.levels.size:
-            ax.clabel(lines, fmt=_radius_label, fontsize=8, inline=True)
-        kmin, kmax = float(kappa.min()), float(kappa.max())
-        if kmin < 0 < kmax:
-            straight = ax.contour(dk, da, kappa, levels=[0.0], colors="red", linewidths=2.0)
-            ax.clabel(straight, fmt=_radius_label, fontsize=9, inline=True)
-    ax.plot([], [], color="red", lw=2, label="straight walking (curvature 0)")
-    ax.plot([], [], color="k", lw=0.8, label="walking radius [m], + turning left (CCW)")
-    ax.plot([], [], color="k", lw=0.8, ls="--", label="walking radius [m], - turning right (CW)")
-    ax.legend(loc="upper left", fontsize=8, framealpha=0.8)
-    ax.set_xlabel("Δk = k1 - k2 [N/m]")
-    ax.set_ylabel("Δα = α1 - α2 [deg]")
-    ax.set_title(title)
-    ax.grid(alpha=0.2)
-    fig.tight_layout()
-    return _save(fig, path)
 
 
 def plot_energy(points: list[dict[str, Any]], path: str | os.PathLike, title: str,

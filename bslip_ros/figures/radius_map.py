@@ -48,13 +48,20 @@ from bslip_ros.sweep.store import ResultsFile
 #: largest |eigenvalue| of the 4D reduced return map; stable (0/1); curvature [1/m, ROS sign,
 #: counter-clockwise/left turn positive; the paper's sign is the opposite]; radius [m] = 1 /
 #: curvature (signed, inf when straight); residual = Newton max-norm |S(x) - x|; status =
-#: "stable" | "unstable" | "no_solution" | "invalid" (parameters out of range). Points
-#: without a solution have NaN in every numeric column after dk.
+#: "stable" | "unstable" | "no_solution" | "invalid" (parameters out of range); cause = why
+#: the walk outward stopped at this point (empty for points inside the stable region): for an
+#: unstable gait how its stability is lost ("fold": a real eigenvalue beyond +1, "flip": beyond
+#: -1, "neimark_sacker": a complex pair beyond |λ| = 1), for a point without a gait the
+#: constraint that ends the strides tried from its seeds ("flight", "fall",
+#: "leading_leg_unloaded", "no_touchdown", "no_takeoff", "numerical"; "no_solution" when every
+#: stride walks but Newton does not converge), "invalid_parameter", and "limit" on the last
+#: stable point of a half-row stopped by |Δk| > dk_max. Points without a solution have NaN in
+#: every numeric column after dk.
 COLUMNS: list[tuple[str, type]] = [
     ("ia", int), ("ik", int), ("dalpha_deg", float), ("dk", float),
     ("z", float), ("zdot", float), ("v", float), ("l1", float), ("zeta", float),
     ("max_abs_eig", float), ("stable", bool), ("curvature", float), ("radius", float),
-    ("residual", float), ("status", str),
+    ("residual", float), ("status", str), ("cause", str),
 ]
 
 
@@ -85,11 +92,40 @@ class MapSpec:
         return {"kind": "map", **asdict(self)}
 
 
-def _nan_point(spec: MapSpec, ia: int, ik: int, status: str) -> dict[str, Any]:
+def _nan_point(spec: MapSpec, ia: int, ik: int, status: str, cause: str) -> dict[str, Any]:
     row = {name: math.nan for name, _ in COLUMNS}
     row.update(ia=ia, ik=ik, dalpha_deg=ia * spec.dalpha_step_deg, dk=ik * spec.dk_step,
-               stable=False, status=status)
+               stable=False, status=status, cause=cause)
     return row
+
+
+def no_solution_cause(params, seeds: list[np.ndarray] | None) -> str:
+    """The constraint that ends the strides near a point without a gait: the failure of the
+    stride from each seed, then from each seed's first Newton step ("no_solution" when all
+    of them walk)."""
+    from bslip_ros.analysis.continuation import failure_label
+    from bslip_ros.model import ReducedMap, reduced
+
+    smap = ReducedMap(params)
+    for seed in seeds or []:
+        x = np.asarray(reduced(seed), dtype=float)
+        out = smap.run(x)
+        if out is None:
+            return "unreachable_state"
+        if out[0] != 0:
+            return failure_label(out[0])
+        jac = smap.jacobian(x, h=1e-7, central=False)
+        if jac is None:
+            continue
+        try:
+            step = -np.linalg.solve(jac - np.eye(4), smap(x) - x)
+        except np.linalg.LinAlgError:
+            continue
+        big = float(np.max(np.abs(step)))
+        out = smap.run(x + step * min(1.0, 0.05 / big) if big > 0 else x)
+        if out is not None and out[0] != 0:
+            return failure_label(out[0])
+    return "no_solution"
 
 
 def solve_seeded(params, seeds: list[np.ndarray] | None):
@@ -126,10 +162,10 @@ def solve_point(spec: MapSpec, ia: int, ik: int, seeds: list[np.ndarray] | None
     try:
         params = spec.params(ia, ik)
     except ParameterError:
-        return _nan_point(spec, ia, ik, "invalid")
+        return _nan_point(spec, ia, ik, "invalid", "invalid_parameter")
     sol = solve_seeded(params, seeds)
     if sol is None:
-        return _nan_point(spec, ia, ik, "no_solution")
+        return _nan_point(spec, ia, ik, "no_solution", no_solution_cause(params, seeds))
     return solution_row(sol, ia=ia, ik=ik, dalpha_deg=ia * spec.dalpha_step_deg,
                         dk=ik * spec.dk_step)
 
@@ -148,7 +184,10 @@ def predictor_seeds(history: list[np.ndarray]) -> list[np.ndarray]:
 
 
 def solution_row(sol, **keys: Any) -> dict[str, Any]:
-    """The data columns of a PeriodicSolution (x_c, eigenvalue, curvature, radius, residual)."""
+    """The data columns of a PeriodicSolution (x_c, eigenvalue, curvature, radius, residual,
+    cause: how an unstable gait lost its stability, empty for a stable one)."""
+    from bslip_ros.analysis.continuation import classify_crossing
+
     xc = [float(v) for v in sol.xc]
     stable = bool(sol.stable)
     return {
@@ -157,6 +196,7 @@ def solution_row(sol, **keys: Any) -> dict[str, Any]:
         "max_abs_eig": float(sol.max_abs_eigenvalue), "stable": stable,
         "curvature": float(sol.metrics.curvature), "radius": float(sol.metrics.radius),
         "residual": float(sol.residual), "status": "stable" if stable else "unstable",
+        "cause": "" if stable else classify_crossing(sol.eigenvalues),
     }
 
 
@@ -203,6 +243,8 @@ def half_row_task(spec: MapSpec, ia: int, direction: int, start: dict[str, Any] 
         prev = point
         history = [row_xc(point), *history[:2]]
         ik += direction
+    if out and prev is out[-1] and prev["stable"] and not prev.get("cause"):
+        out[-1] = dict(prev, cause="limit")  # the walk was stopped by |Δk| > dk_max
     return out
 
 

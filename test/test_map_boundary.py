@@ -1,0 +1,84 @@
+"""Figure 3 with its boundary explained: every row end has a cause, the boundary is
+point-symmetric like the map, labels do not collide, the colour scale resolves 0.85-1.0."""
+
+from __future__ import annotations
+
+import pytest
+
+from bslip_ros.figures.map_figure import RESOLVE_FROM, map_figure, parse_mark
+from bslip_ros.figures.radius_map import MapSpec, compute_map, map_grid
+from bslip_ros.sweep import engine_context
+
+CAUSES = {"fold", "flip", "neimark_sacker", "flight", "fall", "leading_leg_unloaded",
+          "no_touchdown", "no_takeoff", "numerical", "limit", "no_solution",
+          "invalid_parameter", "unreachable_state"}
+#: wide in Δk (the rows end at the stability boundary), three rows each way in Δα
+SPEC = MapSpec(config="A", beta0=0.05, dalpha_step_deg=2.0, dk_step=500.0,
+               dalpha_max_deg=6.0, dk_max=20000.0)
+
+
+@pytest.fixture(scope="module")
+def points():
+    with engine_context(workers=2) as engine:
+        return compute_map(SPEC, engine, progress=False)
+
+
+def test_every_row_end_has_a_cause(points):
+    rows: dict[int, list[dict]] = {}
+    for p in points:
+        rows.setdefault(p["ia"], []).append(p)
+    assert set(rows) == {-3, -2, -1, 0, 1, 2, 3}
+    for ia, row in rows.items():
+        row.sort(key=lambda p: p["ik"])
+        for end in (row[0], row[-1]):
+            assert end["cause"] in CAUSES, (ia, end["ik"], end["cause"])
+            if end["stable"]:
+                assert end["cause"] == "limit"
+            elif end["status"] == "unstable":
+                assert end["cause"] in ("fold", "flip", "neimark_sacker")
+        for p in row[1:-1]:  # inside a row every point is stable and has no cause
+            assert p["stable"] and p["cause"] == ""
+
+
+def test_the_boundary_is_point_symmetric(points):
+    """Leg swap (Δα, Δk) -> (-Δα, -Δk): the mirror gait, so the same stability and the same
+    reason for the walk to stop."""
+    by = {(p["ia"], p["ik"]): p for p in points}
+    ends = [p for p in points if p["cause"]]
+    assert ends
+    for p in ends:
+        q = by.get((-p["ia"], -p["ik"]))
+        assert q is not None and q["cause"] == p["cause"], (p["ia"], p["ik"])
+
+
+def test_labels_do_not_collide_and_the_colour_scale_resolves_the_top(points):
+    fig, labels = map_figure(map_grid(points), "test", boundary=points,
+                             marks=[parse_mark("A1:-1.8645,-2000")])
+    assert labels
+    renderer = fig.canvas.get_renderer()
+    boxes = [t.get_window_extent(renderer) for t in labels]
+    for i, a in enumerate(boxes):
+        for b in boxes[i + 1:]:
+            assert not a.overlaps(b)
+    mesh = fig.axes[0].collections[0]
+    norm = mesh.norm
+    if norm.vmin < RESOLVE_FROM:
+        assert norm(RESOLVE_FROM) == pytest.approx(0.5)  # half the colours for 0.85-1.0
+    assert norm(1.0) == pytest.approx(1.0)
+    names = [t.get_text() for t in fig.axes[0].texts]
+    assert "A1" in names
+    legend = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    assert any(t.startswith("boundary: ") for t in legend)
+
+
+def test_parse_mark():
+    assert parse_mark("C1: 2.5,-300") == ("C1", 2.5, -300.0)
+    for bad in ("A1", "A1:1", "A1:x,2", ":1,2", "A1:nan,2"):
+        with pytest.raises(ValueError, match="--mark"):
+            parse_mark(bad)
+
+
+def test_cli_map_rejects_a_bad_mark(tmp_path):
+    from bslip_ros.cli.main import main
+
+    assert main(["map", "--mark", "A1:1", "--out", str(tmp_path)]) == 2
