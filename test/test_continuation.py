@@ -144,3 +144,20 @@ def test_cli_continue_json_and_errors(capsys):
     assert {"value", "max_abs_eigenvalue", "curvature", "stable"} <= set(doc["points"][0])
     assert main(["continue", "--param", "nope", "--json"]) == 2
     assert main(["continue", "--param", "dk", "--from", "5", "--to", "1", "--json"]) == 2
+
+
+def test_step_width_prediction_matches_table1_and_veering_grows_with_step_width():
+    from bslip_ros.analysis.predictions import step_width_sweep
+
+    _branch, rows = step_width_sweep("A", "dk", 200.0, (0.03, 0.12))
+    rows.sort(key=lambda r: r["beta0"])
+    beta0 = np.array([r["beta0"] for r in rows])
+    slope = np.array([r["curvature_per_unit"] for r in rows])
+    width = np.array([r["step_width"] for r in rows])
+    # Table 1 (a turn towards leg 2, the left leg, positive: our sign, MODEL.md):
+    # 7.554 (β0 = 0.05), 14.955 (β0 = 0.10) 1/km per kN/m
+    assert np.interp(0.05, beta0, slope) == pytest.approx(7.554, rel=0.02)
+    assert np.interp(0.10, beta0, slope) == pytest.approx(14.955, rel=0.02)
+    # the paper's step widths (2.3-8.5 cm over its gaits) and prediction (i)
+    assert 0.02 < np.interp(0.05, beta0, width) < np.interp(0.10, beta0, width) < 0.09
+    assert np.all(np.diff(width) > 0) and np.all(np.diff(slope) > 0)
