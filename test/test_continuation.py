@@ -161,3 +161,21 @@ def test_step_width_prediction_matches_table1_and_veering_grows_with_step_width(
     # the paper's step widths (2.3-8.5 cm over its gaits) and prediction (i)
     assert 0.02 < np.interp(0.05, beta0, width) < np.interp(0.10, beta0, width) < 0.09
     assert np.all(np.diff(width) > 0) and np.all(np.diff(slope) > 0)
+
+
+def test_cli_predict_json(capsys, tmp_path):
+    from bslip_ros.cli.main import main
+
+    assert main(["predict", "step-width", "--from", "0.04", "--to", "0.06", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out, parse_constant=lambda c: pytest.fail(c))
+    assert doc["units"] == {"dk": "1/km per kN/m"} and doc["points"]
+    assert main(["predict", "speed", "--from", "812", "--to", "820", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out, parse_constant=lambda c: pytest.fail(c))
+    assert doc["dalpha_deg"] == pytest.approx(-1.8645, abs=1e-3)
+    assert len(doc["sign_changes"]) == 1
+    assert doc["sign_changes"][0]["energy"] == pytest.approx(816.0, abs=0.05)
+    assert main(["predict", "step-width", "--param", "dx"]) == 2
+    assert main(["predict", "speed", "--from", "820", "--to", "810"]) == 2
+    assert main(["predict", "step-width", "--param", "all", "--from", "0.045", "--to",
+                 "0.055", "--out", str(tmp_path)]) == 0
+    assert sorted(p.suffix for p in tmp_path.iterdir()) == [".csv", ".png"]

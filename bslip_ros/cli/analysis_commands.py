@@ -227,6 +227,9 @@ def run_veer(args: argparse.Namespace) -> int:
 
 # --- predict ----------------------------------------------------------------------------
 
+#: the asymmetry of each parameter for ``--param all`` (CLI units: N/m, deg, deg, m)
+DEFAULT_DELTAS = {"dk": 500.0, "dalpha": 0.5, "dbeta": 0.5, "dl0": 0.002}
+
 def run_predict(args: argparse.Namespace) -> int:
     from bslip_ros.analysis.predictions import slope_units, speed_sweep, step_width_sweep
     from bslip_ros.figures.analysis_plots import plot_speed, plot_step_width
@@ -240,18 +243,26 @@ def run_predict(args: argparse.Namespace) -> int:
         raise UsageError(f"--to = {hi:g} is out of range: must be > --from ({lo:g})")
     try:
         if args.prediction == "step-width":
-            if args.param not in ("dk", "dalpha", "dbeta", "dl0"):
-                raise UsageError(f"--param = {args.param!r}: must be dk, dalpha, dbeta or dl0")
+            params = ("dk", "dalpha", "dbeta", "dl0") if args.param == "all" else (args.param,)
+            if any(p not in ("dk", "dalpha", "dbeta", "dl0") for p in params):
+                raise UsageError(f"--param = {args.param!r}: must be dk, dalpha, dbeta, dl0 "
+                                 "or all")
             delta = _finite("--delta", args.delta)
             if delta == 0:
                 raise UsageError("--delta = 0: the asymmetry must be non-zero")
-            delta_si = math.radians(delta) if args.param in ("dalpha", "dbeta") else delta
-            _branch, rows = step_width_sweep(args.config, args.param, delta_si, (lo, hi),
-                                             beta0_start=min(max(args.beta0, lo), hi),
-                                             energy=args.energy)
-            doc: dict[str, Any] = {"prediction": "step_width", "param": args.param,
-                                   "delta": delta, "units": slope_units(args.param),
-                                   "points": rows}
+            sweeps = {}
+            for param in params:
+                d = delta if len(params) == 1 else DEFAULT_DELTAS[param]
+                d_si = math.radians(d) if param in ("dalpha", "dbeta") else d
+                _branch, sweeps[param] = step_width_sweep(
+                    args.config, param, d_si, (lo, hi),
+                    beta0_start=min(max(args.beta0, lo), hi), energy=args.energy)
+            rows = [{"param": p, **r} for p, rs in sweeps.items() for r in rs]
+            doc: dict[str, Any] = {
+                "prediction": "step_width",
+                "delta": {p: (delta if len(params) == 1 else DEFAULT_DELTAS[p])
+                          for p in params},
+                "units": {p: slope_units(p) for p in params}, "points": rows}
         else:
             dalpha = None if args.dalpha is None else math.radians(args.dalpha)
             _branch, rows, summary = speed_sweep(args.config, args.beta0, args.dk, dalpha,
@@ -270,11 +281,11 @@ def run_predict(args: argparse.Namespace) -> int:
     data = write_csv(out / f"{stem}.csv", rows,
                      {k: v for k, v in doc.items() if k != "points"})
     if args.prediction == "step-width":
+        asym = ", ".join(f"{p} = {v:g}" for p, v in doc["delta"].items())
         png = plot_step_width(
-            rows, out / f"{stem}.png",
-            f"{args.config}: veering per unit asymmetry ({args.param} = {args.delta:g}) "
-            "against step width (β0 continuation)",
-            f"curvature / {args.param} [{slope_units(args.param)}] (+ = left)")
+            sweeps, out / f"{stem}.png",
+            f"{args.config}: veering per unit asymmetry against step width\n(β0 "
+            f"continuation; asymmetry {asym})", doc["units"])
     else:
         png = plot_speed(rows, doc, out / f"{stem}.png",
                          f"{args.config} (β0 = {args.beta0:g}): Δk = {args.dk:g} N/m, "
@@ -362,7 +373,9 @@ def register(subparsers) -> None:
     p.add_argument("--beta0", type=float, default=0.05,
                    help="β0 [rad]: speed: the walker's; step-width: the start (0.05)")
     _energy_arg(p)
-    p.add_argument("--param", default="dk", help="step-width: the asymmetric parameter (dk)")
+    p.add_argument("--param", default="dk",
+                   help="step-width: the asymmetric parameter dk, dalpha, dbeta, dl0, or all "
+                        "(each at 500 N/m, 0.5 deg, 0.5 deg, 2 mm) (dk)")
     p.add_argument("--delta", type=float, default=500.0,
                    help="step-width: its value [N/m, deg, deg, m] (500)")
     p.add_argument("--dk", type=float, default=-2000.0, help="speed: Δk [N/m] (-2000)")

@@ -116,22 +116,38 @@ def plot_veer(walks: list, summary: dict[str, Any], path: str | os.PathLike,
     return _save(fig, path)
 
 
-def plot_step_width(rows: list[dict[str, Any]], path: str | os.PathLike, title: str,
-                    ylabel: str) -> str:
-    """Curvature per unit asymmetry against step width (cm)."""
-    sw = np.array([r["step_width"] for r in rows]) * 100.0
-    c = np.array([r["curvature_per_unit"] for r in rows])
-    stable = np.array([bool(r["stable"]) for r in rows])
-    fig, ax = plt.subplots(figsize=FIGSIZE)
-    _segments(sw, c, stable, ax)
-    ax.plot([], [], "-", color="C0", label="stable")
-    ax.plot([], [], "--", color="C3", label="unstable")
+def plot_step_width(sweeps: dict[str, list[dict[str, Any]]], path: str | os.PathLike,
+                    title: str, units: dict[str, str]) -> str:
+    """Curvature per unit asymmetry against step width (cm), one curve per parameter
+    (stable solid, unstable dashed); with several parameters a second panel shows each
+    relative to its value at the reference step width (β0 = 0.05)."""
+    several = len(sweeps) > 1
+    fig, axes = plt.subplots(2 if several else 1, 1, sharex=True, figsize=FIGSIZE,
+                             squeeze=False)
+    ax, rel = axes[0, 0], (axes[1, 0] if several else None)
+    for i, (param, rows) in enumerate(sweeps.items()):
+        rows = sorted(rows, key=lambda r: r["beta0"])
+        sw = np.array([r["step_width"] for r in rows]) * 100.0
+        c = np.array([r["curvature_per_unit"] for r in rows])
+        stable = np.array([bool(r["stable"]) for r in rows])
+        colour = f"C{i}"
+        ax.plot(sw[stable], c[stable], "-", color=colour, label=f"{param} [{units[param]}]")
+        if (~stable).any():
+            ax.plot(sw[~stable], c[~stable], "x", color=colour, ms=4)
+        if rel is not None:
+            ref = float(np.interp(0.05, [r["beta0"] for r in rows], c))
+            rel.plot(sw, c / ref, "-", color=colour, label=param)
     ax.axhline(0.0, color="0.4", lw=0.8, ls=":")
-    ax.set_xlabel("step width [cm]")
-    ax.set_ylabel(ylabel)
+    ax.set_ylabel("curvature per unit asymmetry\n(+ = left; x: unstable)")
     ax.set_title(title)
     ax.legend(fontsize=8)
-    ax.grid(alpha=0.3)
+    if rel is not None:
+        rel.axhline(1.0, color="0.4", lw=0.8, ls=":")
+        rel.set_ylabel("relative to β0 = 0.05")
+        rel.legend(fontsize=8)
+    axes[-1, 0].set_xlabel("step width [cm]")
+    for a in axes.ravel():
+        a.grid(alpha=0.3)
     fig.tight_layout()
     return _save(fig, path)
 
