@@ -19,8 +19,10 @@ arclength and its cause is the constraint that ended the strides of the failing 
 ``no_solution`` when Newton failed without any stride failing). ``limit``: the requested
 range, the parameter's valid range or the point budget ended first.
 
-Sensitivities: :func:`sensitivities` is the one place that computes S, ∂S/∂x and ∂S/∂p
-(forward differences on :class:`~bslip_ros.model.ReducedMap`).
+Sensitivities: :func:`sensitivities` is the one place that computes S, ∂S/∂x and ∂S/∂p:
+exact from the model's variational equations (``ReducedMap.evaluate``) where the model offers
+them (all parameters but the energy, whose ∂S/∂E is a forward difference), else forward
+differences on :class:`~bslip_ros.model.ReducedMap`.
 """
 
 from __future__ import annotations
@@ -234,17 +236,47 @@ class _Probe:
         return smap(x)
 
 
+#: the model's exact ∂S/∂p (``ReducedMap.evaluate``) as a combination of its parameter
+#: columns; parameters not listed (energy) use a forward difference in p
+EXACT_PARAMETER_COLUMNS: dict[str, dict[str, float]] = {
+    **{name: {name: 1.0} for name in ("dk", "dalpha", "dbeta", "dl0", "k1", "k2", "alpha1",
+                                       "alpha2", "beta1", "beta2", "l01", "l02")},
+    "beta0": {"beta1": 1.0, "beta2": -1.0},
+}
+
+
 def sensitivities(probe: _Probe, x: np.ndarray, value: float
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-    """(S, ∂S/∂x (4, 4), ∂S/∂p (4,)) at (x, value), or None when a stride fails. The single
-    place to switch to the model's exact sensitivities."""
-    s0 = probe(x, value)
-    if s0 is None:
+    """(S, ∂S/∂x (4, 4), ∂S/∂p (4,)) at (x, value), or None when a stride fails. The one
+    place that computes them: exact (the model's variational equations,
+    ``ReducedMap.evaluate``) where the model offers them, else forward differences."""
+    from bslip_ros.model import ParameterError
+
+    try:
+        smap = probe.smap(value)
+    except ParameterError:
+        probe.last_failure = "invalid_parameter"
         return None
-    jac = probe.smap(value).jacobian(x, h=FD_X, central=False, s0=s0)
-    if jac is None:
-        probe.last_failure = probe.last_failure or "no_solution"
-        return None
+    columns = EXACT_PARAMETER_COLUMNS.get(probe.spec.param)
+    if hasattr(smap, "evaluate"):
+        names = tuple(columns) if columns else ()
+        out = smap.evaluate(x, names)
+        if out is None:
+            probe(x, value)  # names the failure
+            probe.last_failure = probe.last_failure or "no_solution"
+            return None
+        s0, jx, jp_all = out[0], out[1], out[2]
+        if columns:
+            return s0, jx, jp_all @ np.array(list(columns.values()))
+        jac = jx
+    else:
+        s0 = probe(x, value)
+        if s0 is None:
+            return None
+        jac = smap.jacobian(x, h=FD_X, central=False, s0=s0)
+        if jac is None:
+            probe.last_failure = probe.last_failure or "no_solution"
+            return None
     hp = FD_P * probe.spec.pdef.scale
     sp = probe(x, value + hp)
     if sp is None:
