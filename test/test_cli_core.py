@@ -34,8 +34,42 @@ def test_solve_json_schema_and_values():
     assert out["max_abs_eigenvalue"] == pytest.approx(max(mags))
     assert out["stable"] is (max(mags) < 1)
     assert out["radius"] == pytest.approx(1.0 / out["curvature"])
-    # Table 1 slopes (paper sign = -ROS): kappa ~ -(7.554*0.4 - 7.953*0.3) 1/km
-    assert out["curvature"] * 1000 == pytest.approx(-(7.554 * 0.4 - 7.953 * 0.3), rel=0.05)
+    # Table 1 slopes (paper sign = ROS sign): kappa ~ 7.554*0.4 - 7.953*0.3 1/km
+    assert out["curvature"] * 1000 == pytest.approx(7.554 * 0.4 - 7.953 * 0.3, rel=0.05)
+
+
+def test_a_stiffer_right_leg_turns_left():
+    """Leg 1 is the right leg: dk > 0 (leg 1 stiffer) turns the walker left (kappa > 0);
+    Table 1's slope 7.554 1/km per kN/m predicts +3.02e-3 1/m for 400 N/m."""
+    out = json.loads(bslip("solve", "--config", "A", "--beta0", "0.05", "--dk", "400",
+                           "--json").stdout)
+    assert out["curvature"] == pytest.approx(7.554e-3 * 0.4, rel=2e-3)
+    assert out["heading_change"] > 0.0
+
+
+def test_a1_like_gait_veers_right_above_and_left_below_816_j():
+    """Paper, §3: the A1 gait (leg 2 stiffer, straight at 816 J) veers to the right for
+    higher energies. dalpha = -1.864531 deg makes dk = -2000 N/m straight at 816 J."""
+    common = ("solve", "--config", "A", "--beta0", "0.05", "--dk", "-2000",
+              "--dalpha", "-1.864531", "--json")
+    straight = json.loads(bslip(*common, "--energy", "816").stdout)["curvature"]
+    high = json.loads(bslip(*common, "--energy", "822").stdout)["curvature"]
+    low = json.loads(bslip(*common, "--energy", "811").stdout)["curvature"]
+    assert abs(straight) < 1e-6 < abs(high) and abs(low) > 1e-6
+    assert high < 0.0 < low
+
+
+def test_mirror_of_the_issue_example_has_the_same_eigenvalue():
+    """Swapping the legs mirrors the gait: the same |lambda|max (the CoM starts almost above
+    the stance foot here, l1 - z ~ 1e-5), the opposite heading change."""
+    a = json.loads(bslip("solve", "--config", "A", "--beta0", "0.05", "--dalpha", "16.3",
+                         "--dk", "-1950", "--json").stdout)
+    b = json.loads(bslip("solve", "--config", "A", "--beta0", "0.05", "--dalpha", "-16.3",
+                         "--dk", "1950", "--json").stdout)
+    assert a["xc"][3] - a["xc"][0] < 1e-4  # the nearly singular start of the issue
+    assert a["max_abs_eigenvalue"] == pytest.approx(b["max_abs_eigenvalue"], abs=1e-6)
+    assert 0.69 < a["max_abs_eigenvalue"] < 0.71
+    assert a["heading_change"] == pytest.approx(-b["heading_change"], rel=1e-6)
 
 
 def test_solve_symmetric_is_straight_with_null_radius():
@@ -63,7 +97,7 @@ def test_table1_json_all_cases():
     assert set(out) == set(PAPER_TABLE1)
     for case, paper in PAPER_TABLE1.items():
         for i, par in enumerate(("dk", "dalpha", "dbeta", "dl0")):
-            assert out[case][par] == pytest.approx(paper[i], rel=2e-3), (case, par)
+            assert out[case][par] == pytest.approx(paper[i], rel=5e-4), (case, par)
 
 
 def test_table1_human_output_and_case_selection():

@@ -19,7 +19,7 @@ from bslip_ros.figures.radius_map import COLUMNS, MapSpec, compute_map, map_grid
 from bslip_ros.sweep import engine_context
 from bslip_ros.sweep.store import ResultsFile
 
-# Table 1, A(0.05), paper sign (turning right positive) = minus our ROS sign.
+# Table 1, A(0.05); its sign (a turn towards leg 2, the left leg, positive) is our ROS sign.
 TABLE1_DK = 7.554e-6  # (1/m) per (N/m)   [7.554 1/km per kN/m]
 TABLE1_DALPHA = -7.953e-3  # (1/m) per deg [-7.953 1/km per deg]
 #: Δk of straight walking per degree of Δα predicted by Table 1 (N/m per deg).
@@ -56,9 +56,9 @@ def test_coarse_map_slopes_match_table1(coarse_serial):
         assert pts[key]["stable"], key
         assert pts[key]["residual"] < 1e-9
     assert abs(pts[(0, 0)]["curvature"]) < 1e-9  # symmetric legs walk straight
-    # paper sign = -ROS sign
-    d_dk = -(pts[(0, 1)]["curvature"] - pts[(0, -1)]["curvature"]) / (2 * COARSE.dk_step)
-    d_da = -(pts[(1, 0)]["curvature"] - pts[(-1, 0)]["curvature"]) / (2 * COARSE.dalpha_step_deg)
+    # paper sign = ROS sign
+    d_dk = (pts[(0, 1)]["curvature"] - pts[(0, -1)]["curvature"]) / (2 * COARSE.dk_step)
+    d_da = (pts[(1, 0)]["curvature"] - pts[(-1, 0)]["curvature"]) / (2 * COARSE.dalpha_step_deg)
     assert d_dk == pytest.approx(TABLE1_DK, rel=0.02)
     assert d_da == pytest.approx(TABLE1_DALPHA, rel=0.02)
 
@@ -141,11 +141,11 @@ def test_interrupted_map_resumes_to_the_same_result(tmp_path, coarse_serial):
 
 
 def test_energy_scan_is_smooth_and_a1_veers_as_in_the_paper():
-    """A straight gait with asymmetric legs (on Table 1's straight line, like the paper's A1):
-    curvature and stability change smoothly with E; it is straight at 816 J, veers right
-    (ROS curvature < 0) at higher and left (> 0) at lower energies (paper, §3)."""
-    spec = EnergySpec(config="A", beta0=0.05, dalpha_deg=0.5,
-                      dk=0.5 * STRAIGHT_DK_PER_DEG, e_from=800.0, e_to=836.0, e_step=2.0)
+    """A straight gait with asymmetric legs (on Table 1's straight line, leg 2 stiffer like
+    the paper's A1): curvature and stability change smoothly with E; it is straight at 816 J,
+    veers right (ROS curvature < 0) at higher and left (> 0) at lower energies (paper, §3)."""
+    spec = EnergySpec(config="A", beta0=0.05, dalpha_deg=-0.5,
+                      dk=-0.5 * STRAIGHT_DK_PER_DEG, e_from=800.0, e_to=836.0, e_step=2.0)
     scan = compute_energy_scan(spec, workers=2, progress=False)
     energies = np.array([p["energy"] for p in scan])
     assert energies == pytest.approx(spec.energies())
@@ -253,8 +253,9 @@ def test_gait_forces_are_m_shaped_and_path_is_the_stated_circle():
                  and f[i] > 0.5 * f.max()]
         assert len(peaks) == 2, f"leg {leg + 1}: vertical GRF not M-shaped"
         assert f.max() > 80.0 * 9.81  # peaks above body weight
-    # lateral forces push the CoM towards the other leg's side (feet at ±beta0)
-    assert lateral[sel, 0].min() < -1.0 and lateral[sel, 1].max() > 1.0
+    # lateral forces push the CoM towards the other leg's side (feet at ±beta0): leg 1, the
+    # right leg, pushes it to the left ("right steps accelerate the CoM to the left", §2.2)
+    assert lateral[sel, 0].max() > 1.0 and lateral[sel, 1].min() < -1.0
     # total vertical impulse over a stride = weight x stride time (periodic gait)
     tt = sym.t[sel]
     impulse = np.trapezoid(vertical[sel].sum(axis=1), tt)

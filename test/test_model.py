@@ -38,12 +38,12 @@ def solutions():
 
 # --- Table 1 ------------------------------------------------------------------------------
 @pytest.mark.parametrize("case", list(PAPER_TABLE1))
-def test_table1_matches_paper_within_0_2_percent(case):
+def test_table1_matches_paper_within_0_05_percent(case):
     config, beta0 = parse_case(case)
     entries = table1_case(config, beta0)
     assert [e.parameter for e in entries] == list(PARAMETERS)
     for e in entries:
-        assert e.relative_error < 2e-3, f"{case} {e.parameter}: {e.ours} vs paper {e.paper}"
+        assert e.relative_error < 5e-4, f"{case} {e.parameter}: {e.ours} vs paper {e.paper}"
 
 
 # --- reference gaits ------------------------------------------------------------------------

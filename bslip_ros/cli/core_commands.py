@@ -3,7 +3,8 @@
 Angles are in degrees on the command line (radians in the core); stiffness in N/m, lengths
 in m, energy in J. ``--json`` prints one JSON object on stdout; a radius is JSON null when
 the gait walks straight. Curvatures and radii use the ROS sign (counter-clockwise seen from
-above = to the left = positive), except in Table 1, which is printed in the paper's sign.
+above = to the left = positive); Table 1's sign is the same (a turn towards leg 2, the left
+leg, is positive: MODEL.md). Leg 1 is the right leg.
 """
 
 from __future__ import annotations
@@ -197,10 +198,10 @@ def cmd_stability(args: argparse.Namespace) -> int:
 
 
 # --- table1 -----------------------------------------------------------------------------
-def _table1_task(task: tuple[str, float, str]) -> float:
-    from bslip_ros.model.table1 import curvature_derivative
+def _table1_task(task: tuple[str, float]) -> dict[str, float]:
+    from bslip_ros.model.table1 import curvature_derivatives
 
-    return curvature_derivative(*task)
+    return curvature_derivatives(*task)
 
 
 def cmd_table1(args: argparse.Namespace) -> int:
@@ -214,21 +215,21 @@ def cmd_table1(args: argparse.Namespace) -> int:
         raise UsageError(f"--{exc}") from None
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers = {args.workers} is out of range: must be an integer >= 1")
-    tasks = [(cfg, b0, par) for cfg, b0 in cases for par in PARAMETERS]
     t0 = time.perf_counter()
-    values = run_tasks(_table1_task, tasks, workers=args.workers, progress=not args.quiet,
+    workers = 1 if args.workers is None else args.workers  # ~10 ms a case: a pool costs more
+    values = run_tasks(_table1_task, cases, workers=workers, progress=not args.quiet,
                        desc="table1")
     elapsed = time.perf_counter() - t0
-    table: dict[str, dict[str, float]] = {}
-    for (cfg, b0, par), v in zip(tasks, values, strict=True):
-        table.setdefault(case_name(cfg, b0), {})[par] = float(v)
+    table = {case_name(cfg, b0): {par: float(v[par]) for par in PARAMETERS}
+             for (cfg, b0), v in zip(cases, values, strict=True)}
     if args.json:
         print(json.dumps(table))
         return 0
     units = {"dk": "1/km per kN/m", "dalpha": "1/km per deg", "dbeta": "1/km per deg",
              "dl0": "1/km per mm"}
-    print("Table 1: d(curvature)/d(difference parameter) at the symmetric gaits, paper's sign "
-          "(turn to the right positive)")
+    print("Table 1: d(curvature)/d(difference parameter) at the symmetric gaits, by the "
+          "implicit-function theorem (exact Jacobians); sign: a turn to the left (towards leg 2)"
+          " is positive, as in the paper and ROS")
     print(f"{'case':8s} {'param':7s} {'ours':>10s} {'paper':>10s} {'rel. error':>11s}  unit")
     worst = 0.0
     for name, row in table.items():
@@ -236,8 +237,8 @@ def cmd_table1(args: argparse.Namespace) -> int:
             paper = PAPER_TABLE1[name][i]
             err = abs(row[par] - paper) / abs(paper)
             worst = max(worst, err)
-            print(f"{name:8s} {par:7s} {row[par]:10.3f} {paper:10.3f} {err:11.2e}  {units[par]}")
-    print(f"largest relative error {worst:.2e}; {len(tasks)} entries in {elapsed:.2f} s")
+            print(f"{name:8s} {par:7s} {row[par]:10.4f} {paper:10.3f} {err:11.2e}  {units[par]}")
+    print(f"largest relative error {worst:.2e}; {4 * len(cases)} entries in {elapsed:.2f} s")
     return 0
 
 
@@ -289,7 +290,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--case", action="append", metavar="CASE",
                    help="A0.05, A0.10, B0.05, B0.10, C0.05 or C0.10 (repeatable; default all)")
     p.add_argument("--workers", type=int, default=None,
-                   help="processes (default: all cores; 1 = serial)")
+                   help="processes (default: 1 = serial; each case takes ~10 ms)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_table1)

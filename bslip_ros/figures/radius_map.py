@@ -92,13 +92,16 @@ def _nan_point(spec: MapSpec, ia: int, ik: int, status: str) -> dict[str, Any]:
     return row
 
 
-def solve_seeded(params, seeds: list[np.ndarray] | None):
+def solve_seeded(params, seeds: list[np.ndarray] | None, mirror_seeds=None):
     """The periodic gait of ``params``, or None when none is found.
 
     ``seeds``: starting guesses (x_c) tried in order, each by Newton alone
     (:func:`~bslip_ros.model.solve_from`); None: :func:`~bslip_ros.model.find_periodic`
-    without a guess (continuation from the built-in reference gait)."""
-    from bslip_ros.model import NoSolutionError, find_periodic, solve_from
+    without a guess (continuation from the built-in reference gait). ``mirror_seeds``: a
+    callable giving guesses at the mirror-image walker's section, tried after ``seeds`` with
+    :func:`~bslip_ros.model.solve_from_mirror` (what the mirrored grid point tries first: the
+    search is then the same for a point and its leg-swapped mirror)."""
+    from bslip_ros.model import NoSolutionError, find_periodic, solve_from, solve_from_mirror
 
     try:
         if seeds is None:
@@ -108,13 +111,30 @@ def solve_seeded(params, seeds: list[np.ndarray] | None):
                 return solve_from(params, np.asarray(seed))
             except NoSolutionError:
                 continue
+        for seed in mirror_seeds() if mirror_seeds is not None else ():
+            try:
+                return solve_from_mirror(params, np.asarray(seed))
+            except NoSolutionError:
+                continue
     except NoSolutionError:
         pass
     return None
 
 
-def solve_point(spec: MapSpec, ia: int, ik: int, seeds: list[np.ndarray] | None
-                ) -> dict[str, Any]:
+def mirror_seeds_of(spec: MapSpec, rows: list[dict[str, Any]]):
+    """A callable: :func:`predictor_seeds` from the mid-stride sections of the solved
+    ``rows`` (most recent first), reflected, i.e. at the mirror-image walker's section."""
+    def seeds() -> list[np.ndarray]:
+        from bslip_ros.model import mirror_section
+
+        mids = [mirror_section(spec.params(r["ia"], r["ik"]), row_xc(r)) for r in rows]
+        return predictor_seeds(mids) if all(m is not None for m in mids) else []
+
+    return seeds
+
+
+def solve_point(spec: MapSpec, ia: int, ik: int, seeds: list[np.ndarray] | None,
+                mirror_seeds=None) -> dict[str, Any]:
     """Periodic solution at grid point (ia, ik).
 
     ``seeds``: starting guesses (x_c) tried in order, each by Newton alone
@@ -127,7 +147,7 @@ def solve_point(spec: MapSpec, ia: int, ik: int, seeds: list[np.ndarray] | None
         params = spec.params(ia, ik)
     except ParameterError:
         return _nan_point(spec, ia, ik, "invalid")
-    sol = solve_seeded(params, seeds)
+    sol = solve_seeded(params, seeds, mirror_seeds)
     if sol is None:
         return _nan_point(spec, ia, ik, "no_solution")
     return solution_row(sol, ia=ia, ik=ik, dalpha_deg=ia * spec.dalpha_step_deg,
@@ -185,8 +205,8 @@ def half_row_task(spec: MapSpec, ia: int, direction: int, start: dict[str, Any] 
     """
     if start is None:
         first = None
-        for ik, seeds in candidates:
-            point = solve_point(spec, ia, ik, seeds)
+        for ik, seeds, rows in candidates:
+            point = solve_point(spec, ia, ik, seeds, mirror_seeds_of(spec, rows))
             first = first or point
             if point["stable"]:
                 start = point
@@ -194,14 +214,16 @@ def half_row_task(spec: MapSpec, ia: int, direction: int, start: dict[str, Any] 
         if start is None:
             return [first] if direction > 0 and first is not None else []
     out = [start] if direction > 0 else []
-    history = [row_xc(start)]  # most recent first
+    history = [start]  # most recent first
     prev = start
     ik = start["ik"] + direction
     while prev["stable"] and abs(ik * spec.dk_step) <= spec.dk_max * (1 + 1e-12):
-        point = known.get(ik) or solve_point(spec, ia, ik, predictor_seeds(history))
+        point = known.get(ik) or solve_point(spec, ia, ik,
+                                             predictor_seeds([row_xc(r) for r in history]),
+                                             mirror_seeds_of(spec, history))
         out.append(point)
         prev = point
-        history = [row_xc(point), *history[:2]]
+        history = [point, *history[:2]]
         ik += direction
     return out
 
@@ -252,13 +274,14 @@ def compute_map(spec: MapSpec, engine, store: ResultsFile | None = None,
             order = sorted(stable, key=lambda ik, s=s: (abs(ik - mid), abs(ik), s * ik))
             candidates = []
             for ik in order[:MAX_START_TRIES]:
-                history = [row_xc(row[ik])]
+                history = [row[ik]]
                 for back in (1, 2):  # rows ia - s, ia - 2s of this half (stable only)
                     p = rows.get(ia - back * s, {}).get(ik)
                     if p is None or not p["stable"] or (ia - back * s) * s < 0:
                         break
-                    history.append(row_xc(p))
-                candidates.append((ik, predictor_seeds(history)))
+                    history.append(p)
+                candidates.append((ik, predictor_seeds([row_xc(r) for r in history]),
+                                   history))
             submit_row(ia_next, None, candidates)
 
     with progress_bar(None, f"map {spec.config}({spec.beta0:g})", progress, unit="pt") as bar:

@@ -8,16 +8,20 @@ failure reasons and sensitivities. See docs/core_api.md.
 
 from .coords import energy, heading, reduced, state_to_xc, wrap_angle, xc_from_reduced, xc_to_state
 from .gait import GaitMetrics, curvature_from_sections, gait_metrics, radius_from_curvature
+from .mirror import mirror_section, mirrored
 from .params import CONFIGS, ParameterError, WalkerParams, reference_walker
 from .periodic import (
     NoSolutionError,
+    PeriodicSensitivity,
     PeriodicSolution,
     ReducedMap,
     continue_to,
     find_periodic,
     newton,
+    periodic_sensitivity,
     reference_solution,
     solve_from,
+    solve_from_mirror,
 )
 from .policies import (
     BO,
@@ -32,19 +36,21 @@ from .policies import (
     validate_placement,
 )
 from .results import Event, FailureReason, Phase, StrideFailure, StrideResult
+from .sensitivity import StrideSensitivity, stride_sensitivity
 from .stability import FullStability, WOTransfer, full_state_eigenvalues, stability_6d, wo_transfer
 from .stride import stride
 from .trajectory import Trajectory, simulate
 from .walker import Walker, leg_forces
 
 __all__ = [
-    "BO", "CONFIGS", "WO", "Event", "FailureReason", "Frame", "FullStability", "GaitMetrics",
-    "NoSolutionError", "ParameterError", "PeriodicSolution", "Phase", "Placement",
-    "PlacementError", "Policy", "ReducedMap", "StrideFailure", "StrideResult", "Trajectory",
-    "WOTransfer", "Walker", "WalkerParams", "continue_to", "curvature_from_sections", "energy",
-    "find_periodic", "full_state_eigenvalues", "gait_metrics", "heading", "heading_direction",
-    "leg_direction", "leg_forces", "newton", "policy_from_name", "radius_from_curvature",
-    "reduced", "reference_solution", "reference_walker", "simulate", "solve_from",
-    "stability_6d", "state_to_xc", "stride", "validate_placement", "wo_transfer",
-    "wrap_angle", "xc_from_reduced", "xc_to_state",
+    "BO", "CONFIGS", "Event", "FailureReason", "Frame", "FullStability", "GaitMetrics",
+    "NoSolutionError", "ParameterError", "PeriodicSensitivity", "PeriodicSolution", "Phase",
+    "Placement", "PlacementError", "Policy", "ReducedMap", "StrideFailure", "StrideResult",
+    "StrideSensitivity", "Trajectory", "WO", "WOTransfer", "Walker", "WalkerParams", "continue_to",
+    "curvature_from_sections", "energy", "find_periodic", "full_state_eigenvalues", "gait_metrics",
+    "heading", "heading_direction", "leg_direction", "leg_forces", "mirror_section", "mirrored",
+    "newton", "periodic_sensitivity", "policy_from_name", "radius_from_curvature", "reduced",
+    "reference_solution", "reference_walker", "simulate", "solve_from", "solve_from_mirror",
+    "stability_6d", "state_to_xc", "stride", "stride_sensitivity", "validate_placement",
+    "wo_transfer", "wrap_angle", "xc_from_reduced", "xc_to_state",
 ]

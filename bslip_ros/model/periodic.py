@@ -1,11 +1,13 @@
 """Relative periodic gaits: the reduced stride map, Newton–Raphson, continuation, stability.
 
 The reduced map S acts on the four free coordinates x = [z, ż, l1, ζ] at fixed energy
-(|v| follows from E). A periodic gait solves D(x) = S(x) - x = 0 (MODEL.md). Newton uses a
-forward-difference Jacobian, a step limit and a backtracking line search; the eigenvalues of
-the reduced map come from a central-difference Jacobian at the solution (stable iff all
-|λ| < 1). Without a starting guess, :func:`find_periodic` continues from the nearest built-in
-symmetric reference gait to the requested walker, adapting its step.
+(|v| follows from E). A periodic gait solves D(x) = S(x) - x = 0 (MODEL.md). Newton works
+in the regular chart (CoM relative to the stance foot, :mod:`.sensitivity`) with the exact
+Jacobian of the variational equations, a step limit and a backtracking line search; the
+eigenvalues of the reduced map are those of that Jacobian at the solution (stable iff all
+|λ| < 1), so no finite-difference step is chosen anywhere. Without a starting guess,
+:func:`find_periodic` continues from the nearest built-in symmetric reference gait to the
+requested walker, adapting its step.
 """
 
 from __future__ import annotations
@@ -17,12 +19,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .coords import reduced, section_kinetic_energy, state_to_xc, xc_to_state
+from . import sensitivity as sens
+from .coords import reduced, section_kinetic_energy, state_to_xc, wrap_angle, xc_to_state
 from .gait import GaitMetrics, gait_metrics
 from .kernel import OK
+from .mirror import mirror_section, mirrored
 from .params import BETA0_VALUES, CONFIGS, ParameterError, WalkerParams, reference_walker
 from .policies import BO, WO
 from .results import FailureReason
+from .sensitivity import SeededStride
 from .stride import ATOL, RTOL, policy_frame, stride_fast
 
 #: Newton stops when max|S(x) - x| is below this (m, m/s, rad).
@@ -33,8 +38,6 @@ ACCEPT_TOL = 1e-10
 NEWTON_MAX_ITER = 40
 #: largest Newton step per coordinate (m, m/s, m, rad)
 MAX_STEP = 0.05
-FD_NEWTON = 1e-7
-FD_EIG = 1e-5
 
 #: Starting points for the symmetric reference gaits at E = 816 J, [z, ż, l1, ζ]. These are
 #: only initial guesses for Newton, rounded to 4 digits: A(0.05) from MODEL.md; B(0.05) and
@@ -101,7 +104,11 @@ class PeriodicSolution:
 class ReducedMap:
     """S: [z, ż, l1, ζ] -> the same after one stride, at the walker's energy.
 
-    Calls the compiled stride directly (heading 0, leg-1 foot at the origin)."""
+    Calls the compiled stride directly (heading 0, leg-1 foot at the origin). The exact
+    Jacobians come from the kernel's variational equations (:mod:`.sensitivity`):
+    :meth:`jacobian` in the x4 chart (where it is regular), :meth:`regular_jacobian` in the
+    regular chart R = [a, b, z, ż] (CoM relative to the stance foot in the heading frame),
+    whose eigenvalues are the map's."""
 
     def __init__(self, params: WalkerParams, policy: BO | WO | None = None,
                  rtol: float = RTOL, atol: float = ATOL) -> None:
@@ -141,9 +148,38 @@ class ReducedMap:
             return None
         return reduced(state_to_xc(out[2], out[3]))
 
-    def jacobian(self, x4: np.ndarray, h: float = FD_EIG, central: bool = True,
+    # --- exact sensitivities ----------------------------------------------------------
+    def _seeded(self, chart, x: Sequence[float], names: Sequence[str]) -> SeededStride | None:
+        start = chart(x, self.params)
+        if start is None:
+            return None
+        y0, jac, jp = start
+        dpar = sens.parameter_seeds(names)
+        dy0 = np.hstack([jac, jp @ dpar])
+        dpar = np.hstack([np.zeros((dpar.shape[0], 4)), dpar])
+        run = sens.seeded_stride(self.params, self.policy, y0, dy0, dpar,
+                                 rtol=self.rtol, atol=self.atol)
+        return run if run.ok else None
+
+    def evaluate(self, x4: Sequence[float], names: Sequence[str] = (), regular: bool = False):
+        """(S, ∂S/∂x (4, 4), ∂S/∂p (4, len(names)), SeededStride) at x4 (x4 chart) or, with
+        ``regular``, at R (regular chart, both in and out); None when the stride fails."""
+        chart, section = ((sens.chart_regular, sens.section_regular) if regular
+                          else (sens.chart_x4, sens.section_x4))
+        run = self._seeded(chart, x4, names)
+        if run is None:
+            return None
+        value, jy, jf = section(run.out[2], run.out[3])
+        total = jy @ run.dy + jf @ run.dfoot
+        return value, total[:, :4], total[:, 4:], run
+
+    def jacobian(self, x4: np.ndarray, h: float | None = None, central: bool = True,
                  s0: np.ndarray | None = None) -> np.ndarray | None:
-        """Finite-difference Jacobian dS/dx (4, 4), or None if a perturbed stride fails."""
+        """dS/dx (4, 4) in the x4 chart: exact (``h`` None) or by finite differences of step
+        ``h`` (central or forward from ``s0``); None if a stride fails."""
+        if h is None:
+            out = self.evaluate(x4)
+            return None if out is None else out[1]
         jac = np.empty((4, 4))
         if not central and s0 is None:
             s0 = self(x4)
@@ -164,58 +200,97 @@ class ReducedMap:
                 jac[:, j] = (sp - s0) / h
         return jac
 
+    def regular_jacobian(self, x4: Sequence[float]) -> np.ndarray | None:
+        """Exact dS/dR (4, 4) in the regular chart at the state x4 (None if it fails)."""
+        out = self.evaluate(sens.x4_to_regular(x4), regular=True)
+        return None if out is None else out[1]
 
-def newton(smap: ReducedMap, guess: Sequence[float], tol: float = NEWTON_TOL,
-           max_iter: int = NEWTON_MAX_ITER) -> tuple[np.ndarray, float, int]:
-    """Solve S(x) = x from ``guess`` (4,). Returns (x, residual, iterations).
+    def eigenvalues(self, x4: Sequence[float]) -> np.ndarray | None:
+        """Eigenvalues (4,) of the reduced map at x4, from the regular chart, by decreasing
+        magnitude."""
+        jac = self.regular_jacobian(x4)
+        return None if jac is None else _sorted_eigenvalues(jac)
 
-    Raises NoSolutionError when the stride fails at the guess, the Jacobian is singular or
-    the iteration does not reach ACCEPT_TOL."""
-    x = np.asarray(guess, dtype=float).copy()
-    s = smap(x)
-    if s is None:
+    def parameter_jacobian(self, x4: Sequence[float], names: Sequence[str]
+                           ) -> np.ndarray | None:
+        """∂S/∂p (4, len(names)) in the x4 chart at fixed x4 and energy, for per-leg
+        parameters (k1, ..., l02) or MODEL.md's differences (dk, dalpha, dbeta, dl0);
+        SI units, radians."""
+        out = self.evaluate(x4, names)
+        return None if out is None else out[2]
+
+
+def _sorted_eigenvalues(jac: np.ndarray) -> np.ndarray:
+    eig = np.linalg.eigvals(jac)
+    return eig[np.argsort(-np.abs(eig), kind="stable")]
+
+
+def _x4_residual(r4: np.ndarray, s4: np.ndarray) -> float:
+    a, b = sens.regular_to_x4(r4), sens.regular_to_x4(s4)
+    d = b - a
+    d[3] = wrap_angle(d[3])
+    return float(np.max(np.abs(d)))
+
+
+def _newton(smap: ReducedMap, guess: Sequence[float], tol: float, max_iter: int):
+    """Newton in the regular chart from the x4 ``guess``: (x4, residual, iterations,
+    Jacobian dS/dR at the solution). Residuals are max|S(x) - x| in x4."""
+    r = sens.x4_to_regular(np.asarray(guess, dtype=float))
+    out = smap.evaluate(r, regular=True)
+    if out is None:
         raise NoSolutionError("the stride from the starting guess fails (no walk)")
-    d = s - x
-    res = float(np.max(np.abs(d)))
+    s, jac = out[0], out[1]
+    d = s - r
+    res = _x4_residual(r, s)
     it = 0
     for it in range(1, max_iter + 1):
         if res < tol:
-            return x, res, it - 1
-        jac = smap.jacobian(x, h=FD_NEWTON, central=False, s0=s)
-        if jac is None:
-            break
+            return sens.regular_to_x4(r), res, it - 1, jac
         try:
             dx = -np.linalg.solve(jac - np.eye(4), d)
         except np.linalg.LinAlgError:
             break
         big = float(np.max(np.abs(dx)))
         lam = min(1.0, MAX_STEP / big) if big > 0 else 1.0
+        norm = float(np.max(np.abs(d)))
         accepted = False
         while lam > 1e-6:
-            x_try = x + lam * dx
-            s_try = smap(x_try)
-            if s_try is not None:
-                d_try = s_try - x_try
-                res_try = float(np.max(np.abs(d_try)))
-                if res_try < res * (1.0 - 1e-4 * lam) or res_try < tol:
-                    x, s, d, res = x_try, s_try, d_try, res_try
+            r_try = r + lam * dx
+            out = smap.evaluate(r_try, regular=True)
+            if out is not None:
+                d_try = out[0] - r_try
+                res_try = _x4_residual(r_try, out[0])
+                norm_try = float(np.max(np.abs(d_try)))
+                if norm_try < norm * (1.0 - 1e-4 * lam) or res_try < tol:
+                    r, d, res, jac = r_try, d_try, res_try, out[1]
                     accepted = True
                     break
             lam *= 0.5
         if not accepted:
             break
     if res < ACCEPT_TOL:
-        return x, res, it
+        return sens.regular_to_x4(r), res, it, jac
     raise NoSolutionError(f"Newton did not converge (residual {res:.2e} after {it} iterations)")
 
 
-def _solution(smap: ReducedMap, x4: np.ndarray, residual: float, iterations: int
-              ) -> PeriodicSolution:
-    jac = smap.jacobian(x4, h=FD_EIG, central=True)
+def newton(smap: ReducedMap, guess: Sequence[float], tol: float = NEWTON_TOL,
+           max_iter: int = NEWTON_MAX_ITER) -> tuple[np.ndarray, float, int]:
+    """Solve S(x) = x from ``guess`` (4,), with the exact Jacobian in the regular chart.
+    Returns (x, residual, iterations).
+
+    Raises NoSolutionError when the stride fails at the guess, the Jacobian is singular or
+    the iteration does not reach ACCEPT_TOL."""
+    x, res, it, _jac = _newton(smap, guess, tol, max_iter)
+    return x, res, it
+
+
+def _solution(smap: ReducedMap, x4: np.ndarray, residual: float, iterations: int,
+              jac: np.ndarray | None = None) -> PeriodicSolution:
     if jac is None:
-        raise NoSolutionError("a stride near the periodic solution fails (no eigenvalues)")
-    eig = np.linalg.eigvals(jac)
-    eig = eig[np.argsort(-np.abs(eig), kind="stable")]
+        jac = smap.regular_jacobian(x4)
+        if jac is None:
+            raise NoSolutionError("the periodic stride fails (no eigenvalues)")
+    eig = _sorted_eigenvalues(jac)
     st, y0, y1, _f1, ev_t, _ev_y, ev_p, t = smap.run(x4)
     if st != 0:
         raise NoSolutionError(f"the periodic stride fails: {FailureReason(st).label}")
@@ -229,8 +304,68 @@ def solve_from(params: WalkerParams, guess_xc: Sequence[float], policy: BO | WO 
                tol: float = NEWTON_TOL) -> PeriodicSolution:
     """Newton from a starting x_c (5 numbers; |v| is ignored and recomputed from E)."""
     smap = ReducedMap(params, policy)
-    x4, res, it = newton(smap, reduced(guess_xc), tol=tol)
-    return _solution(smap, x4, res, it)
+    x4, res, it, jac = _newton(smap, reduced(guess_xc), tol, NEWTON_MAX_ITER)
+    return _solution(smap, x4, res, it, jac)
+
+
+def solve_from_mirror(params: WalkerParams, guess_mirror_xc: Sequence[float],
+                      policy: BO | None = None, tol: float = NEWTON_TOL) -> PeriodicSolution:
+    """The BO gait of ``params`` found by Newton on its mirror-image walker
+    (:func:`~.mirror.mirrored`) from ``guess_mirror_xc``, a guess at the mirror's section
+    (e.g. extrapolated from neighbours' :func:`~.mirror.mirror_section`), then reflected
+    back at mid-stride and polished by Newton on ``params``. A map that tries these seeds
+    after its own makes its search symmetric under the leg swap."""
+    policy = BO() if policy is None else policy
+    mmap = ReducedMap(mirrored(params), policy)
+    xm, _res, _it, _jac = _newton(mmap, reduced(guess_mirror_xc), tol, NEWTON_MAX_ITER)
+    back = mirror_section(mmap.params, mmap.xc(xm))
+    if back is None:
+        raise NoSolutionError("the mirrored solution's half stride fails")
+    smap = ReducedMap(params, policy)
+    x4, res, it, jac = _newton(smap, reduced(back), tol, NEWTON_MAX_ITER)
+    return _solution(smap, x4, res, it, jac)
+
+
+@dataclass(frozen=True)
+class PeriodicSensitivity:
+    """First-order change of a periodic gait with its parameters ``names`` (implicit-function
+    theorem at the solution, exact Jacobians): ``dx4`` (4, n) of [z, ż, l1, ζ], ``dR``
+    (4, n) in the regular chart, ``dcurvature`` (n,) (1/m per unit), ``dheading_change``
+    (n,) (rad per unit). Units per parameter: N/m, rad, m (SI)."""
+
+    names: tuple[str, ...]
+    dx4: np.ndarray
+    dR: np.ndarray
+    dcurvature: np.ndarray
+    dheading_change: np.ndarray
+
+
+def periodic_sensitivity(solution: PeriodicSolution, names: Sequence[str]
+                         ) -> PeriodicSensitivity:
+    """d(periodic gait)/dp for per-leg parameters (k1, ..., l02) or MODEL.md's differences
+    (dk, dalpha, dbeta, dl0), at fixed energy: (I - ∂S/∂R) dR/dp = ∂S/∂p."""
+    names = tuple(names)
+    smap = ReducedMap(solution.params, solution.policy)
+    r4 = sens.x4_to_regular(reduced(solution.xc))
+    out = smap.evaluate(r4, names, regular=True)
+    if out is None:
+        raise NoSolutionError("the periodic stride fails (no sensitivities)")
+    _s, jac, jp, run = out
+    dr = np.linalg.solve(np.eye(4) - jac, jp)
+    n = len(names)
+    dy0 = run.dy0[:, :4] @ dr + run.dy0[:, 4:4 + n]
+    dy1 = run.dy[:, :4] @ dr + run.dy[:, 4:4 + n]
+    g0, g1 = sens.curvature_gradient(run.y0, run.out[2])
+    dkappa = g0 @ dy0 + g1 @ dy1
+    y0, y1 = run.y0, run.out[2]
+    dpsi = [(y[3] * d[4] - y[4] * d[3]) / (y[3] ** 2 + y[4] ** 2)
+            for y, d in ((y1, dy1), (y0, dy0))]
+    a, b, z = r4[0], r4[1], r4[2]
+    l1 = math.sqrt(a * a + b * b + z * z)
+    rho2 = a * a + b * b
+    to_x4 = np.array([[0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0],
+                      [a / l1, b / l1, z / l1, 0.0], [b / rho2, -a / rho2, 0.0, 0.0]])
+    return PeriodicSensitivity(names, to_x4 @ dr, dr, dkappa, dpsi[0] - dpsi[1])
 
 
 def _interpolate(a: WalkerParams, b: WalkerParams, lam: float) -> WalkerParams:
@@ -321,6 +456,7 @@ def reference_solution(config: str = "A", beta0: float = 0.05,
 
 
 __all__ = [
-    "BETA0_VALUES", "NoSolutionError", "PeriodicSolution", "ReducedMap", "continue_to",
-    "find_periodic", "newton", "reference_solution", "solve_from",
+    "BETA0_VALUES", "NoSolutionError", "PeriodicSensitivity", "PeriodicSolution",
+    "ReducedMap", "continue_to", "find_periodic", "newton", "periodic_sensitivity",
+    "reference_solution", "solve_from", "solve_from_mirror",
 ]

@@ -19,42 +19,27 @@ from .params import WalkerParams
 from .periodic import PeriodicSolution
 from .policies import BO, WO
 from .results import FailureReason
+from .sensitivity import stride_sensitivity
 from .stride import policy_frame, stride_fast
 
-FD_6D = 1e-6
+
+def full_state_jacobian(params: WalkerParams, y0: np.ndarray, policy: BO | WO) -> np.ndarray:
+    """Exact Jacobian (6, 6) of the 6D map at section state ``y0`` (leg-1 foot at the
+    origin): the state relative to the leg-1 foot after one stride, from the kernel's
+    variational equations. Raises ValueError if the stride fails."""
+    sens = stride_sensitivity(params, y0, np.zeros(3), policy, names=())
+    if sens.failure is not None:
+        raise ValueError(f"the stride fails: {sens.failure}")
+    jac = sens.dy_dy0.copy()
+    jac[:3] -= sens.dfoot_dy0
+    return jac
 
 
-def _full_map(params: WalkerParams, policy: BO | WO):
-    k, l0 = np.array(params.k), np.array(params.l0)
-    alpha, beta = np.array(params.alpha), np.array(params.beta)
-
-    def fmap(s: np.ndarray) -> np.ndarray:
-        y0 = s.copy()  # leg-1 foot at the origin: position relative to it is absolute
-        foot1 = np.zeros(3)
-        st, _t, y, f1, *_ = stride_fast(y0, foot1, k, l0, alpha, beta, params.m, params.g,
-                                        policy_frame(policy), policy.psi0)
-        if st != 0:
-            raise ValueError(f"a perturbed stride fails: {FailureReason(st).label}")
-        out = y.copy()
-        out[0] -= f1[0]
-        out[1] -= f1[1]
-        return out
-
-    return fmap
-
-
-def full_state_eigenvalues(params: WalkerParams, y0: np.ndarray, policy: BO | WO,
-                           h: float = FD_6D) -> np.ndarray:
+def full_state_eigenvalues(params: WalkerParams, y0: np.ndarray, policy: BO | WO
+                           ) -> np.ndarray:
     """Eigenvalues (6,) of the 6D map at section state ``y0`` (leg-1 foot at the origin),
     sorted by decreasing magnitude."""
-    fmap = _full_map(params, policy)
-    s0 = np.asarray(y0, dtype=float)
-    jac = np.empty((6, 6))
-    for j in range(6):
-        e = np.zeros(6)
-        e[j] = h
-        jac[:, j] = (fmap(s0 + e) - fmap(s0 - e)) / (2.0 * h)
-    eig = np.linalg.eigvals(jac)
+    eig = np.linalg.eigvals(full_state_jacobian(params, y0, policy))
     return eig[np.argsort(-np.abs(eig), kind="stable")]
 
 

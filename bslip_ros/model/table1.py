@@ -1,8 +1,11 @@
 """Table 1 of the paper: derivatives of the walking curvature with respect to the
 difference parameters at the symmetric gaits, in the paper's units and sign.
 
-Each derivative is a central difference of re-solved periodic gaits at ±h around the
-symmetric solution (MODEL.md: h = 100 N/m, 0.1°, 0.1°, 0.5 mm reach the printed digits).
+Each derivative comes from the implicit-function theorem at the symmetric periodic solution:
+(I - ∂S/∂x) dx*/dp = ∂S/∂p with the exact Jacobians of the variational equations, then
+dκ/dp through the stride (:func:`~.periodic.periodic_sensitivity`). The paper's way, a central
+difference of re-solved gaits at ±h (MODEL.md: h = 100 N/m, 0.1°, 0.1°, 0.5 mm), is kept as
+:func:`curvature_derivative_fd` for a cross-check.
 Sign: Table 1 counts a turn towards leg 2's side (the left) as positive, which is our ROS
 sign (MODEL.md, "Walking radius"): no flip anywhere.
 Units: 1/km per kN/m (Δk), per degree (Δα, Δβ), per mm (Δl0).
@@ -14,7 +17,7 @@ import math
 from dataclasses import dataclass
 
 from .params import reference_walker
-from .periodic import REFERENCE_GUESSES, ReducedMap, newton, solve_from
+from .periodic import REFERENCE_GUESSES, ReducedMap, newton, periodic_sensitivity, solve_from
 
 #: The paper's Table 1: case -> (dk, dalpha, dbeta, dl0), units as in the module docstring.
 PAPER_TABLE1: dict[str, tuple[float, float, float, float]] = {
@@ -68,8 +71,24 @@ class Table1Entry:
         return abs(self.ours - self.paper) / abs(self.paper)
 
 
+def curvature_derivatives(config: str, beta0: float) -> dict[str, float]:
+    """All four d(curvature)/d(parameter) of one case, in the paper's units and sign, by the
+    implicit-function theorem at the symmetric gait (exact Jacobians; no step to choose)."""
+    base = reference_walker(config, beta0)
+    x4, res, it = newton(ReducedMap(base), REFERENCE_GUESSES[(config, beta0)])
+    sol = solve_from(base, ReducedMap(base).xc(x4))
+    ds = periodic_sensitivity(sol, PARAMETERS)
+    return {par: float(ds.dcurvature[i]) * STEPS[par][1] for i, par in enumerate(PARAMETERS)}
+
+
 def curvature_derivative(config: str, beta0: float, parameter: str) -> float:
     """d(curvature)/d(parameter) in the paper's units and sign (see module docstring)."""
+    return curvature_derivatives(config, beta0)[parameter]
+
+
+def curvature_derivative_fd(config: str, beta0: float, parameter: str) -> float:
+    """The same by a central difference of re-solved gaits at ±h (:data:`STEPS`), as the
+    paper did: a cross-check of :func:`curvature_derivative`."""
     h, factor = STEPS[parameter]
     base = reference_walker(config, beta0)
     x0, _, _ = newton(ReducedMap(base), REFERENCE_GUESSES[(config, beta0)])
@@ -84,5 +103,6 @@ def curvature_derivative(config: str, beta0: float, parameter: str) -> float:
 def table1_case(config: str, beta0: float) -> list[Table1Entry]:
     """The four entries of one column of Table 1."""
     name = case_name(config, beta0)
-    return [Table1Entry(name, par, curvature_derivative(config, beta0, par),
-                        PAPER_TABLE1[name][i]) for i, par in enumerate(PARAMETERS)]
+    ours = curvature_derivatives(config, beta0)
+    return [Table1Entry(name, par, ours[par], PAPER_TABLE1[name][i])
+            for i, par in enumerate(PARAMETERS)]

@@ -1,0 +1,258 @@
+"""Exact first-order sensitivities of the stride map, and the charts of the reduced map.
+
+The compiled kernel integrates the variational equations with the state (same adaptive
+steps) and applies the event corrections at every touchdown and takeoff
+(:mod:`.kernel`). This module seeds it and maps the result to coordinates:
+
+- the **x4 chart** [z, ż, l1, ζ] of MODEL.md (the API's reduced coordinates). Its inverse
+  puts the CoM at horizontal distance ρ = sqrt(l1² - z²) from the foot, which is singular
+  where the CoM is almost above the stance foot (ρ -> 0);
+- the **regular chart** R = [a, b, z, ż]: the CoM's horizontal position relative to the
+  stance foot in the heading frame (a forward, b left; m), its height (m) and vertical
+  velocity (m/s). It is regular wherever the horizontal speed is non-zero. Eigenvalues and
+  Newton steps are computed here and mapped to x4 only at the end.
+
+Both charts are at fixed energy E (the horizontal speed follows from it), heading 0 and the
+leg-1 foot at the origin at the start of the stride. Parameters are differentiated in the
+kernel's order :data:`PARAMETERS`, or along the difference parameters of MODEL.md
+(:data:`DIFFERENCES`: dk, dalpha, dbeta, dl0). Units: SI, radians.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import kernel as kn
+from .coords import wrap_angle
+from .params import WalkerParams
+from .policies import BO, WO
+from .results import StrideFailure
+from .stride import param_arrays, policy_frame, stride_fast
+
+#: the per-leg parameters, in the kernel's seed order
+PARAMETERS = ("k1", "k2", "alpha1", "alpha2", "beta1", "beta2", "l01", "l02")
+#: MODEL.md's difference parameters as combinations of the per-leg ones (leg 1 gets +half;
+#: β0 is antisymmetric, Δβ turns both legs the same way)
+DIFFERENCES: dict[str, dict[str, float]] = {
+    "dk": {"k1": 0.5, "k2": -0.5},
+    "dalpha": {"alpha1": 0.5, "alpha2": -0.5},
+    "dbeta": {"beta1": 0.5, "beta2": 0.5},
+    "dl0": {"l01": 0.5, "l02": -0.5},
+}
+
+
+def parameter_seeds(names: Sequence[str]) -> np.ndarray:
+    """(8, n) derivatives of the per-leg parameters along each named parameter (one of
+    :data:`PARAMETERS` or :data:`DIFFERENCES`). Raises ValueError for an unknown name."""
+    seeds = np.zeros((kn.N_PAR, len(names)))
+    for c, name in enumerate(names):
+        combo = DIFFERENCES.get(name, {name: 1.0} if name in PARAMETERS else None)
+        if combo is None:
+            raise ValueError(f"parameter = {name!r} is unknown: must be one of "
+                             f"{', '.join(PARAMETERS + tuple(DIFFERENCES))}")
+        for leg_par, weight in combo.items():
+            seeds[PARAMETERS.index(leg_par), c] = weight
+    return seeds
+
+
+def _speed_terms(z: float, zd: float, l1: float, params: WalkerParams):
+    """(vh, ∂vh/∂z, ∂vh/∂ż, ∂vh/∂l1, ∂vh/∂p (8,)) of the horizontal speed at the section
+    from the energy (None when E cannot reach the state)."""
+    m, g = params.m, params.g
+    stretch = params.l01 - l1
+    vh2 = (2.0 * params.energy / m - 2.0 * g * z - params.k1 * stretch * stretch / m
+           - zd * zd)
+    if not (vh2 > 0.0 and l1 >= z > 0.0):
+        return None
+    vh = math.sqrt(vh2)
+    dp = np.zeros(kn.N_PAR)
+    dp[0] = -stretch * stretch / (2.0 * m * vh)  # k1
+    dp[6] = -params.k1 * stretch / (m * vh)  # l01
+    return vh, -g / vh, -zd / vh, params.k1 * stretch / (m * vh), dp
+
+
+def chart_x4(x4: Sequence[float], params: WalkerParams):
+    """x4 -> (y0 (6,), ∂y0/∂x4 (6, 4), ∂y0/∂p (6, 8)), or None when unreachable."""
+    z, zd, l1, zeta = (float(c) for c in x4)
+    terms = _speed_terms(z, zd, l1, params) if l1 > z else None
+    if terms is None:
+        return None
+    vh, vz_, vzd, vl1, vp = terms
+    rho = math.sqrt(l1 * l1 - z * z)
+    c, s = math.cos(zeta), math.sin(zeta)
+    y0 = np.array([-rho * c, rho * s, z, vh, 0.0, zd])
+    jac = np.zeros((6, 4))
+    jac[:, 0] = [z / rho * c, -z / rho * s, 1.0, vz_, 0.0, 0.0]
+    jac[:, 1] = [0.0, 0.0, 0.0, vzd, 0.0, 1.0]
+    jac[:, 2] = [-l1 / rho * c, l1 / rho * s, 0.0, vl1, 0.0, 0.0]
+    jac[:, 3] = [rho * s, rho * c, 0.0, 0.0, 0.0, 0.0]
+    jp = np.zeros((6, kn.N_PAR))
+    jp[3] = vp
+    return y0, jac, jp
+
+
+def chart_regular(r4: Sequence[float], params: WalkerParams):
+    """R = [a, b, z, ż] -> (y0 (6,), ∂y0/∂R (6, 4), ∂y0/∂p (6, 8)), or None."""
+    a, b, z, zd = (float(c) for c in r4)
+    l1 = math.sqrt(a * a + b * b + z * z)
+    terms = _speed_terms(z, zd, l1, params)
+    if terms is None:
+        return None
+    vh, vz_, vzd, vl1, vp = terms
+    y0 = np.array([a, b, z, vh, 0.0, zd])
+    jac = np.zeros((6, 4))
+    jac[0, 0] = jac[1, 1] = jac[2, 2] = jac[5, 3] = 1.0
+    jac[3] = [vl1 * a / l1, vl1 * b / l1, vz_ + vl1 * z / l1, vzd]
+    jp = np.zeros((6, kn.N_PAR))
+    jp[3] = vp
+    return y0, jac, jp
+
+
+def section_x4(y: np.ndarray, foot: np.ndarray):
+    """Section state -> (x4 (4,), ∂x4/∂y (4, 6), ∂x4/∂foot (4, 3))."""
+    d = y[:3] - foot
+    l1 = float(np.linalg.norm(d))
+    vx, vy = y[3], y[4]
+    vh2 = vx * vx + vy * vy
+    rho2 = d[0] * d[0] + d[1] * d[1]
+    zeta = wrap_angle(math.atan2(vy, vx) - math.atan2(-d[1], -d[0]))
+    jy = np.zeros((4, 6))
+    jy[0, 2] = 1.0
+    jy[1, 5] = 1.0
+    jy[2, :3] = d / l1
+    jy[3, :] = [d[1] / rho2, -d[0] / rho2, 0.0, -vy / vh2, vx / vh2, 0.0]
+    jf = -jy[:, :3].copy()
+    jf[0:2] = 0.0  # z and ż do not depend on the foot
+    return np.array([y[2], y[5], l1, zeta]), jy, jf
+
+
+def section_regular(y: np.ndarray, foot: np.ndarray):
+    """Section state -> (R (4,), ∂R/∂y (4, 6), ∂R/∂foot (4, 3))."""
+    dx, dy = y[0] - foot[0], y[1] - foot[1]
+    vx, vy = y[3], y[4]
+    vh2 = vx * vx + vy * vy
+    psi = math.atan2(vy, vx)
+    c, s = math.cos(psi), math.sin(psi)
+    a = c * dx + s * dy
+    b = -s * dx + c * dy
+    dpsi = np.array([-vy / vh2, vx / vh2])
+    jy = np.zeros((4, 6))
+    jy[0, 0:2] = [c, s]
+    jy[0, 3:5] = b * dpsi
+    jy[1, 0:2] = [-s, c]
+    jy[1, 3:5] = -a * dpsi
+    jy[2, 2] = 1.0
+    jy[3, 5] = 1.0
+    jf = np.zeros((4, 3))
+    jf[0:2, 0:2] = -jy[0:2, 0:2]
+    return np.array([a, b, y[2], y[5]]), jy, jf
+
+
+def x4_to_regular(x4: Sequence[float]) -> np.ndarray:
+    """The same section state (heading 0, foot at the origin) in the regular chart. A guess
+    with l1 < z (e.g. extrapolated across the chart's singularity) maps to the CoM above the
+    foot (a = b = 0), a valid state of the regular chart."""
+    z, zd, l1, zeta = (float(c) for c in x4)
+    rho = math.sqrt(max(l1 * l1 - z * z, 0.0))
+    return np.array([-rho * math.cos(zeta), rho * math.sin(zeta), z, zd])
+
+
+def regular_to_x4(r4: Sequence[float]) -> np.ndarray:
+    """The same section state in the x4 chart."""
+    a, b, z, zd = (float(c) for c in r4)
+    return np.array([z, zd, math.sqrt(a * a + b * b + z * z),
+                     wrap_angle(-math.atan2(-b, -a))])
+
+
+@dataclass(frozen=True)
+class SeededStride:
+    """A compiled stride with first-order sensitivities along ``n`` seeds.
+
+    ``out``: the raw kernel tuple (outcome, t, y_end, foot1_end, ev_t, ev_y, ev_p, n_rhs);
+    ``y0`` the start state; ``dy0`` (6, n) its seeds; ``dy`` (6, n), ``dfoot`` (3, n) the
+    total derivatives of the end state and of the new leg-1 foot (the end time moving)."""
+
+    out: tuple
+    y0: np.ndarray
+    dy0: np.ndarray
+    dy: np.ndarray
+    dfoot: np.ndarray
+
+    @property
+    def ok(self) -> bool:
+        return self.out[0] == kn.OK
+
+
+def seeded_stride(params: WalkerParams, policy: BO | WO, y0: np.ndarray, dy0: np.ndarray,
+                  dpar: np.ndarray, foot1: np.ndarray | None = None,
+                  rtol: float = kn.RTOL, atol: float = kn.ATOL) -> SeededStride:
+    """One compiled stride from ``y0`` (leg-1 foot ``foot1``, default the origin, held
+    fixed) with seeds ``dy0`` (6, n) of the start state and ``dpar`` (8, n) of the
+    parameters."""
+    foot1 = np.zeros(3) if foot1 is None else np.asarray(foot1, dtype=float)
+    dy0 = np.ascontiguousarray(dy0, dtype=float)
+    seeds = (dy0, np.zeros((3, dy0.shape[1])), np.ascontiguousarray(dpar, dtype=float))
+    raw = stride_fast(np.asarray(y0, dtype=float), foot1, *param_arrays(params), params.m,
+                      params.g, policy_frame(policy), policy.psi0, rtol, atol, seeds)
+    return SeededStride(raw[:8], np.asarray(y0, dtype=float), dy0, raw[8], raw[9])
+
+
+@dataclass(frozen=True)
+class StrideSensitivity:
+    """∂(end state)/∂(start state) ``dy_dy0`` (6, 6), ∂(end state)/∂p ``dy_dp`` (6, n),
+    ∂(new leg-1 foot)/∂(start state) ``dfoot_dy0`` (3, 6) and /∂p ``dfoot_dp`` (3, n) of
+    one stride (world frame, SI; the leg-1 foot at the start held fixed), for the
+    parameters ``names``. ``failure`` is None on a valid stride."""
+
+    names: tuple[str, ...]
+    y: np.ndarray
+    foot1: np.ndarray
+    dy_dy0: np.ndarray
+    dy_dp: np.ndarray
+    dfoot_dy0: np.ndarray
+    dfoot_dp: np.ndarray
+    failure: StrideFailure | None
+
+
+def stride_sensitivity(params: WalkerParams, y0: Sequence[float], foot1: Sequence[float],
+                       policy: BO | WO | None = None, names: Sequence[str] = PARAMETERS,
+                       rtol: float = kn.RTOL, atol: float = kn.ATOL) -> StrideSensitivity:
+    """Exact first-order sensitivities of one BO/WO stride from section state ``y0`` (SS on
+    leg 1 with foot ``foot1``) w.r.t. the start state and the parameters ``names`` (see
+    :func:`parameter_seeds`; k in N/m, angles in rad, l0 in m)."""
+    policy = BO() if policy is None else policy
+    names = tuple(names)
+    n = len(names)
+    dy0 = np.zeros((6, 6 + n))
+    dy0[:, :6] = np.eye(6)
+    dpar = np.zeros((kn.N_PAR, 6 + n))
+    dpar[:, 6:] = parameter_seeds(names)
+    run = seeded_stride(params, policy, np.asarray(y0, dtype=float), dy0, dpar,
+                        np.asarray(foot1, dtype=float), rtol, atol)
+    st, t = run.out[0], run.out[1]
+    failure = None if st == kn.OK else StrideFailure.from_code(st, t)
+    return StrideSensitivity(names, run.out[2], run.out[3], run.dy[:, :6], run.dy[:, 6:],
+                             run.dfoot[:, :6], run.dfoot[:, 6:], failure)
+
+
+def curvature_gradient(y0: np.ndarray, y1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(∂κ/∂y0, ∂κ/∂y1), each (6,), of κ = 2 sin(γ/2)/d between section states ``y0`` and
+    ``y1`` (γ the heading change, d the horizontal distance; MODEL.md "Walking radius")."""
+    gamma = wrap_angle(math.atan2(y1[4], y1[3]) - math.atan2(y0[4], y0[3]))
+    dx, dy = y1[0] - y0[0], y1[1] - y0[1]
+    d = math.hypot(dx, dy)
+    kg = math.cos(0.5 * gamma) / d  # ∂κ/∂γ
+    kd = -2.0 * math.sin(0.5 * gamma) / (d * d)  # ∂κ/∂d
+    g1 = np.zeros(6)
+    g0 = np.zeros(6)
+    for g, y, sign in ((g1, y1, 1.0), (g0, y0, -1.0)):
+        vh2 = y[3] * y[3] + y[4] * y[4]
+        g[3] = sign * kg * (-y[4] / vh2)
+        g[4] = sign * kg * (y[3] / vh2)
+        g[0] = sign * kd * dx / d
+        g[1] = sign * kd * dy / d
+    return g0, g1
