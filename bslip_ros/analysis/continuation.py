@@ -342,11 +342,10 @@ def correct(probe: _Probe, u_pred: np.ndarray, tangent: np.ndarray
 
 
 def _point(spec: BranchSpec, probe: _Probe, u: np.ndarray, s: float) -> BranchPoint | None:
-    """A BranchPoint with eigenvalues and metrics at a corrected u, or None when the
-    eigenvalues cannot be computed: then a stride of the eigenvalue probe (x ± FD_EIG e_j)
-    fails, i.e. the gait grazes a constraint, named in ``probe.last_failure``."""
+    """A BranchPoint with eigenvalues and metrics at a corrected u, or None when the gait
+    cannot be confirmed there (``probe.last_failure`` then names the stride's failure, or
+    "no_solution")."""
     from bslip_ros.model import NoSolutionError, ParameterError, ReducedMap, solve_from
-    from bslip_ros.model.periodic import FD_EIG
 
     x, value = _from_u(u, spec.pdef.scale)
     try:
@@ -360,11 +359,7 @@ def _point(spec: BranchSpec, probe: _Probe, u: np.ndarray, s: float) -> BranchPo
         probe.last_failure = "invalid_parameter"
     except NoSolutionError:
         probe.last_failure = None
-        for j in range(8):
-            e = np.zeros(4)
-            e[j // 2] = FD_EIG if j % 2 == 0 else -FD_EIG
-            if probe(x + e, value) is None:
-                break
+        probe(x, value)
         probe.last_failure = probe.last_failure or "no_solution"
     return None
 
