@@ -1,7 +1,10 @@
 """Branch continuation of periodic BO gaits in one parameter (pseudo-arclength).
 
-Unknowns u = (x / SIGMA_X, p / scale) with x = [z, ż, l1, ζ] the free coordinates at fixed
-energy and p the continued parameter (SI; ``scale`` per parameter, :data:`PARAMETERS`).
+Unknowns u = (x / SIGMA_X, p / scale) with x = R = [a, b, z, ż] the free section coordinates
+at fixed energy in the model's regular chart (CoM position relative to the stance foot in the
+heading frame, height, vertical speed; regular where x_c = [z, ż, l1, ζ] is singular, with
+the CoM above the foot) and p the continued parameter (SI; ``scale`` per parameter,
+:data:`PARAMETERS`).
 A step predicts u + h t along the unit tangent t (the null vector of
 d(S(x; p) - x)/du, oriented along the direction of travel) and corrects with Newton on
 [S(x; p) - x = 0, t . (u - u_pred) = 0], so the branch is followed through folds. Step
@@ -33,12 +36,11 @@ from typing import Any
 
 import numpy as np
 
-#: scale of the free coordinates in the arclength (m, m/s, m, rad)
+#: scale of the free coordinates R in the arclength (m, m, m, m/s)
 SIGMA_X = 0.01
 CORRECTOR_TOL = 1e-12
 ACCEPT_TOL = 1e-10
 CORRECTOR_MAX_ITER = 8
-FD_X = 1e-7
 FD_P = 1e-7  # relative to the parameter's scale
 
 STABILITY_CAUSES = ("fold", "flip", "neimark_sacker")
@@ -218,22 +220,24 @@ class _Probe:
             m = self._maps[value] = ReducedMap(self.spec.walker(value))
         return m
 
-    def __call__(self, x: np.ndarray, value: float) -> np.ndarray | None:
+    def __call__(self, r: np.ndarray, value: float) -> np.ndarray | None:
+        """S(R) in the regular chart by a plain stride, or None (``last_failure`` says why)."""
         from bslip_ros.model import ParameterError
+        from bslip_ros.model import sensitivity as msens
 
         try:
             smap = self.smap(value)
         except ParameterError:
             self.last_failure = "invalid_parameter"
             return None
-        out = smap.run(x)
+        out = smap.run(msens.regular_to_x4(r))
         if out is None:
             self.last_failure = "unreachable_state"
             return None
         if out[0] != 0:
             self.last_failure = failure_label(out[0])
             return None
-        return smap(x)
+        return msens.section_regular(out[2], out[3])[0]
 
 
 #: the model's exact ∂S/∂p (``ReducedMap.evaluate``) as a combination of its parameter
@@ -245,11 +249,12 @@ EXACT_PARAMETER_COLUMNS: dict[str, dict[str, float]] = {
 }
 
 
-def sensitivities(probe: _Probe, x: np.ndarray, value: float
+def sensitivities(probe: _Probe, r: np.ndarray, value: float
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-    """(S, ∂S/∂x (4, 4), ∂S/∂p (4,)) at (x, value), or None when a stride fails. The one
-    place that computes them: exact (the model's variational equations,
-    ``ReducedMap.evaluate``) where the model offers them, else forward differences."""
+    """(S, ∂S/∂R (4, 4), ∂S/∂p (4,)) at (R, value) in the regular chart, or None when a
+    stride fails. The one place that computes them: exact, from the model's variational
+    equations (``ReducedMap.evaluate``), for every parameter but the energy, whose ∂S/∂E is
+    a forward difference."""
     from bslip_ros.model import ParameterError
 
     try:
@@ -258,30 +263,19 @@ def sensitivities(probe: _Probe, x: np.ndarray, value: float
         probe.last_failure = "invalid_parameter"
         return None
     columns = EXACT_PARAMETER_COLUMNS.get(probe.spec.param)
-    if hasattr(smap, "evaluate"):
-        names = tuple(columns) if columns else ()
-        out = smap.evaluate(x, names)
-        if out is None:
-            probe(x, value)  # names the failure
-            probe.last_failure = probe.last_failure or "no_solution"
-            return None
-        s0, jx, jp_all = out[0], out[1], out[2]
-        if columns:
-            return s0, jx, jp_all @ np.array(list(columns.values()))
-        jac = jx
-    else:
-        s0 = probe(x, value)
-        if s0 is None:
-            return None
-        jac = smap.jacobian(x, h=FD_X, central=False, s0=s0)
-        if jac is None:
-            probe.last_failure = probe.last_failure or "no_solution"
-            return None
+    out = smap.evaluate(r, tuple(columns) if columns else (), regular=True)
+    if out is None:
+        probe(r, value)  # names the failure
+        probe.last_failure = probe.last_failure or "no_solution"
+        return None
+    s0, jr, jp_all = out[0], out[1], out[2]
+    if columns:
+        return s0, jr, jp_all @ np.array(list(columns.values()))
     hp = FD_P * probe.spec.pdef.scale
-    sp = probe(x, value + hp)
+    sp = probe(r, value + hp)
     if sp is None:
         return None
-    return s0, jac, (sp - s0) / hp
+    return s0, jr, (sp - s0) / hp
 
 
 def _scaled_jacobian(jx: np.ndarray, jp: np.ndarray, scale: float) -> np.ndarray:
@@ -346,11 +340,12 @@ def _point(spec: BranchSpec, probe: _Probe, u: np.ndarray, s: float) -> BranchPo
     cannot be confirmed there (``probe.last_failure`` then names the stride's failure, or
     "no_solution")."""
     from bslip_ros.model import NoSolutionError, ParameterError, ReducedMap, solve_from
+    from bslip_ros.model import sensitivity as msens
 
     x, value = _from_u(u, spec.pdef.scale)
     try:
         params = spec.walker(value)
-        xc = ReducedMap(params).xc(x)
+        xc = ReducedMap(params).xc(msens.regular_to_x4(x))
         if xc is None:
             probe.last_failure = "unreachable_state"
             return None
@@ -513,6 +508,7 @@ def continue_branch(spec: BranchSpec, directions: tuple[int, ...] = (-1, +1)) ->
     """Follow the branch through the base walker's periodic gait in both directions of the
     parameter (see module doc). Raises NoSolutionError when the start has no gait."""
     from bslip_ros.model import NoSolutionError, find_periodic, reduced
+    from bslip_ros.model import sensitivity as msens
 
     probe = _Probe(spec)
     p0 = spec.start_value()
@@ -523,7 +519,7 @@ def continue_branch(spec: BranchSpec, directions: tuple[int, ...] = (-1, +1)) ->
     start_sol = find_periodic(spec.walker(p0))
     start = BranchPoint(p0, start_sol, 0.0)
     scale = spec.pdef.scale
-    x0 = np.asarray(reduced(start_sol.xc))
+    x0 = msens.x4_to_regular(reduced(start_sol.xc))
     sens = sensitivities(probe, x0, p0)
     if sens is None:
         raise NoSolutionError("a stride near the starting gait fails (no tangent)")
