@@ -24,24 +24,12 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.rosbag2.storage_mcap import McapWriter
 from rosbags.typesys import Stores, get_typestore
 
+from bslip_ros.interfaces import WALKER_TOPICS
+
 #: The message types of the walker's topics (relative names of the simulator and controller;
-#: ``/clock`` is absolute). Used to subscribe without polling the ROS graph.
-WALKER_TOPIC_TYPES: dict[str, str] = {
-    "odom": "nav_msgs/msg/Odometry",
-    "com_pose": "geometry_msgs/msg/PoseStamped",
-    "leg1/wrench": "geometry_msgs/msg/WrenchStamped",
-    "leg2/wrench": "geometry_msgs/msg/WrenchStamped",
-    "leg1/touchdown": "geometry_msgs/msg/PointStamped",
-    "leg2/touchdown": "geometry_msgs/msg/PointStamped",
-    "leg1/takeoff": "geometry_msgs/msg/PointStamped",
-    "leg2/takeoff": "geometry_msgs/msg/PointStamped",
-    "stride": "geometry_msgs/msg/PoseStamped",
-    "markers": "visualization_msgs/msg/MarkerArray",
-    "diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
-    "leg1/command": "geometry_msgs/msg/Vector3Stamped",
-    "leg2/command": "geometry_msgs/msg/Vector3Stamped",
-    "/clock": "rosgraph_msgs/msg/Clock",
-}
+#: ``/clock`` is absolute), from the contracts module. Used to subscribe without polling the
+#: ROS graph.
+WALKER_TOPIC_TYPES: dict[str, str] = dict(WALKER_TOPICS)
 
 #: Topic (absolute) carrying the recorded walker's parameters as JSON (std_msgs/String); it is
 #: written into the MCAP itself so that it survives a hard kill (metadata.yaml does not).
