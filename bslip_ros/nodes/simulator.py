@@ -88,7 +88,7 @@ from bslip_ros.session import (
     WalkSession,
 )
 from bslip_ros.session.inbox import Answer, PlacementInbox, seconds
-from bslip_ros.spec.nodes import SIMULATOR_PARAMS
+from bslip_ros.spec.nodes import NOISE_PARAMS, SIMULATOR_PARAMS
 
 PROG = "bslip-simulator"
 
@@ -185,6 +185,7 @@ class SimulatorNode(Node):
         self._walker_values = {p.name: values[p.name] for p in WALKER_SPECS}
         self.walker_params = walker_from_values(self._walker_values)
         self.cfg: dict[str, Value] = {p.name: values[p.name] for p in SIMULATOR_SPECS}
+        self.noise_cfg: dict[str, Value] = {p.name: values[p.name] for p in NOISE_PARAMS}
 
     def _check_update(self, values: Mapping[str, Value], changed: frozenset,
                       startup: bool) -> str | None:
@@ -301,8 +302,26 @@ class SimulatorNode(Node):
             raise StartupError(f"start_xc = {list(xc)} refused: {exc}") from exc
         return walker, solution
 
+    def _noise_hook(self):
+        """The session's swing hook for the noise parameter block (None without noise): a
+        fresh :class:`~bslip_ros.analysis.noise.LegNoise` from ``noise_seed`` at every
+        start, so a start (and ~/reset) walks the same path for a seed."""
+        from bslip_ros.analysis.noise import LegNoise, NoiseError, NoiseSpec
+
+        c = self.noise_cfg
+        try:
+            spec = NoiseSpec(
+                sigma={"k": float(c["noise_k"]), "alpha": math.radians(c["noise_alpha_deg"]),
+                       "beta": math.radians(c["noise_beta_deg"]), "l0": float(c["noise_l0"])},
+                kind=str(c["noise_kind"]), corr_length=float(c["noise_corr_length"]),
+                hurst=float(c["noise_hurst"]))
+        except NoiseError as exc:
+            raise StartupError(f"noise parameters: {exc}") from exc
+        return LegNoise(spec, int(c["noise_seed"])).apply if spec.active else None
+
     def _start(self, t: float = 0.0) -> None:
         walker, solution = self._start_walker(self.walker_params, self.cfg, t)
+        hook = self._noise_hook()
         if solution is not None:
             self.periodic = solution
             self.get_logger().info(
@@ -311,9 +330,11 @@ class SimulatorNode(Node):
                 f"{solution.max_abs_eigenvalue:.4f})")
         if getattr(self, "session", None) is None:
             self.session = WalkSession(walker, dt_out=1.0 / float(self.cfg["publish_rate"]),
-                                       max_strides=int(self.cfg["max_strides"]))
+                                       max_strides=int(self.cfg["max_strides"]),
+                                       swing_hook=hook)
             records = self.session.advance()
         else:
+            self.session.swing_hook = hook
             records = self.session.reset(walker)
         self._set_policies()
         records += self.session.advance()  # (an in-process answer to the start request)

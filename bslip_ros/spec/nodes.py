@@ -54,6 +54,28 @@ SIMULATOR_PARAMS: tuple[Param, ...] = (
           low=0.05, high=3600.0, unit="s"),
 )
 
+#: the simulator's motor noise (bslip_ros.analysis.noise, docs/veer.md): per-step leg parameter
+#: perturbations drawn at each swing start; with the same seed the node walks the same path as
+#: the ``bslip veer`` walker whose "seed" it is
+NOISE_PARAMS: tuple[Param, ...] = (
+    Param("noise_k", 0.0, "motor noise: standard deviation of each leg's stiffness per step "
+          "(0 = none)", low=0.0, high=1e6, unit="N/m", read_only=True),
+    Param("noise_alpha_deg", 0.0, "motor noise: standard deviation of each leg's angle of "
+          "attack per step", low=0.0, high=30.0, unit="deg", read_only=True),
+    Param("noise_beta_deg", 0.0, "motor noise: standard deviation of each leg's azimuth per "
+          "step", low=0.0, high=30.0, unit="deg", read_only=True),
+    Param("noise_l0", 0.0, "motor noise: standard deviation of each leg's rest length per "
+          "step", low=0.0, high=0.5, unit="m", read_only=True),
+    Param("noise_kind", "white", "motor noise process: white, ar1 (noise_corr_length) or fgn "
+          "(noise_hurst)", choices=("white", "ar1", "fgn"), read_only=True),
+    Param("noise_corr_length", 10.0, "AR(1) correlation length", low=0.01, high=1e6,
+          unit="strides", read_only=True),
+    Param("noise_hurst", 0.8, "Hurst exponent of the fractional Gaussian noise", low=0.01,
+          high=0.99, read_only=True),
+    Param("noise_seed", 0, "seed of the noise (a bslip veer walk's 'seed' reproduces that "
+          "walk)", low=0, high=2**63 - 1, read_only=True),
+)
+
 #: the topics the analyzer records by default: every simulator and controller topic
 #: (relative names) and /clock (bslip_ros.interfaces.WALKER_TOPICS)
 DEFAULT_TOPICS = tuple(WALKER_TOPICS)
@@ -99,7 +121,8 @@ ROS_BUILTIN = (Param("use_sim_time", False, "take the time from /clock (rclpy's 
 
 #: node name -> (group title, its parameters) in declaration order
 NODES: dict[str, tuple[tuple[str, tuple[Param, ...]], ...]] = {
-    "bslip_simulator": (("walker", WALKER_PARAMS), ("simulator", SIMULATOR_PARAMS)),
+    "bslip_simulator": (("walker", WALKER_PARAMS), ("simulator", SIMULATOR_PARAMS),
+                        ("noise", NOISE_PARAMS)),
     "bslip_controller": (("walker", WALKER_PARAMS), ("controller", CONTROLLER_PARAMS)),
     "bslip_analyzer": (("walker", WALKER_PARAMS), ("analyzer", ANALYZER_PARAMS)),
     "bslip_heartbeat": (("heartbeat", HEARTBEAT_PARAMS),),
