@@ -11,7 +11,7 @@ from bslip_ros.sweep import engine_context
 
 CAUSES = {"fold", "flip", "neimark_sacker", "flight", "fall", "leading_leg_unloaded",
           "no_touchdown", "no_takeoff", "numerical", "limit", "no_solution",
-          "invalid_parameter", "unreachable_state"}
+          "invalid_parameter", "unreachable_state", "no_convergence"}
 #: wide in Δk (the rows end at the stability boundary), three rows each way in Δα
 SPEC = MapSpec(config="A", beta0=0.05, dalpha_step_deg=2.0, dk_step=500.0,
                dalpha_max_deg=6.0, dk_max=20000.0)

@@ -504,9 +504,11 @@ def _fixed_value(spec: BranchSpec, a: BranchPoint, b: BranchPoint, value: float
         return None
 
 
-def continue_branch(spec: BranchSpec, directions: tuple[int, ...] = (-1, +1)) -> Branch:
+def continue_branch(spec: BranchSpec, directions: tuple[int, ...] = (-1, +1),
+                    start_xc: np.ndarray | None = None) -> Branch:
     """Follow the branch through the base walker's periodic gait in both directions of the
-    parameter (see module doc). Raises NoSolutionError when the start has no gait."""
+    parameter (see module doc); ``start_xc``: a guess for that gait (default: continued from
+    the built-in reference). Raises NoSolutionError when the start has no gait."""
     from bslip_ros.model import NoSolutionError, find_periodic, reduced
     from bslip_ros.model import sensitivity as msens
 
@@ -516,7 +518,7 @@ def continue_branch(spec: BranchSpec, directions: tuple[int, ...] = (-1, +1)) ->
     if not lo_b <= p0 <= hi_b:
         raise ValueError(f"the start value {p0:g} of {spec.param} lies outside the requested "
                          f"range [{lo_b:g}, {hi_b:g}] (SI units)")
-    start_sol = find_periodic(spec.walker(p0))
+    start_sol = find_periodic(spec.walker(p0), guess=start_xc)
     start = BranchPoint(p0, start_sol, 0.0)
     scale = spec.pdef.scale
     x0 = msens.x4_to_regular(reduced(start_sol.xc))

@@ -158,7 +158,9 @@ def map_figure(grid: dict[str, np.ndarray], title: str,
         ax.annotate(name, (m_dk, m_da), textcoords="offset points", xytext=(7, 5),
                     fontsize=10, weight="bold", zorder=6,
                     bbox={"boxstyle": "round,pad=0.15", "fc": "w", "alpha": 0.7, "lw": 0})
-    ax.legend(loc="upper left", fontsize=7, framealpha=0.8)
+    # below the map, so that it hides no gait
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.09), ncol=3, fontsize=7,
+              framealpha=0.8)
     ax.set_xlabel("Δk = k1 - k2 [N/m] (leg 1 = right)")
     ax.set_ylabel("Δα = α1 - α2 [deg]")
     ax.set_title(title)

@@ -54,7 +54,10 @@ from bslip_ros.sweep.store import ResultsFile
 #: -1, "neimark_sacker": a complex pair beyond |λ| = 1), for a point without a gait the
 #: constraint that ends the strides tried from its seeds ("flight", "fall",
 #: "leading_leg_unloaded", "no_touchdown", "no_takeoff", "numerical"; "no_solution" when every
-#: stride walks but Newton does not converge), "invalid_parameter", and "limit" on the last
+#: stride walks but Newton does not converge; at a half-row's end this is refined by a
+#: continuation from the stable neighbour, :func:`continued_cause`, which names the fold,
+#: loss of stability or existence boundary in between, or "no_convergence" when the gait does
+#: exist there), "invalid_parameter", and "limit" on the last
 #: stable point of a half-row stopped by |Δk| > dk_max. Points without a solution have NaN in
 #: every numeric column after dk.
 COLUMNS: list[tuple[str, type]] = [
@@ -267,7 +270,34 @@ def half_row_task(spec: MapSpec, ia: int, direction: int, start: dict[str, Any] 
         ik += direction
     if out and prev is out[-1] and prev["stable"] and not prev.get("cause"):
         out[-1] = dict(prev, cause="limit")  # the walk was stopped by |Δk| > dk_max
+    elif len(out) >= 2 and prev is out[-1] and prev["status"] == "no_solution" \
+            and out[-2]["stable"]:
+        out[-1] = dict(prev, cause=continued_cause(spec, out[-2], prev, direction))
     return out
+
+
+def continued_cause(spec: MapSpec, good: dict[str, Any], bad: dict[str, Any],
+                    direction: int) -> str:
+    """Why the gait at ``good`` (stable) has no neighbour at ``bad`` (no solution): the end
+    of the pseudo-arclength continuation in Δk from ``good`` towards ``bad``
+    (:mod:`bslip_ros.analysis.continuation`): the loss of stability or the existence
+    boundary met in between, or "no_convergence" when the branch reaches ``bad`` (a gait
+    exists there; Newton from the neighbours' seeds missed it). Keeps ``bad``'s own cause if
+    the continuation cannot start."""
+    from bslip_ros.analysis.continuation import BranchSpec, continue_branch
+    from bslip_ros.model import NoSolutionError
+
+    lo, hi = sorted((good["dk"], bad["dk"]))
+    branch_spec = BranchSpec(
+        config=spec.config, beta0=spec.beta0, energy=spec.energy, dk=good["dk"],
+        dalpha=math.radians(good["dalpha_deg"]), dbeta=math.radians(spec.dbeta_deg),
+        dl0=spec.dl0, param="dk", lo=lo, hi=hi, stop_at_instability=True, max_points=60)
+    try:
+        branch = continue_branch(branch_spec, directions=(direction,), start_xc=row_xc(good))
+    except (NoSolutionError, ValueError):
+        return bad["cause"]
+    end = branch.ends[0] if branch.ends else branch.branch_ends[0]
+    return "no_convergence" if end.cause == "limit" else end.cause
 
 
 def compute_map(spec: MapSpec, engine, store: ResultsFile | None = None,
