@@ -62,10 +62,12 @@ CLI_CASES: list[tuple[str, tuple[str, ...]]] = [
     ("solve --k1 abc", ("--k1", "not a number")),
     ("solve --energy lots", ("--energy", "not a number")),
     ("solve --energy 100", ("--energy", "too low to walk", "> 732.7 J")),
-    ("solve --config Z", ("--config", "A, B, C")),
-    ("solve --beta0 5", ("--beta0", "(-90, 90) deg")),
-    ("solve --dk 1e9", ("--dk", "> 0 N/m")),
-    ("solve --dalpha 90", ("--dalpha", "(0, 90) deg")),
+    ("solve --config Z", ("--config", "config = 'Z'", "A, B, C")),
+    ("solve --beta0 5", ("--beta0", "beta0 = 5.0", "[-1, 1] rad")),
+    ("solve --dk 1e9", ("--dk", "dk = 1000000000.0", "[-40000, 40000] N/m")),
+    ("solve --dk 30000", ("--config/--dk", "k2 = -1000 N/m", "> 0 N/m")),
+    ("solve --dalpha 90", ("--dalpha", "[-40, 40] deg")),
+    ("solve --dalpha 30 --config C", ("--config/--dalpha", "alpha1 = 91.5 deg", "(0, 90) deg")),
     ("stability --l01 0", ("--l01", "> 0 m")),
     ("stability --alpha1 90", ("--alpha1", "(0, 90) deg")),
     ("stability --config D", ("--config", "A, B, C")),
@@ -78,7 +80,7 @@ CLI_CASES: list[tuple[str, tuple[str, ...]]] = [
     ("map --config Q", ("--config", "A, B, C")),
     ("map --energy 10", ("--energy", "too low to walk")),
     ("map --beta0 nan", ("--beta0", "finite")),
-    ("map --beta0 2", ("--beta0", "(-90, 90) deg")),
+    ("map --beta0 2", ("--beta0", "[-1, 1] rad")),
     ("map --dk-step 0", ("--dk-step", "> 0")),
     ("map --dalpha-step -1", ("--dalpha-step", "> 0")),
     ("map --dk-max inf", ("--dk-max", "finite")),
@@ -88,7 +90,7 @@ CLI_CASES: list[tuple[str, tuple[str, ...]]] = [
     ("gait --strides 0", ("--strides", ">= 1")),
     ("gait --config Q", ("--config", "A, B, C")),
     ("gait --energy 700", ("energy", "too low to walk")),
-    ("gait --dalpha 200", ("--dalpha", "(0, 90) deg")),
+    ("gait --dalpha 200", ("--dalpha", "[-40, 40] deg")),
     ("gait --dk nan", ("--dk", "finite")),
     ("energy --from 10", ("--from", "too low to walk")),
     ("energy --to nan", ("--to", "finite")),
@@ -156,7 +158,7 @@ def _yaml(**values: object) -> str:
 
 
 #: name -> (file content, fragments on stderr). None = no file (missing).
-FILE_CASES: dict[str, tuple[str | None, tuple[str, ...]]] = {
+FILE_CASES: dict[str, tuple[str | bytes | None, tuple[str, ...]]] = {
     "missing-file": (None, ("params file", "missing-file.yaml")),
     "malformed-yaml": ("/**:\n  ros__parameters:\n    config: [A\n  bad: : :\n",
                        ("params file", "malformed-yaml.yaml")),
@@ -184,20 +186,48 @@ FILE_CASES: dict[str, tuple[str | None, tuple[str, ...]]] = {
     "ana-output-dir": (_yaml(output_dir="{afile}"), ("output_dir", "afile")),
     "ana-topics": (_yaml(topics='["odom", "x:nope_msgs/msg/Nothing"]'),
                    ("topics entry", "unknown message type")),
+    # unknown parameters (issue 12) and files that are no params file (issue 14)
+    "typo-wildcard": (_yaml(dbeta_dge=2.0), ("unknown parameter 'dbeta_dge'", "/** block",
+                                             "did you mean 'dbeta_deg'")),
+    "typo-sim-block": ("bslip_simulator:\n  ros__parameters:\n    max_stides: 5\n",
+                       ("unknown parameter 'max_stides'", "did you mean 'max_strides'")),
+    "typo-ana-block": ("bslip_analyzer:\n  ros__parameters:\n    chunk_secs: 1.0\n",
+                       ("unknown parameter 'chunk_secs'", "did you mean 'chunk_seconds'")),
+    "not-utf8": (b"\xff\xfe\x00/**:\n  ros__parameters:\n    energy: 820.0\n",
+                 ("not UTF-8 text", "0xff at offset 0")),
+    "no-node": ("bslip_simulatr:\n  ros__parameters:\n    lockstep: true\n",
+                ("bslip_simulatr", "did you mean 'bslip_simulator'")),
+    "other-node-only": ("some_other_node:\n  ros__parameters:\n    rate: 2.0\n",
+                        ("names no node this executable runs", "some_other_node")),
+}
+
+#: -p rows: name -> (-p argument, fragments on stderr)
+P_CASES: dict[str, tuple[str, tuple[str, ...]]] = {
+    "p-typo": ("max_stides:=5", ("-p max_stides", "did you mean 'max_strides'")),
+    "p-typo-node": ("bslip_simulator:dbeta_dge:=1.0", ("dbeta_dge", "did you mean 'dbeta_deg'")),
+    "p-typo-policy": ("polcy:=wo", ("-p polcy", "did you mean 'policy'")),
+    "p-typo-rate": ("rat:=5.0", ("-p rat", "did you mean 'rate'")),
+    "p-rate-range": ("rate:=0.0", ("rate = 0.0", "[0.1, 1000] Hz")),
 }
 
 COMMON = ("missing-file", "malformed-yaml", "string-for-number", "nan-energy",
-          "unknown-config", "unknown-policy", "energy-too-low", "alpha-90")
+          "unknown-config", "unknown-policy", "energy-too-low", "alpha-90", "typo-wildcard",
+          "not-utf8", "other-node-only")
 NODE_CASES = {
     "bslip-simulator": COMMON + ("k-negative", "l0-zero", "sim-placement", "sim-rate-zero",
-                                 "sim-start", "sim-start-xc", "sim-rtf-string"),
+                                 "sim-start", "sim-start-xc", "sim-rtf-string", "typo-sim-block",
+                                 "no-node", "p-typo", "p-typo-node"),
     "bslip-controller": ("missing-file", "malformed-yaml", "string-for-number", "nan-energy",
                          "unknown-policy", "energy-too-low", "k-zero", "alpha-zero",
-                         "psi0-range"),
+                         "psi0-range", "typo-wildcard", "not-utf8", "other-node-only",
+                         "p-typo-policy"),
+    "bslip-heartbeat": ("missing-file", "not-utf8", "other-node-only", "p-typo-rate",
+                        "p-rate-range"),
     "bslip-analyzer": COMMON + ("inf-dk", "ana-executor", "ana-chunk", "ana-bag-name",
-                                "ana-output-dir", "ana-topics"),
+                                "ana-output-dir", "ana-topics", "typo-ana-block"),
     "bslip-bringup": ("missing-file", "malformed-yaml", "string-for-number", "energy-too-low",
-                      "sim-rate-zero", "ana-bag-name"),
+                      "sim-rate-zero", "ana-bag-name", "typo-wildcard", "typo-sim-block",
+                      "typo-ana-block", "not-utf8", "no-node", "p-typo", "p-typo-node"),
 }
 STARTUP_ROWS = [(exe, case) for exe, cases in NODE_CASES.items() for case in cases]
 
@@ -211,7 +241,9 @@ def startup_results(tmp_path_factory) -> dict[tuple[str, str], tuple[int, str, s
     files = {}
     for case, (content, _) in FILE_CASES.items():
         path = root / f"{case}.yaml"
-        if content is not None:
+        if isinstance(content, bytes):
+            path.write_bytes(content)
+        elif content is not None:
             path.write_text(content.replace("{afile}", str(afile)))
         files[case] = path
 
@@ -219,8 +251,9 @@ def startup_results(tmp_path_factory) -> dict[tuple[str, str], tuple[int, str, s
         exe, case = row
         cwd = root / f"cwd-{exe}-{case}"
         cwd.mkdir()
+        ros = ["-p", P_CASES[case][0]] if case in P_CASES else ["--params-file", str(files[case])]
         proc = subprocess.run(
-            [str(BIN / exe), "--ros-args", "--params-file", str(files[case])],
+            [str(BIN / exe), "--ros-args", *ros],
             cwd=cwd, stdin=subprocess.DEVNULL, capture_output=True, text=True, timeout=90)
         return proc.returncode, proc.stdout, proc.stderr, str(cwd)
 
@@ -237,7 +270,7 @@ def test_node_refuses_bad_parameter_file(exe, case, startup_results):
     assert "Traceback" not in err + out, report
     ours = [line for line in err.splitlines() if line.startswith(f"{exe}: error: ")]
     assert len(ours) == 1, report  # one clear line (rcl may add its own [ERROR] line)
-    for fragment in FILE_CASES[case][1]:
+    for fragment in (P_CASES[case][1] if case in P_CASES else FILE_CASES[case][1]):
         assert fragment in ours[0], f"{fragment!r} not in {ours[0]!r}"
     # nothing written, except that bringup starts the analyzer first (default output_dir
     # ./bags), whose empty bag is closed when a later node refuses to start
