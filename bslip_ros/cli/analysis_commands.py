@@ -9,7 +9,6 @@ command prints the paths it wrote.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 from pathlib import Path
@@ -23,21 +22,7 @@ from bslip_ros.cli.figure_commands import (
     _out_dir,
     _walker_args,
 )
-
-
-def strict(obj: Any) -> Any:
-    """A copy with every non-finite float replaced by None (strict JSON)."""
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if isinstance(obj, dict):
-        return {k: strict(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [strict(v) for v in obj]
-    return obj
-
-
-def dumps(obj: Any) -> str:
-    return json.dumps(strict(obj), allow_nan=False)
+from bslip_ros.cli.jsonout import dumps, strict
 
 
 def write_csv(path: Path, rows: list[dict[str, Any]], meta: dict[str, Any]) -> Path:
