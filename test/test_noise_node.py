@@ -63,3 +63,19 @@ def test_simulator_node_noise_block_walks_the_veer_path(launch, ros_node, gait):
     yaws = np.array([yaw(p.pose.orientation) for p in probe.strides])
     assert np.abs(np.remainder(yaws - veer.heading + math.pi, 2 * math.pi) - math.pi
                   ).max() < 1e-9
+
+
+def test_a_noise_draw_outside_the_valid_range_fails_the_walk_with_its_reason(gait):
+    """Huge noise (k drawn <= 0): the session ends FAILED "invalid_parameter", as bslip
+    veer's walk does, instead of raising out of the node's stepping."""
+    from bslip_ros.session import FailureRecord, SessionState
+
+    params, xc = gait
+    huge = NoiseSpec({"k": 1e5})
+    session = WalkSession.from_xc(params, xc, policy=BO(),
+                                  swing_hook=LegNoise(huge, 3).apply)
+    records = session.run(20)
+    assert session.state is SessionState.FAILED
+    failures = [r for r in records if isinstance(r, FailureRecord)]
+    assert [f.reason for f in failures] == ["invalid_parameter"]
+    assert noisy_walk(WalkTask(params, xc, 20, huge, 3)).failure == "invalid_parameter"

@@ -28,6 +28,7 @@ import numpy as np
 
 from bslip_ros.model import (
     Frame,
+    ParameterError,
     Placement,
     PlacementError,
     Walker,
@@ -270,7 +271,11 @@ class WalkSession:
             return
         if self.swing_hook is not None and self._hooked != (walker.t, walker.swing_leg):
             self._hooked = (walker.t, walker.swing_leg)  # once per swing
-            self.swing_hook(walker, int(walker.swing_leg), self.nominal)
+            try:
+                self.swing_hook(walker, int(walker.swing_leg), self.nominal)
+            except ParameterError as exc:  # e.g. a noise draw outside the valid range
+                self._fail("invalid_parameter", float(walker.t), f"swing hook: {exc}")
+                return
         request = SwingRequest(int(walker.swing_leg), float(walker.t), walker.y.copy())
         self.request = request
         self.requests += 1
