@@ -140,15 +140,33 @@ def sample_forces(ys, n, feet, active, k, l0, out, offset):
                     out[offset + s, i, j] = 0.0
 
 
-@njit(cache=True)
-def rhs(Y, feet, active, k, l0, m, g, nc, pf, dpar, out):
-    """dY/dt: the CoM dynamics and, for ``nc`` > 0, the variational equations."""
+@njit(cache=True, inline="always")
+def _rhs_state(Y, feet, active, k, l0, m, g, out):
+    """dy/dt of the CoM state alone: Σ_active k_i (l0_i - l_i) e_i / m - g e_z."""
+    ax = 0.0
+    ay = 0.0
+    az = -g
+    for i in range(2):
+        if active[i]:
+            dx = Y[0] - feet[i, 0]
+            dy = Y[1] - feet[i, 1]
+            dz = Y[2] - feet[i, 2]
+            length = math.sqrt(dx * dx + dy * dy + dz * dz)
+            f = k[i] * (l0[i] - length) / (length * m)
+            ax += f * dx
+            ay += f * dy
+            az += f * dz
     out[0] = Y[3]
     out[1] = Y[4]
     out[2] = Y[5]
-    out[3] = 0.0
-    out[4] = 0.0
-    out[5] = -g
+    out[3] = ax
+    out[4] = ay
+    out[5] = az
+
+
+@njit(cache=True)
+def _rhs_sensitivities(Y, feet, active, k, l0, m, nc, pf, dpar, out):
+    """The variational equations: d/dt of the seed columns Y[6 + 6c : 12 + 6c]."""
     for c in range(nc):
         b = 6 + 6 * c
         out[b] = Y[b + 3]
@@ -161,14 +179,8 @@ def rhs(Y, feet, active, k, l0, m, g, nc, pf, dpar, out):
         if not active[i]:
             continue
         dx, dy, dz, length = _leg_vector(Y, feet[i])
-        f = k[i] * (l0[i] - length) / (length * m)
-        out[3] += f * dx
-        out[4] += f * dy
-        out[5] += f * dz
-        if nc == 0:
-            continue
         # ∂a/∂r = c1 I - c2 d dᵀ; ∂a/∂k = (l0/L - 1) d/m; ∂a/∂l0 = k d/(m L)
-        c1 = f
+        c1 = k[i] * (l0[i] - length) / (length * m)
         c2 = k[i] * l0[i] / (m * length * length * length)
         ak = (l0[i] / length - 1.0) / m
         al = k[i] / (m * length)
@@ -182,6 +194,15 @@ def rhs(Y, feet, active, k, l0, m, g, nc, pf, dpar, out):
             out[b + 3] += c1 * rx + s * dx
             out[b + 4] += c1 * ry + s * dy
             out[b + 5] += c1 * rz + s * dz
+
+
+@njit(cache=True, inline="always")
+def rhs(Y, feet, active, k, l0, m, g, nc, pf, dpar, out):
+    """dY/dt: the CoM dynamics and, for ``nc`` > 0, the variational equations. (Inlined by
+    Numba, the state part too: a call here costs ~2x in the plain integration.)"""
+    _rhs_state(Y, feet, active, k, l0, m, g, out)
+    if nc > 0:
+        _rhs_sensitivities(Y, feet, active, k, l0, m, nc, pf, dpar, out)
 
 
 @njit(cache=True)

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import kernel as kn
 from . import sensitivity as sens
 from .coords import reduced, section_kinetic_energy, state_to_xc, wrap_angle, xc_to_state
 from .gait import GaitMetrics, gait_metrics
@@ -26,7 +27,6 @@ from .kernel import OK
 from .mirror import mirror_section, mirrored
 from .params import BETA0_VALUES, CONFIGS, ParameterError, WalkerParams, reference_walker
 from .policies import BO, WO
-from .results import FailureReason
 from .sensitivity import SeededStride
 from .stride import ATOL, RTOL, policy_frame, stride_fast
 
@@ -120,6 +120,10 @@ class ReducedMap:
         self._l0 = np.array(params.l0)
         self._alpha = np.array(params.alpha)
         self._beta = np.array(params.beta)
+        self._frame = policy_frame(policy)
+        self._foot = np.zeros(3)
+        self._no_par = np.zeros((kn.N_PAR, 4))
+        self._no_foot = np.zeros((3, 4))
 
     def xc(self, x4: Sequence[float]) -> np.ndarray | None:
         """x_c for the free coordinates, or None when E cannot reach that state."""
@@ -154,12 +158,19 @@ class ReducedMap:
         if start is None:
             return None
         y0, jac, jp = start
-        dpar = sens.parameter_seeds(names)
-        dy0 = np.hstack([jac, jp @ dpar])
-        dpar = np.hstack([np.zeros((dpar.shape[0], 4)), dpar])
-        run = sens.seeded_stride(self.params, self.policy, y0, dy0, dpar,
-                                 rtol=self.rtol, atol=self.atol)
-        return run if run.ok else None
+        if names:
+            dpar = sens.parameter_seeds(names)
+            dy0 = np.hstack([jac, jp @ dpar])
+            dpar = np.hstack([np.zeros((dpar.shape[0], 4)), dpar])
+            no_foot = np.zeros((3, dy0.shape[1]))
+        else:
+            dy0, dpar, no_foot = jac, self._no_par, self._no_foot
+        raw = stride_fast(y0, self._foot, self._k, self._l0, self._alpha, self._beta,
+                          self.params.m, self.params.g, self._frame, self.policy.psi0,
+                          self.rtol, self.atol, (dy0, no_foot, dpar))
+        if raw[0] != OK:
+            return None
+        return SeededStride(raw[:8], y0, dy0, raw[8], raw[9])
 
     def evaluate(self, x4: Sequence[float], names: Sequence[str] = (), regular: bool = False):
         """(S, ∂S/∂x (4, 4), ∂S/∂p (4, len(names)), SeededStride) at x4 (x4 chart) or, with
@@ -234,18 +245,19 @@ def _x4_residual(r4: np.ndarray, s4: np.ndarray) -> float:
 
 def _newton(smap: ReducedMap, guess: Sequence[float], tol: float, max_iter: int):
     """Newton in the regular chart from the x4 ``guess``: (x4, residual, iterations,
-    Jacobian dS/dR at the solution). Residuals are max|S(x) - x| in x4."""
+    Jacobian dS/dR at the solution, the SeededStride there). Residuals are max|S(x) - x|
+    in x4."""
     r = sens.x4_to_regular(np.asarray(guess, dtype=float))
     out = smap.evaluate(r, regular=True)
     if out is None:
         raise NoSolutionError("the stride from the starting guess fails (no walk)")
-    s, jac = out[0], out[1]
+    s, jac, run = out[0], out[1], out[3]
     d = s - r
     res = _x4_residual(r, s)
     it = 0
     for it in range(1, max_iter + 1):
         if res < tol:
-            return sens.regular_to_x4(r), res, it - 1, jac
+            return sens.regular_to_x4(r), res, it - 1, jac, run
         try:
             dx = -np.linalg.solve(jac - np.eye(4), d)
         except np.linalg.LinAlgError:
@@ -262,14 +274,14 @@ def _newton(smap: ReducedMap, guess: Sequence[float], tol: float, max_iter: int)
                 res_try = _x4_residual(r_try, out[0])
                 norm_try = float(np.max(np.abs(d_try)))
                 if norm_try < norm * (1.0 - 1e-4 * lam) or res_try < tol:
-                    r, d, res, jac = r_try, d_try, res_try, out[1]
+                    r, d, res, jac, run = r_try, d_try, res_try, out[1], out[3]
                     accepted = True
                     break
             lam *= 0.5
         if not accepted:
             break
     if res < ACCEPT_TOL:
-        return sens.regular_to_x4(r), res, it, jac
+        return sens.regular_to_x4(r), res, it, jac, run
     raise NoSolutionError(f"Newton did not converge (residual {res:.2e} after {it} iterations)")
 
 
@@ -280,22 +292,18 @@ def newton(smap: ReducedMap, guess: Sequence[float], tol: float = NEWTON_TOL,
 
     Raises NoSolutionError when the stride fails at the guess, the Jacobian is singular or
     the iteration does not reach ACCEPT_TOL."""
-    x, res, it, _jac = _newton(smap, guess, tol, max_iter)
+    x, res, it, _jac, _run = _newton(smap, guess, tol, max_iter)
     return x, res, it
 
 
 def _solution(smap: ReducedMap, x4: np.ndarray, residual: float, iterations: int,
-              jac: np.ndarray | None = None) -> PeriodicSolution:
-    if jac is None:
-        jac = smap.regular_jacobian(x4)
-        if jac is None:
-            raise NoSolutionError("the periodic stride fails (no eigenvalues)")
+              jac: np.ndarray, run: SeededStride) -> PeriodicSolution:
+    """The PeriodicSolution from Newton's last evaluation: ``jac`` = dS/dR and the seeded
+    stride ``run`` at the solution (no further stride)."""
     eig = _sorted_eigenvalues(jac)
-    st, y0, y1, _f1, ev_t, _ev_y, ev_p, t = smap.run(x4)
-    if st != 0:
-        raise NoSolutionError(f"the periodic stride fails: {FailureReason(st).label}")
+    _st, t, y1, _f1, _ev_t, _ev_y, ev_p, _n = run.out
     footholds = [np.zeros(3), ev_p[0], ev_p[2]]
-    metrics = gait_metrics(y0, y1, footholds, t)
+    metrics = gait_metrics(run.y0, y1, footholds, t)
     return PeriodicSolution(smap.params, smap.xc(x4), residual, eig, metrics, iterations,
                             smap.policy)
 
@@ -304,8 +312,8 @@ def solve_from(params: WalkerParams, guess_xc: Sequence[float], policy: BO | WO 
                tol: float = NEWTON_TOL) -> PeriodicSolution:
     """Newton from a starting x_c (5 numbers; |v| is ignored and recomputed from E)."""
     smap = ReducedMap(params, policy)
-    x4, res, it, jac = _newton(smap, reduced(guess_xc), tol, NEWTON_MAX_ITER)
-    return _solution(smap, x4, res, it, jac)
+    x4, res, it, jac, run = _newton(smap, reduced(guess_xc), tol, NEWTON_MAX_ITER)
+    return _solution(smap, x4, res, it, jac, run)
 
 
 def solve_from_mirror(params: WalkerParams, guess_mirror_xc: Sequence[float],
@@ -317,13 +325,13 @@ def solve_from_mirror(params: WalkerParams, guess_mirror_xc: Sequence[float],
     after its own makes its search symmetric under the leg swap."""
     policy = BO() if policy is None else policy
     mmap = ReducedMap(mirrored(params), policy)
-    xm, _res, _it, _jac = _newton(mmap, reduced(guess_mirror_xc), tol, NEWTON_MAX_ITER)
+    xm, _res, _it, _jac, _run = _newton(mmap, reduced(guess_mirror_xc), tol, NEWTON_MAX_ITER)
     back = mirror_section(mmap.params, mmap.xc(xm))
     if back is None:
         raise NoSolutionError("the mirrored solution's half stride fails")
     smap = ReducedMap(params, policy)
-    x4, res, it, jac = _newton(smap, reduced(back), tol, NEWTON_MAX_ITER)
-    return _solution(smap, x4, res, it, jac)
+    x4, res, it, jac, run = _newton(smap, reduced(back), tol, NEWTON_MAX_ITER)
+    return _solution(smap, x4, res, it, jac, run)
 
 
 @dataclass(frozen=True)
@@ -407,7 +415,7 @@ def continue_to(start: WalkerParams, start_x4: np.ndarray, target: WalkerParams,
         guess = x if prev is None else x + (x - prev[1]) * (lam_try - lam) / (lam - prev[0])
         try:
             smap = ReducedMap(params_try, policy)
-            x_new, res, it = newton(smap, guess)
+            x_new, res, it, jac, run = _newton(smap, guess, NEWTON_TOL, NEWTON_MAX_ITER)
         except (NoSolutionError, ParameterError) as exc:
             step *= 0.5
             if step < min_step:
@@ -426,7 +434,7 @@ def continue_to(start: WalkerParams, start_x4: np.ndarray, target: WalkerParams,
         step = min(1.0, step * 2.0)
         if progress is not None:
             progress(lam)
-    return _solution(ReducedMap(target, policy), x, res, it)
+    return _solution(smap, x, res, it, jac, run)  # the last solve was at the target
 
 
 def find_periodic(params: WalkerParams, guess: Sequence[float] | None = None,
