@@ -35,7 +35,10 @@ NEWTON_TOL = 1e-12
 #: A solution is accepted when the residual is below this, even if Newton stagnates above
 #: NEWTON_TOL at the integrator's noise floor.
 ACCEPT_TOL = 1e-10
-NEWTON_MAX_ITER = 40
+NEWTON_MAX_ITER = 25
+#: smallest line-search step factor (halving from 1): a Newton run that needs shorter steps
+#: is far from a solution, and giving up early keeps "no solution" points cheap
+MIN_LAMBDA = 2.0**-8
 #: largest Newton step per coordinate (m, m/s, m, rad)
 MAX_STEP = 0.05
 
@@ -266,7 +269,7 @@ def _newton(smap: ReducedMap, guess: Sequence[float], tol: float, max_iter: int)
         lam = min(1.0, MAX_STEP / big) if big > 0 else 1.0
         norm = float(np.max(np.abs(d)))
         accepted = False
-        while lam > 1e-6:
+        while lam >= MIN_LAMBDA:
             r_try = r + lam * dx
             out = smap.evaluate(r_try, regular=True)
             if out is not None:
