@@ -46,7 +46,7 @@ from bslip_ros.sweep.store import ResultsFile
 #: Columns of the map data file (units): grid indices; Δα [deg]; Δk [N/m]; x_c = z [m],
 #: zdot [m/s], v = |v| [m/s], l1 [m], zeta [rad] at the Poincaré section; max_abs_eig =
 #: largest |eigenvalue| of the 4D reduced return map; stable (0/1); curvature [1/m, ROS sign,
-#: counter-clockwise/left turn positive; the paper's sign is the opposite]; radius [m] = 1 /
+#: counter-clockwise/left turn positive, as the paper's Table 1]; radius [m] = 1 /
 #: curvature (signed, inf when straight); residual = Newton max-norm |S(x) - x|; status =
 #: "stable" | "unstable" | "no_solution" | "invalid" (parameters out of range). Points
 #: without a solution have NaN in every numeric column after dk.

@@ -2,7 +2,7 @@
 step width (MODEL.md, "Walking radius").
 
 Signs follow ROS (REP 103): a counter-clockwise turn seen from above (to the left, towards
-leg 1) has positive curvature. The paper's Table 1 counts the opposite way.
+leg 2, the left leg) has positive curvature. The paper's Table 1 counts the same way.
 """
 
 from __future__ import annotations

@@ -1,8 +1,8 @@
 """Walker parameters: the point mass, its two spring legs, and the system energy.
 
-Units: SI throughout (kg, m, s, N/m, J); angles in **radians**. Leg 1 is the left leg,
-leg 2 the right leg; α is the leg's elevation above the horizontal at touchdown, β its
-azimuth relative to the heading (positive to the left, REP 103).
+Units: SI throughout (kg, m, s, N/m, J); angles in **radians**. Leg 1 is the right leg,
+leg 2 the left leg (MODEL.md); α is the leg's elevation above the horizontal at touchdown, β
+its azimuth relative to the heading, measured towards the right (clockwise seen from above).
 """
 
 from __future__ import annotations
@@ -69,7 +69,7 @@ class WalkerParams:
 
     Attributes: ``k1``, ``k2`` leg stiffness (N/m); ``l01``, ``l02`` rest length (m);
     ``alpha1``, ``alpha2`` angle of attack, elevation above horizontal (rad, in (0, π/2));
-    ``beta1``, ``beta2`` azimuth relative to the heading, positive to the left (rad);
+    ``beta1``, ``beta2`` azimuth relative to the heading, positive to the right (rad);
     ``energy`` total mechanical energy E (J); ``m`` mass (kg); ``g`` gravity (m/s²).
     """
 

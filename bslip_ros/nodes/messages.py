@@ -156,7 +156,8 @@ def walker_markers(
     namespace: str = "walker",
 ) -> MarkerArray:
     """The walker for RViz / Foxglove: CoM sphere (id 0), legs in stance as lines (id 1),
-    recent footholds colored by leg (id 2: leg 1 blue, leg 2 orange), CoM trail (id 3)."""
+    recent footholds colored by leg (id 2: leg 1 (right) blue, leg 2 (left) orange), CoM trail
+    (id 3)."""
     hdr = header(ns, frame_id)
     forever = Duration(sec=0, nanosec=0)
     com = Marker(header=hdr, ns=namespace, id=0, type=Marker.SPHERE, action=Marker.ADD,
