@@ -245,12 +245,28 @@ def _dense_eval(y_old, F, x, out, n):
 
 @njit(cache=True)
 def _stage(s, y, h, K, tmp, feet, active, k, l0, m, g, nc, pf, dpar):
-    for j in range(y.shape[0]):
+    """Stage ``s`` for the state and the first ``nc`` seed columns."""
+    for j in range(6 + 6 * nc):
         acc = 0.0
         for q in range(s):
             acc += _A[s, q] * K[q, j]
         tmp[j] = y[j] + h * acc
     rhs(tmp, feet, active, k, l0, m, g, nc, pf, dpar, K[s])
+
+
+@njit(cache=True)
+def _dense_coefficients(y, y_new, K, h, F, j0, j1):
+    """DOP853 dense-output coefficients F[:, j0:j1] of the accepted step."""
+    for j in range(j0, j1):
+        dy = y_new[j] - y[j]
+        F[0, j] = dy
+        F[1, j] = h * K[0, j] - dy
+        F[2, j] = 2.0 * dy - h * (K[N_STAGES, j] + K[0, j])
+        for r in range(4):
+            acc = 0.0
+            for q in range(16):
+                acc += _D[r, q] * K[q, j]
+            F[3 + r, j] = h * acc
 
 
 @njit(cache=True)
@@ -316,19 +332,11 @@ def _integrate(Y0, t0, feet, active, k, l0, m, g, nc, pf, dpar, codes, td_height
             h *= max(MIN_FACTOR, SAFETY * err**ERR_EXPONENT)
             step_rejected = True
             continue
+        # dense output of the state (events, samples); the seeds' only at an event
         for s in range(N_STAGES + 1, 16):
-            _stage(s, y, h, K, tmp, feet, active, k, l0, m, g, nc, pf, dpar)
+            _stage(s, y, h, K, tmp, feet, active, k, l0, m, g, 0, pf, dpar)
         n_rhs += 3
-        for j in range(n):
-            dy = y_new[j] - y[j]
-            F[0, j] = dy
-            F[1, j] = h * K[0, j] - dy
-            F[2, j] = 2.0 * dy - h * (K[N_STAGES, j] + K[0, j])
-            for r in range(4):
-                acc = 0.0
-                for q in range(16):
-                    acc += _D[r, q] * K[q, j]
-                F[3 + r, j] = h * acc
+        _dense_coefficients(y, y_new, K, h, F, 0, 6)
         best_x = 2.0
         best_c = -1
         for c in range(n_codes):
@@ -384,6 +392,10 @@ def _integrate(Y0, t0, feet, active, k, l0, m, g, nc, pf, dpar, codes, td_height
                 n_samples += 1
                 next_sample += dt_out
         if best_c >= 0:
+            if nc > 0:  # the extra stages and dense coefficients of the seeds too
+                for s in range(N_STAGES + 1, 16):
+                    _stage(s, y, h, K, tmp, feet, active, k, l0, m, g, nc, pf, dpar)
+                _dense_coefficients(y, y_new, K, h, F, 6, n)
             y_ev = np.empty(n)
             _dense_eval(y, F, best_x, y_ev, n)
             return _ST_EVENT, t_stop, y_ev, codes[best_c], n_samples, n_rhs, h
