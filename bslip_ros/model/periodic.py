@@ -178,6 +178,14 @@ class ReducedMap:
     def evaluate(self, x4: Sequence[float], names: Sequence[str] = (), regular: bool = False):
         """(S, ∂S/∂x (4, 4), ∂S/∂p (4, len(names)), SeededStride) at x4 (x4 chart) or, with
         ``regular``, at R (regular chart, both in and out); None when the stride fails."""
+        if regular and not names:  # Newton's and the eigenvalues' case, compiled end to end
+            ok, value, jac, raw, y0, dy0 = sens.regular_step(
+                np.asarray(x4, dtype=float), self.params.energy, self._k, self._l0,
+                self._alpha, self._beta, self.params.m, self.params.g, self._frame,
+                self.policy.psi0, self.rtol, self.atol)
+            if not ok:
+                return None
+            return value, jac, np.zeros((4, 0)), SeededStride(raw[:8], y0, dy0, raw[8], raw[9])
         chart, section = ((sens.chart_regular, sens.section_regular) if regular
                           else (sens.chart_x4, sens.section_x4))
         run = self._seeded(chart, x4, names)

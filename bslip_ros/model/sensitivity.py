@@ -25,6 +25,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from . import kernel as kn
 from .coords import wrap_angle
@@ -97,19 +98,9 @@ def chart_x4(x4: Sequence[float], params: WalkerParams):
 
 def chart_regular(r4: Sequence[float], params: WalkerParams):
     """R = [a, b, z, ż] -> (y0 (6,), ∂y0/∂R (6, 4), ∂y0/∂p (6, 8)), or None."""
-    a, b, z, zd = (float(c) for c in r4)
-    l1 = math.sqrt(a * a + b * b + z * z)
-    terms = _speed_terms(z, zd, l1, params)
-    if terms is None:
-        return None
-    vh, vz_, vzd, vl1, vp = terms
-    y0 = np.array([a, b, z, vh, 0.0, zd])
-    jac = np.zeros((6, 4))
-    jac[0, 0] = jac[1, 1] = jac[2, 2] = jac[5, 3] = 1.0
-    jac[3] = [vl1 * a / l1, vl1 * b / l1, vz_ + vl1 * z / l1, vzd]
-    jp = np.zeros((6, kn.N_PAR))
-    jp[3] = vp
-    return y0, jac, jp
+    ok, y0, jac, jp = _chart_regular(np.asarray(r4, dtype=float), params.energy, params.k1,
+                                     params.l01, params.m, params.g)
+    return (y0, jac, jp) if ok else None
 
 
 def section_x4(y: np.ndarray, foot: np.ndarray):
@@ -132,6 +123,35 @@ def section_x4(y: np.ndarray, foot: np.ndarray):
 
 def section_regular(y: np.ndarray, foot: np.ndarray):
     """Section state -> (R (4,), ∂R/∂y (4, 6), ∂R/∂foot (4, 3))."""
+    return _section_regular(np.asarray(y, dtype=float), np.asarray(foot, dtype=float))
+
+
+@njit(cache=True)
+def _chart_regular(r4, energy, k1, l01, m, g):
+    a, b, z, zd = r4[0], r4[1], r4[2], r4[3]
+    y0 = np.zeros(6)
+    jac = np.zeros((6, 4))
+    jp = np.zeros((6, kn.N_PAR))
+    l1 = math.sqrt(a * a + b * b + z * z)
+    stretch = l01 - l1
+    vh2 = 2.0 * energy / m - 2.0 * g * z - k1 * stretch * stretch / m - zd * zd
+    if not (vh2 > 0.0 and z > 0.0):
+        return False, y0, jac, jp
+    vh = math.sqrt(vh2)
+    vl1 = k1 * stretch / (m * vh)  # ∂vh/∂l1
+    y0[0], y0[1], y0[2], y0[3], y0[5] = a, b, z, vh, zd
+    jac[0, 0] = jac[1, 1] = jac[2, 2] = jac[5, 3] = 1.0
+    jac[3, 0] = vl1 * a / l1
+    jac[3, 1] = vl1 * b / l1
+    jac[3, 2] = -g / vh + vl1 * z / l1
+    jac[3, 3] = -zd / vh
+    jp[3, 0] = -stretch * stretch / (2.0 * m * vh)  # k1
+    jp[3, 6] = -k1 * stretch / (m * vh)  # l01
+    return True, y0, jac, jp
+
+
+@njit(cache=True)
+def _section_regular(y, foot):
     dx, dy = y[0] - foot[0], y[1] - foot[1]
     vx, vy = y[3], y[4]
     vh2 = vx * vx + vy * vy
@@ -139,17 +159,30 @@ def section_regular(y: np.ndarray, foot: np.ndarray):
     c, s = math.cos(psi), math.sin(psi)
     a = c * dx + s * dy
     b = -s * dx + c * dy
-    dpsi = np.array([-vy / vh2, vx / vh2])
     jy = np.zeros((4, 6))
-    jy[0, 0:2] = [c, s]
-    jy[0, 3:5] = b * dpsi
-    jy[1, 0:2] = [-s, c]
-    jy[1, 3:5] = -a * dpsi
+    jy[0, 0], jy[0, 1] = c, s
+    jy[0, 3], jy[0, 4] = -b * vy / vh2, b * vx / vh2
+    jy[1, 0], jy[1, 1] = -s, c
+    jy[1, 3], jy[1, 4] = a * vy / vh2, -a * vx / vh2
     jy[2, 2] = 1.0
     jy[3, 5] = 1.0
     jf = np.zeros((4, 3))
-    jf[0:2, 0:2] = -jy[0:2, 0:2]
+    jf[0, 0], jf[0, 1], jf[1, 0], jf[1, 1] = -c, -s, s, -c
     return np.array([a, b, y[2], y[5]]), jy, jf
+
+
+@njit(cache=True)
+def regular_step(r4, energy, k, l0, alpha, beta, m, g, frame, psi0, rtol, atol):
+    """The reduced map in the regular chart, compiled end to end: (ok, S(R) (4,), dS/dR
+    (4, 4), kernel outputs of the stride, y0 (6,), dy0 (6, 4), dy (6, 4), dfoot (3, 4))."""
+    ok, y0, jac, _jp = _chart_regular(r4, energy, k[0], l0[0], m, g)
+    out = kn.stride_kernel(y0, np.zeros(3), k, l0, alpha, beta, m, g, frame, psi0, rtol, atol,
+                           kn.H_MAX, kn.T_PHASE_MAX, jac, np.zeros((3, 4)),
+                           np.zeros((kn.N_PAR, 4)))
+    if not ok or out[0] != kn.OK:
+        return False, np.zeros(4), np.zeros((4, 4)), out, y0, jac
+    value, jy, jf = _section_regular(out[2], out[3])
+    return True, value, jy @ out[8] + jf @ out[9], out, y0, jac
 
 
 def x4_to_regular(x4: Sequence[float]) -> np.ndarray:
