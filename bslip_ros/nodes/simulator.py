@@ -79,7 +79,6 @@ from bslip_ros.session import (
     EventKind,
     EventRecord,
     FailureRecord,
-    PlacementRecord,
     Refusal,
     Sample,
     SessionState,
@@ -158,7 +157,10 @@ class SimulatorNode(Node):
         self._hold = Hold.NONE
         self._hold_since = 0.0
         self._hold_reported = False
-        self._open_ns: int | None = None  # stamp of the published, unanswered request
+        self.session: WalkSession | None = None
+        self._ended: SessionState | None = None  # DONE / FAILED once published
+        self._strides = 0  # strides published
+        self._request_ns = 0  # stamp of the last swing request published
 
         self.frame = str(self.cfg["frame_id"])
         self._msgs = m.StateMessages(self.frame)
@@ -241,7 +243,7 @@ class SimulatorNode(Node):
                 was_done = self.session.state is SessionState.DONE
                 self.session.set_max_strides(int(self.cfg["max_strides"]))
                 if was_done and self.session.state is not SessionState.DONE:
-                    self.reason, self._anchor = "", None
+                    self.reason, self._anchor, self._ended = "", None, None
                     self.get_logger().info(f"max_strides = {self.cfg['max_strides']}: "
                                            "walking on")
         self._set_policies()
@@ -328,23 +330,24 @@ class SimulatorNode(Node):
                 f"periodic solution x_c = {np.array2string(solution.xc, precision=10)} "
                 f"(residual {solution.residual:.1e}, max |eigenvalue| "
                 f"{solution.max_abs_eigenvalue:.4f})")
-        if getattr(self, "session", None) is None:
-            self.session = WalkSession(walker, dt_out=1.0 / float(self.cfg["publish_rate"]),
+        policy, fallback = self._policies()
+        if self.session is None:
+            self.session = WalkSession(walker, policy=policy, fallback=fallback,
+                                       dt_out=1.0 / float(self.cfg["publish_rate"]),
                                        max_strides=int(self.cfg["max_strides"]),
                                        swing_hook=hook)
             records = self.session.advance()
         else:
+            self.session.policy, self.session.fallback = policy, fallback
             self.session.swing_hook = hook
             records = self.session.reset(walker)
-        self._set_policies()
-        records += self.session.advance()  # (an in-process answer to the start request)
         self._queue.clear()
         self._queue.extend(records)
         self.failed = False
+        self._ended = None
         self.reason = ""
         self._anchor = None
-        self._open_ns = None
-        self._end_hold()
+        self._hold = Hold.NONE  # (a reset ends any hold)
         if int(self.cfg["wait_for_subscribers"]) > 0 or bool(self.cfg["wait_for_all_topics"]):
             self._begin_hold(Hold.SUBSCRIBERS)
             self._subscribers_seen: float | None = None
@@ -353,13 +356,16 @@ class SimulatorNode(Node):
         self._feet_now = {leg: p.copy() for leg, p in walker.feet.items()}
         self._publish_diagnostics()
 
-    def _set_policies(self) -> None:
-        """In-process answers (leg_placement bo / wo) and the fallback (the walker's policy)."""
+    def _policies(self):
+        """(in-process policy or None, fallback): leg_placement bo / wo answer the swing
+        requests in-process (external: None); the fallback is the walker's ``policy``."""
         psi0 = math.radians(float(self._walker_values["psi0_deg"]))
         placement = str(self.cfg["leg_placement"])
-        session = self.session
-        session.fallback = policy_from_name(str(self._walker_values["policy"]), psi0)
-        session.policy = None if placement == "external" else policy_from_name(placement, psi0)
+        fallback = policy_from_name(str(self._walker_values["policy"]), psi0)
+        return (None if placement == "external" else policy_from_name(placement, psi0)), fallback
+
+    def _set_policies(self) -> None:
+        self.session.policy, self.session.fallback = self._policies()
 
     def _make_timer(self) -> None:
         if self._timer is not None:
@@ -372,8 +378,13 @@ class SimulatorNode(Node):
 
     @property
     def state(self) -> SessionState:
-        """The walk's state (the session's)."""
-        return self.session.state
+        """The walk's state as published so far: DONE / FAILED once that record went out
+        (the session itself may have run a phase ahead of the publications)."""
+        if self._ended is not None:
+            return self._ended
+        state = self.session.state
+        return SessionState.WALKING if state in (SessionState.DONE, SessionState.FAILED) \
+            else state
 
     # --- placements ---------------------------------------------------------------------------
     def _on_placement(self, leg: int, msg: Vector3Stamped) -> None:
@@ -388,7 +399,7 @@ class SimulatorNode(Node):
         if session.policy is not None:  # switched to an in-process policy meanwhile
             session.apply_policy()
         else:
-            ns = self._ns(request.t)
+            ns = self._request_ns
             answer = self.inbox.take(request.leg, ns, bool(self.cfg["lockstep"]))
             if answer is None:
                 self._holding_for(request, ns)
@@ -525,14 +536,16 @@ class SimulatorNode(Node):
             msg = m.com_pose(self._ns(record.t), record.y, self.frame)
             self.stride_poses.append(msg)
             self._publish(io.STRIDE, msg)
+            self._strides = record.index
             if record.index > 0:
                 self.section_xc.append(record.xc)
             if self.session.state is SessionState.DONE and not self._queue:
                 self._done(record)
         elif isinstance(record, SwingRequest):
-            self._open_ns = self._ns(record.t)
+            # the answer must carry this stamp, even if time_offset changes meanwhile
+            self._request_ns = self._ns(record.t)
             self._publish(io.swing_topic(record.leg),
-                          m.odometry(self._open_ns, record.y, self.frame))
+                          m.odometry(self._request_ns, record.y, self.frame))
         elif isinstance(record, Refusal):
             used = "nothing valid" if record.used is None else f"the {record.used.value} one"
             text = (f"placement for leg {record.leg} (request t = {record.t:.4f} s, frame "
@@ -540,8 +553,6 @@ class SimulatorNode(Node):
                     f"{record.reason}; used {used}")
             self.get_logger().warning(text)
             self._diag(DiagnosticStatus.WARN, text)
-        elif isinstance(record, PlacementRecord):
-            self._open_ns = None
         elif isinstance(record, FailureRecord):
             self._fail(record)
 
@@ -568,6 +579,7 @@ class SimulatorNode(Node):
     def _done(self, record: StrideRecord) -> None:
         limit = int(self.cfg["max_strides"])
         self.reason = f"max_strides = {limit} reached at t = {record.t:.4f} s"
+        self._ended = SessionState.DONE
         self.get_logger().info(f"done: {self.reason}")
         self._publish_diagnostics()
         if self.cfg["shutdown_on_done"]:
@@ -575,6 +587,7 @@ class SimulatorNode(Node):
 
     def _fail(self, failure: FailureRecord) -> None:
         self.reason = str(failure)
+        self._ended = SessionState.FAILED
         self.get_logger().error(f"walker failed: {self.reason}; stepping stopped")
         self._queue.clear()
         self._publish_diagnostics()
@@ -609,7 +622,7 @@ class SimulatorNode(Node):
 
     # --- diagnostics --------------------------------------------------------------------------
     def _state_label(self) -> str:
-        return self._hold.value if self._hold is not Hold.NONE else self.session.state.value
+        return self._hold.value if self._hold is not Hold.NONE else self.state.value
 
     def _diag(self, level: bytes, message: str) -> None:
         session = self.session
@@ -617,8 +630,8 @@ class SimulatorNode(Node):
             level=level, name=f"{self.get_fully_qualified_name()}: walker", message=message,
             hardware_id="bslip_ros", values=[
                 KeyValue(key="state", value=self._state_label()),
-                KeyValue(key="model_time", value=f"{session.t:.6f}"),
-                KeyValue(key="strides", value=str(session.strides)),
+                KeyValue(key="model_time", value=f"{self._last_t:.6f}"),
+                KeyValue(key="strides", value=str(self._strides)),
                 KeyValue(key="leg_placement", value=str(self.cfg["leg_placement"])),
                 KeyValue(key="requests", value=str(session.requests)),
                 KeyValue(key="refusals", value=str(session.refusals)),
@@ -630,17 +643,17 @@ class SimulatorNode(Node):
                 for name, n in sorted(self.published.items())
             ])
         msg = DiagnosticArray(status=[status])
-        msg.header.stamp = m.time_msg(max(self._ns(session.t), self._last_ns, 0))
+        msg.header.stamp = m.time_msg(max(self._last_ns, self._ns(self._last_t)))
         self._publish(io.DIAGNOSTICS, msg)
 
     def _publish_diagnostics(self) -> None:
-        state = self.session.state
+        state = self.state
         if state is SessionState.FAILED:
             self._diag(DiagnosticStatus.ERROR, f"walker failed: {self.reason}")
         elif self._hold is Hold.PLACEMENT and self._hold_reported:
             request = self.session.request
             self.reason = (self.reason.split("; holding:")[0] + "; holding: "
-                           + self.inbox.diagnose(request.leg, self._ns(request.t)))
+                           + self.inbox.diagnose(request.leg, self._request_ns))
             self._diag(DiagnosticStatus.ERROR, self.reason)
         elif state is SessionState.DONE:
             self._diag(DiagnosticStatus.OK, f"done: {self.reason}")
@@ -648,7 +661,7 @@ class SimulatorNode(Node):
             self._diag(DiagnosticStatus.OK, "waiting: " + (self._missing_subscribers()
                                                            or "subscribers settling"))
         else:
-            self._diag(DiagnosticStatus.OK, f"walking, {self.session.strides} strides")
+            self._diag(DiagnosticStatus.OK, f"walking, {self._strides} strides")
 
 
 def main(args: list[str] | None = None) -> int:
