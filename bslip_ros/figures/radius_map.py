@@ -46,15 +46,25 @@ from bslip_ros.sweep.store import ResultsFile
 #: Columns of the map data file (units): grid indices; Δα [deg]; Δk [N/m]; x_c = z [m],
 #: zdot [m/s], v = |v| [m/s], l1 [m], zeta [rad] at the Poincaré section; max_abs_eig =
 #: largest |eigenvalue| of the 4D reduced return map; stable (0/1); curvature [1/m, ROS sign,
-#: counter-clockwise/left turn positive; the paper's sign is the opposite]; radius [m] = 1 /
+#: counter-clockwise/left turn positive, as the paper's Table 1]; radius [m] = 1 /
 #: curvature (signed, inf when straight); residual = Newton max-norm |S(x) - x|; status =
-#: "stable" | "unstable" | "no_solution" | "invalid" (parameters out of range). Points
-#: without a solution have NaN in every numeric column after dk.
+#: "stable" | "unstable" | "no_solution" | "invalid" (parameters out of range); cause = why
+#: the walk outward stopped at this point (empty for points inside the stable region): for an
+#: unstable gait how its stability is lost ("fold": a real eigenvalue beyond +1, "flip": beyond
+#: -1, "neimark_sacker": a complex pair beyond |λ| = 1), for a point without a gait the
+#: constraint that ends the strides tried from its seeds ("flight", "fall",
+#: "leading_leg_unloaded", "no_touchdown", "no_takeoff", "numerical"; "no_solution" when every
+#: stride walks but Newton does not converge; at a half-row's end this is refined by a
+#: continuation from the stable neighbour, :func:`continued_cause`, which names the fold,
+#: loss of stability or existence boundary in between, or "no_convergence" when the gait does
+#: exist there), "invalid_parameter", and "limit" on the last
+#: stable point of a half-row stopped by |Δk| > dk_max. Points without a solution have NaN in
+#: every numeric column after dk.
 COLUMNS: list[tuple[str, type]] = [
     ("ia", int), ("ik", int), ("dalpha_deg", float), ("dk", float),
     ("z", float), ("zdot", float), ("v", float), ("l1", float), ("zeta", float),
     ("max_abs_eig", float), ("stable", bool), ("curvature", float), ("radius", float),
-    ("residual", float), ("status", str),
+    ("residual", float), ("status", str), ("cause", str),
 ]
 
 
@@ -85,20 +95,52 @@ class MapSpec:
         return {"kind": "map", **asdict(self)}
 
 
-def _nan_point(spec: MapSpec, ia: int, ik: int, status: str) -> dict[str, Any]:
+def _nan_point(spec: MapSpec, ia: int, ik: int, status: str, cause: str) -> dict[str, Any]:
     row = {name: math.nan for name, _ in COLUMNS}
     row.update(ia=ia, ik=ik, dalpha_deg=ia * spec.dalpha_step_deg, dk=ik * spec.dk_step,
-               stable=False, status=status)
+               stable=False, status=status, cause=cause)
     return row
 
 
-def solve_seeded(params, seeds: list[np.ndarray] | None):
+def no_solution_cause(params, seeds: list[np.ndarray] | None) -> str:
+    """The constraint that ends the strides near a point without a gait: the failure of the
+    stride from each seed, then from each seed's first Newton step ("no_solution" when all
+    of them walk)."""
+    from bslip_ros.analysis.continuation import failure_label
+    from bslip_ros.model import ReducedMap, reduced
+
+    smap = ReducedMap(params)
+    for seed in seeds or []:
+        x = np.asarray(reduced(seed), dtype=float)
+        out = smap.run(x)
+        if out is None:
+            return "unreachable_state"
+        if out[0] != 0:
+            return failure_label(out[0])
+        jac = smap.jacobian(x)
+        if jac is None:
+            continue
+        try:
+            step = -np.linalg.solve(jac - np.eye(4), smap(x) - x)
+        except np.linalg.LinAlgError:
+            continue
+        big = float(np.max(np.abs(step)))
+        out = smap.run(x + step * min(1.0, 0.05 / big) if big > 0 else x)
+        if out is not None and out[0] != 0:
+            return failure_label(out[0])
+    return "no_solution"
+
+
+def solve_seeded(params, seeds: list[np.ndarray] | None, mirror_seeds=None):
     """The periodic gait of ``params``, or None when none is found.
 
     ``seeds``: starting guesses (x_c) tried in order, each by Newton alone
     (:func:`~bslip_ros.model.solve_from`); None: :func:`~bslip_ros.model.find_periodic`
-    without a guess (continuation from the built-in reference gait)."""
-    from bslip_ros.model import NoSolutionError, find_periodic, solve_from
+    without a guess (continuation from the built-in reference gait). ``mirror_seeds``: a
+    callable giving guesses at the mirror-image walker's section, tried after ``seeds`` with
+    :func:`~bslip_ros.model.solve_from_mirror` (what the mirrored grid point tries first: the
+    search is then the same for a point and its leg-swapped mirror)."""
+    from bslip_ros.model import NoSolutionError, find_periodic, solve_from, solve_from_mirror
 
     try:
         if seeds is None:
@@ -108,13 +150,30 @@ def solve_seeded(params, seeds: list[np.ndarray] | None):
                 return solve_from(params, np.asarray(seed))
             except NoSolutionError:
                 continue
+        for seed in mirror_seeds() if mirror_seeds is not None else ():
+            try:
+                return solve_from_mirror(params, np.asarray(seed))
+            except NoSolutionError:
+                continue
     except NoSolutionError:
         pass
     return None
 
 
-def solve_point(spec: MapSpec, ia: int, ik: int, seeds: list[np.ndarray] | None
-                ) -> dict[str, Any]:
+def mirror_seeds_of(spec: MapSpec, rows: list[dict[str, Any]]):
+    """A callable: :func:`predictor_seeds` from the mid-stride sections of the solved
+    ``rows`` (most recent first), reflected, i.e. at the mirror-image walker's section."""
+    def seeds() -> list[np.ndarray]:
+        from bslip_ros.model import mirror_section
+
+        mids = [mirror_section(spec.params(r["ia"], r["ik"]), row_xc(r)) for r in rows]
+        return predictor_seeds(mids) if all(m is not None for m in mids) else []
+
+    return seeds
+
+
+def solve_point(spec: MapSpec, ia: int, ik: int, seeds: list[np.ndarray] | None,
+                mirror_seeds=None) -> dict[str, Any]:
     """Periodic solution at grid point (ia, ik).
 
     ``seeds``: starting guesses (x_c) tried in order, each by Newton alone
@@ -126,10 +185,10 @@ def solve_point(spec: MapSpec, ia: int, ik: int, seeds: list[np.ndarray] | None
     try:
         params = spec.params(ia, ik)
     except ParameterError:
-        return _nan_point(spec, ia, ik, "invalid")
-    sol = solve_seeded(params, seeds)
+        return _nan_point(spec, ia, ik, "invalid", "invalid_parameter")
+    sol = solve_seeded(params, seeds, mirror_seeds)
     if sol is None:
-        return _nan_point(spec, ia, ik, "no_solution")
+        return _nan_point(spec, ia, ik, "no_solution", no_solution_cause(params, seeds))
     return solution_row(sol, ia=ia, ik=ik, dalpha_deg=ia * spec.dalpha_step_deg,
                         dk=ik * spec.dk_step)
 
@@ -148,7 +207,10 @@ def predictor_seeds(history: list[np.ndarray]) -> list[np.ndarray]:
 
 
 def solution_row(sol, **keys: Any) -> dict[str, Any]:
-    """The data columns of a PeriodicSolution (x_c, eigenvalue, curvature, radius, residual)."""
+    """The data columns of a PeriodicSolution (x_c, eigenvalue, curvature, radius, residual,
+    cause: how an unstable gait lost its stability, empty for a stable one)."""
+    from bslip_ros.analysis.continuation import classify_crossing
+
     xc = [float(v) for v in sol.xc]
     stable = bool(sol.stable)
     return {
@@ -157,6 +219,7 @@ def solution_row(sol, **keys: Any) -> dict[str, Any]:
         "max_abs_eig": float(sol.max_abs_eigenvalue), "stable": stable,
         "curvature": float(sol.metrics.curvature), "radius": float(sol.metrics.radius),
         "residual": float(sol.residual), "status": "stable" if stable else "unstable",
+        "cause": "" if stable else classify_crossing(sol.eigenvalues),
     }
 
 
@@ -185,8 +248,8 @@ def half_row_task(spec: MapSpec, ia: int, direction: int, start: dict[str, Any] 
     """
     if start is None:
         first = None
-        for ik, seeds in candidates:
-            point = solve_point(spec, ia, ik, seeds)
+        for ik, seeds, rows in candidates:
+            point = solve_point(spec, ia, ik, seeds, mirror_seeds_of(spec, rows))
             first = first or point
             if point["stable"]:
                 start = point
@@ -194,16 +257,47 @@ def half_row_task(spec: MapSpec, ia: int, direction: int, start: dict[str, Any] 
         if start is None:
             return [first] if direction > 0 and first is not None else []
     out = [start] if direction > 0 else []
-    history = [row_xc(start)]  # most recent first
+    history = [start]  # most recent first
     prev = start
     ik = start["ik"] + direction
     while prev["stable"] and abs(ik * spec.dk_step) <= spec.dk_max * (1 + 1e-12):
-        point = known.get(ik) or solve_point(spec, ia, ik, predictor_seeds(history))
+        point = known.get(ik) or solve_point(spec, ia, ik,
+                                             predictor_seeds([row_xc(r) for r in history]),
+                                             mirror_seeds_of(spec, history))
         out.append(point)
         prev = point
-        history = [row_xc(point), *history[:2]]
+        history = [point, *history[:2]]
         ik += direction
+    if out and prev is out[-1] and prev["stable"] and not prev.get("cause"):
+        out[-1] = dict(prev, cause="limit")  # the walk was stopped by |Δk| > dk_max
+    elif len(out) >= 2 and prev is out[-1] and prev["status"] == "no_solution" \
+            and out[-2]["stable"]:
+        out[-1] = dict(prev, cause=continued_cause(spec, out[-2], prev, direction))
     return out
+
+
+def continued_cause(spec: MapSpec, good: dict[str, Any], bad: dict[str, Any],
+                    direction: int) -> str:
+    """Why the gait at ``good`` (stable) has no neighbour at ``bad`` (no solution): the end
+    of the pseudo-arclength continuation in Δk from ``good`` towards ``bad``
+    (:mod:`bslip_ros.analysis.continuation`): the loss of stability or the existence
+    boundary met in between, or "no_convergence" when the branch reaches ``bad`` (a gait
+    exists there; Newton from the neighbours' seeds missed it). Keeps ``bad``'s own cause if
+    the continuation cannot start."""
+    from bslip_ros.analysis.continuation import BranchSpec, continue_branch
+    from bslip_ros.model import NoSolutionError
+
+    lo, hi = sorted((good["dk"], bad["dk"]))
+    branch_spec = BranchSpec(
+        config=spec.config, beta0=spec.beta0, energy=spec.energy, dk=good["dk"],
+        dalpha=math.radians(good["dalpha_deg"]), dbeta=math.radians(spec.dbeta_deg),
+        dl0=spec.dl0, param="dk", lo=lo, hi=hi, stop_at_instability=True, max_points=60)
+    try:
+        branch = continue_branch(branch_spec, directions=(direction,), start_xc=row_xc(good))
+    except (NoSolutionError, ValueError):
+        return bad["cause"]
+    end = branch.ends[0] if branch.ends else branch.branch_ends[0]
+    return "no_convergence" if end.cause == "limit" else end.cause
 
 
 def compute_map(spec: MapSpec, engine, store: ResultsFile | None = None,
@@ -252,13 +346,14 @@ def compute_map(spec: MapSpec, engine, store: ResultsFile | None = None,
             order = sorted(stable, key=lambda ik, s=s: (abs(ik - mid), abs(ik), s * ik))
             candidates = []
             for ik in order[:MAX_START_TRIES]:
-                history = [row_xc(row[ik])]
+                history = [row[ik]]
                 for back in (1, 2):  # rows ia - s, ia - 2s of this half (stable only)
                     p = rows.get(ia - back * s, {}).get(ik)
                     if p is None or not p["stable"] or (ia - back * s) * s < 0:
                         break
-                    history.append(row_xc(p))
-                candidates.append((ik, predictor_seeds(history)))
+                    history.append(p)
+                candidates.append((ik, predictor_seeds([row_xc(r) for r in history]),
+                                   history))
             submit_row(ia_next, None, candidates)
 
     with progress_bar(None, f"map {spec.config}({spec.beta0:g})", progress, unit="pt") as bar:

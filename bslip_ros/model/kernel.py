@@ -140,15 +140,33 @@ def sample_forces(ys, n, feet, active, k, l0, out, offset):
                     out[offset + s, i, j] = 0.0
 
 
-@njit(cache=True)
-def rhs(Y, feet, active, k, l0, m, g, nc, pf, dpar, out):
-    """dY/dt: the CoM dynamics and, for ``nc`` > 0, the variational equations."""
+@njit(cache=True, inline="always")
+def _rhs_state(Y, feet, active, k, l0, m, g, out):
+    """dy/dt of the CoM state alone: Σ_active k_i (l0_i - l_i) e_i / m - g e_z."""
+    ax = 0.0
+    ay = 0.0
+    az = -g
+    for i in range(2):
+        if active[i]:
+            dx = Y[0] - feet[i, 0]
+            dy = Y[1] - feet[i, 1]
+            dz = Y[2] - feet[i, 2]
+            length = math.sqrt(dx * dx + dy * dy + dz * dz)
+            f = k[i] * (l0[i] - length) / (length * m)
+            ax += f * dx
+            ay += f * dy
+            az += f * dz
     out[0] = Y[3]
     out[1] = Y[4]
     out[2] = Y[5]
-    out[3] = 0.0
-    out[4] = 0.0
-    out[5] = -g
+    out[3] = ax
+    out[4] = ay
+    out[5] = az
+
+
+@njit(cache=True)
+def _rhs_sensitivities(Y, feet, active, k, l0, m, nc, pf, dpar, out):
+    """The variational equations: d/dt of the seed columns Y[6 + 6c : 12 + 6c]."""
     for c in range(nc):
         b = 6 + 6 * c
         out[b] = Y[b + 3]
@@ -161,14 +179,8 @@ def rhs(Y, feet, active, k, l0, m, g, nc, pf, dpar, out):
         if not active[i]:
             continue
         dx, dy, dz, length = _leg_vector(Y, feet[i])
-        f = k[i] * (l0[i] - length) / (length * m)
-        out[3] += f * dx
-        out[4] += f * dy
-        out[5] += f * dz
-        if nc == 0:
-            continue
         # ∂a/∂r = c1 I - c2 d dᵀ; ∂a/∂k = (l0/L - 1) d/m; ∂a/∂l0 = k d/(m L)
-        c1 = f
+        c1 = k[i] * (l0[i] - length) / (length * m)
         c2 = k[i] * l0[i] / (m * length * length * length)
         ak = (l0[i] / length - 1.0) / m
         al = k[i] / (m * length)
@@ -182,6 +194,15 @@ def rhs(Y, feet, active, k, l0, m, g, nc, pf, dpar, out):
             out[b + 3] += c1 * rx + s * dx
             out[b + 4] += c1 * ry + s * dy
             out[b + 5] += c1 * rz + s * dz
+
+
+@njit(cache=True, inline="always")
+def rhs(Y, feet, active, k, l0, m, g, nc, pf, dpar, out):
+    """dY/dt: the CoM dynamics and, for ``nc`` > 0, the variational equations. (Inlined by
+    Numba, the state part too: a call here costs ~2x in the plain integration.)"""
+    _rhs_state(Y, feet, active, k, l0, m, g, out)
+    if nc > 0:
+        _rhs_sensitivities(Y, feet, active, k, l0, m, nc, pf, dpar, out)
 
 
 @njit(cache=True)
@@ -224,12 +245,28 @@ def _dense_eval(y_old, F, x, out, n):
 
 @njit(cache=True)
 def _stage(s, y, h, K, tmp, feet, active, k, l0, m, g, nc, pf, dpar):
-    for j in range(y.shape[0]):
+    """Stage ``s`` for the state and the first ``nc`` seed columns."""
+    for j in range(6 + 6 * nc):
         acc = 0.0
         for q in range(s):
             acc += _A[s, q] * K[q, j]
         tmp[j] = y[j] + h * acc
     rhs(tmp, feet, active, k, l0, m, g, nc, pf, dpar, K[s])
+
+
+@njit(cache=True)
+def _dense_coefficients(y, y_new, K, h, F, j0, j1):
+    """DOP853 dense-output coefficients F[:, j0:j1] of the accepted step."""
+    for j in range(j0, j1):
+        dy = y_new[j] - y[j]
+        F[0, j] = dy
+        F[1, j] = h * K[0, j] - dy
+        F[2, j] = 2.0 * dy - h * (K[N_STAGES, j] + K[0, j])
+        for r in range(4):
+            acc = 0.0
+            for q in range(16):
+                acc += _D[r, q] * K[q, j]
+            F[3 + r, j] = h * acc
 
 
 @njit(cache=True)
@@ -295,19 +332,11 @@ def _integrate(Y0, t0, feet, active, k, l0, m, g, nc, pf, dpar, codes, td_height
             h *= max(MIN_FACTOR, SAFETY * err**ERR_EXPONENT)
             step_rejected = True
             continue
+        # dense output of the state (events, samples); the seeds' only at an event
         for s in range(N_STAGES + 1, 16):
-            _stage(s, y, h, K, tmp, feet, active, k, l0, m, g, nc, pf, dpar)
+            _stage(s, y, h, K, tmp, feet, active, k, l0, m, g, 0, pf, dpar)
         n_rhs += 3
-        for j in range(n):
-            dy = y_new[j] - y[j]
-            F[0, j] = dy
-            F[1, j] = h * K[0, j] - dy
-            F[2, j] = 2.0 * dy - h * (K[N_STAGES, j] + K[0, j])
-            for r in range(4):
-                acc = 0.0
-                for q in range(16):
-                    acc += _D[r, q] * K[q, j]
-                F[3 + r, j] = h * acc
+        _dense_coefficients(y, y_new, K, h, F, 0, 6)
         best_x = 2.0
         best_c = -1
         for c in range(n_codes):
@@ -363,6 +392,10 @@ def _integrate(Y0, t0, feet, active, k, l0, m, g, nc, pf, dpar, codes, td_height
                 n_samples += 1
                 next_sample += dt_out
         if best_c >= 0:
+            if nc > 0:  # the extra stages and dense coefficients of the seeds too
+                for s in range(N_STAGES + 1, 16):
+                    _stage(s, y, h, K, tmp, feet, active, k, l0, m, g, nc, pf, dpar)
+                _dense_coefficients(y, y_new, K, h, F, 6, n)
             y_ev = np.empty(n)
             _dense_eval(y, F, best_x, y_ev, n)
             return _ST_EVENT, t_stop, y_ev, codes[best_c], n_samples, n_rhs, h
