@@ -2,7 +2,7 @@
 
 Usage::
 
-    bslip-bringup [--strides N] [--no-controller] [--no-analyzer] \\
+    bslip-bringup [--strides N] [--no-controller | --controller MODULE:CLASS] [--no-analyzer] \\
         --ros-args --params-file config/walker.yaml [-p name:=value ...]
 
 The three nodes (``bslip_simulator``, ``bslip_controller``, ``bslip_analyzer``) share one
@@ -14,6 +14,10 @@ with a warning. SIGINT / SIGTERM stop all of them cleanly (the analyzer's bag is
 process then exits by itself after N strides and prints the result: the walker, the core's
 periodic solution and walking radius, and the radius and x_c measured from what the
 simulator published (stride poses, odometry, touchdown points).
+
+``--controller my_pkg.my_module:MyController`` runs that class (imported with the current
+directory on ``sys.path``) instead of the built-in controller node, in the same process
+(:mod:`bslip_ros.nodes.controller_loader`).
 """
 
 from __future__ import annotations
@@ -32,6 +36,7 @@ from rclpy.utilities import remove_ros_args
 from bslip_ros.model import curvature_from_sections, radius_from_curvature
 from bslip_ros.nodes import messages as m
 from bslip_ros.nodes.controller import ControllerNode
+from bslip_ros.nodes.controller_loader import ControllerLoadError, controller_factory
 from bslip_ros.nodes.runner import run_nodes
 from bslip_ros.nodes.simulator import SimulatorNode
 
@@ -118,6 +123,9 @@ def main(args: list[str] | None = None) -> int:
                         help="walk N strides (N > 0), print the result and exit")
     parser.add_argument("--no-controller", action="store_true",
                         help="do not start the controller (simulator leg_placement bo|wo)")
+    parser.add_argument("--controller", metavar="MODULE:CLASS",
+                        help="run this controller class instead of the built-in one "
+                             "(e.g. examples.heading_controller:HeadingController)")
     parser.add_argument("--no-analyzer", action="store_true", help="do not start the analyzer")
     try:
         own_args = remove_ros_args(args=argv)[1:]
@@ -127,6 +135,13 @@ def main(args: list[str] | None = None) -> int:
     opts = parser.parse_args(own_args)
     if opts.strides < 0:
         parser.error(f"--strides {opts.strides}: must be an integer >= 0")
+    if opts.controller and opts.no_controller:
+        parser.error("--controller and --no-controller exclude each other")
+    try:
+        controller = controller_factory(opts.controller) if opts.controller else ControllerNode
+    except ControllerLoadError as exc:
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        return 2
     overrides = []
     if opts.strides:
         overrides = [Parameter("max_strides", value=opts.strides),
@@ -138,7 +153,7 @@ def main(args: list[str] | None = None) -> int:
         if analyzer is not None:
             factories.append(analyzer)
     if not opts.no_controller:
-        factories.append(ControllerNode)
+        factories.append(controller)
     factories.append(lambda: SimulatorNode(parameter_overrides=overrides))
     return run_nodes(factories, PROG, argv, on_finished=report, on_exit=close)
 

@@ -1,0 +1,254 @@
+"""``WalkerEnv``: the 3D BSLIP walker as a Gymnasium environment, one leg placement per step.
+
+The env is a thin front end over the ROS-free walk session (:class:`bslip_ros.session.WalkSession`):
+``reset`` starts the walker at its Poincaré section (by default on the walker's periodic BO
+gait) and runs it to the first *swing request*; each ``step(action)`` answers the open
+request with a leg direction in the ``heading`` frame and runs the walker to the next
+request (half a stride: one step of the gait), or until it fails. No ROS, no wall clock:
+the env is as fast as the kernel (~1 ms per step).
+
+Action (``Box([-0.2, -0.5], [0.2, 0.5])``, float64, rad)
+    ``(dalpha, beta)`` for the swing leg w: elevation ``alpha = alpha_w + dalpha`` of the
+    leg below the horizontal (``alpha_w`` the walker's configured angle of attack of that
+    leg) and azimuth ``beta`` measured from the heading **towards the right**
+    (MODEL.md). In the heading frame (x along the horizontal CoM velocity at touchdown, y
+    left, z up) the leg direction CoM -> foot is
+    ``u = [cos(alpha) cos(beta), -cos(alpha) sin(beta), -sin(alpha)]``; the leg touches down
+    when its foot point r + l0_w u reaches the ground. The walker's own BO gait is the
+    action ``(0, beta_w)`` (:meth:`WalkerEnv.bo_action`). An action the kernel cannot touch
+    down with (NaN, alpha outside (0, pi/2), CoM already below the touchdown height) is
+    refused with its reason in ``info["refusal"]`` and the leg's previous valid placement is
+    used instead (none at the very first step: the episode then terminates).
+
+Observation (``Box``, shape (8,), float64; the state at the swing request, i.e. at the
+takeoff of the swing leg, single support on the other leg)
+    ====== ======================================================= =======================
+    index  meaning                                                 unit, frame
+    ====== ======================================================= =======================
+    0      swing leg w (1 = right, 2 = left)                       --
+    1      CoM height z                                            m
+    2      vertical velocity z'                                    m/s
+    3      horizontal speed                                        m/s
+    4      heading psi of the horizontal velocity                  rad, CCW from world x
+    5      heading error psi - psi_target, wrapped to (-pi, pi]    rad, CCW positive
+    6, 7   stance foot relative to the CoM: forward, left          m, heading frame
+    ====== ======================================================= =======================
+    The bounds follow from the energy (z <= E / (m g), speed <= sqrt(2 E / m)) and the leg
+    rest lengths. ``info`` holds the raw request: ``t`` (s), ``y`` = [x, y, z, vx, vy, vz]
+    (m, m/s, world), ``stance_foot`` (m, world), ``strides`` completed, ``xc`` at the last
+    section crossed in this step (``None`` if none), ``refusal`` and ``failure`` ("" if
+    none).
+
+Reward (default, :meth:`WalkerEnv.reward`; replace it with ``reward_fn`` or a subclass)
+    ``1 - heading_weight * (psi - psi_target)^2 - refusal_penalty * [action refused]`` for a
+    step that walks on (survival minus heading error), ``failure_reward`` for the step that
+    fails. ``psi_target`` is the start heading unless ``heading_target`` is given.
+
+Episode end
+    ``terminated``: the walk failed (fall, flight, no touchdown, no valid placement: the
+    session's reason in ``info["failure"]``); ``truncated``: ``max_steps`` placements done.
+
+Reset: ``reset(seed=s)`` is deterministic per seed. ``xc_noise`` (std of a Gaussian
+perturbation of [z (m), z' (m/s), l1 (m), zeta (rad)], |v| then follows from the energy) and
+``heading_noise`` (half-width of a uniform start heading, rad) randomise the start from
+``self.np_random``; both are 0 by default (the start is the periodic gait).
+``options={"heading": rad, "xc": [5 values]}`` fix the start heading / section state.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from bslip_ros.model import WalkerParams, find_periodic, wrap_angle, xc_from_reduced
+from bslip_ros.session import FailureRecord, SessionState, StrideRecord, WalkSession
+
+#: Half-ranges of the action: dalpha (rad) and beta (rad).
+DALPHA_MAX = 0.2
+BETA_MAX = 0.5
+#: Relative margin on the energy bounds of the observation (integration error).
+BOUND_MARGIN = 1.01
+#: Draws of a noisy start before giving up (a perturbed x_c must stay consistent).
+START_TRIES = 100
+
+RewardFn = Callable[["WalkerEnv", np.ndarray, Mapping[str, Any], bool], float]
+
+
+def heading_direction(alpha: float, beta: float) -> np.ndarray:
+    """Unit leg direction CoM -> foot in the heading frame (x along the horizontal velocity,
+    y left, z up) for elevation ``alpha`` below the horizontal and azimuth ``beta`` towards
+    the right (rad)."""
+    ca = math.cos(alpha)
+    return np.array([ca * math.cos(beta), -ca * math.sin(beta), -math.sin(alpha)])
+
+
+def load_walker(config: str | Path) -> WalkerParams:
+    """The walker of a parameter file's ``/**:`` block (e.g. config/circle.yaml)."""
+    import yaml
+
+    from bslip_ros.nodes.walker_params import walker_from_values
+
+    data = yaml.safe_load(Path(config).read_text()) or {}
+    block = (data.get("/**") or {}).get("ros__parameters", {})
+    return walker_from_values(block)
+
+
+class WalkerEnv(gym.Env[np.ndarray, np.ndarray]):
+    """The walker, one leg placement per step (see the module docstring)."""
+
+    metadata = {"render_modes": []}
+
+    def __init__(self, params: WalkerParams | None = None, *, config: str | Path | None = None,
+                 max_steps: int = 200, heading_target: float | None = None,
+                 heading_weight: float = 10.0, refusal_penalty: float = 0.5,
+                 failure_reward: float = -1.0, xc_noise: float = 0.0,
+                 heading_noise: float = 0.0, start_xc: Sequence[float] | None = None,
+                 reward_fn: RewardFn | None = None, render_mode: str | None = None) -> None:
+        if params is not None and config is not None:
+            raise ValueError("give the walker either as params or as config, not both")
+        if config is not None:
+            params = load_walker(config)
+        if params is None:
+            from bslip_ros.model import reference_walker
+
+            params = reference_walker()
+        if not int(max_steps) >= 1:
+            raise ValueError(f"max_steps = {max_steps} is out of range: must be >= 1")
+        for name, value in (("xc_noise", xc_noise), ("heading_noise", heading_noise)):
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ValueError(f"{name} = {value} is out of range: must be >= 0")
+        if render_mode is not None:
+            raise ValueError(f"render_mode = {render_mode!r}: this env has no render modes")
+        self.params = params
+        self.max_steps = int(max_steps)
+        self.heading_target = heading_target
+        self.heading_weight = float(heading_weight)
+        self.refusal_penalty = float(refusal_penalty)
+        self.failure_reward = float(failure_reward)
+        self.xc_noise = float(xc_noise)
+        self.heading_noise = float(heading_noise)
+        self.reward_fn = reward_fn
+        self.render_mode = render_mode
+        if start_xc is None:
+            self.periodic = find_periodic(params)  # NoSolutionError: give start_xc
+            self.start_xc = np.array(self.periodic.xc, dtype=float)
+        else:
+            self.periodic = None
+            self.start_xc = np.array(start_xc, dtype=float).reshape(5)
+
+        self.action_space = spaces.Box(np.array([-DALPHA_MAX, -BETA_MAX]),
+                                       np.array([DALPHA_MAX, BETA_MAX]), dtype=np.float64)
+        z_max = BOUND_MARGIN * params.energy / (params.m * params.g)
+        v_max = BOUND_MARGIN * math.sqrt(2.0 * params.energy / params.m)
+        l_max = BOUND_MARGIN * max(params.l0)
+        low = np.array([1.0, 0.0, -v_max, 0.0, -math.pi, -math.pi, -l_max, -l_max])
+        high = np.array([2.0, z_max, v_max, v_max, math.pi, math.pi, l_max, l_max])
+        self.observation_space = spaces.Box(low, high, dtype=np.float64)
+
+        self.session: WalkSession | None = None
+        self.steps = 0
+        self.target = 0.0
+
+    # --- helpers ------------------------------------------------------------------------
+    def bo_action(self, leg: int) -> np.ndarray:
+        """The action that places ``leg`` as the walker's BO gait does: (0, beta_leg)."""
+        return np.array([0.0, self.params.beta[leg - 1]])
+
+    def direction(self, leg: int, action: Sequence[float]) -> np.ndarray:
+        """The heading-frame leg direction of ``action`` for swing leg ``leg``."""
+        dalpha, beta = (float(a) for a in np.asarray(action, dtype=float).reshape(2))
+        return heading_direction(self.params.alpha[leg - 1] + dalpha, beta)
+
+    def _start_state(self, options: Mapping[str, Any]) -> tuple[np.ndarray, float]:
+        xc = np.array(options.get("xc", self.start_xc), dtype=float).reshape(5)
+        heading = float(options.get("heading", 0.0))
+        if self.heading_noise > 0.0:
+            heading += float(self.np_random.uniform(-self.heading_noise, self.heading_noise))
+        if self.xc_noise > 0.0:
+            x4 = np.array([xc[0], xc[1], xc[3], xc[4]])
+            for _ in range(START_TRIES):
+                try:
+                    trial = xc_from_reduced(x4 + self.np_random.normal(0.0, self.xc_noise, 4),
+                                            self.params)
+                except ValueError:
+                    continue
+                if np.all(np.isfinite(trial)) and 0.0 < trial[0] < trial[3] \
+                        and trial[2] > abs(trial[1]):
+                    return trial, heading
+            raise ValueError(f"xc_noise = {self.xc_noise}: no consistent start state in "
+                             f"{START_TRIES} draws (use a smaller noise)")
+        return xc, heading
+
+    def _observe(self) -> tuple[np.ndarray, dict[str, Any]]:
+        session = self.session
+        request = session.request
+        if request is not None:
+            leg, t, y = request.leg, request.t, np.array(request.y, dtype=float)
+        else:  # the walk failed: the last state
+            leg, t, y = self._leg, session.t, session.y
+        stance = 3 - leg
+        feet = session.walker.feet
+        foot = np.array(feet.get(stance, feet.get(leg, y[:3] * [1.0, 1.0, 0.0])), dtype=float)
+        psi = math.atan2(y[4], y[3])
+        c, s = math.cos(psi), math.sin(psi)
+        d = foot[:2] - y[:2]
+        error = wrap_angle(psi - self.target)
+        obs = np.array([float(leg), y[2], y[5], math.hypot(y[3], y[4]), wrap_angle(psi),
+                        error, c * d[0] + s * d[1], -s * d[0] + c * d[1]])
+        info = {"t": float(t), "leg": int(leg), "y": y, "stance_foot": foot,
+                "strides": int(session.strides), "steps": self.steps,
+                "heading": psi, "heading_error": error, "heading_target": self.target,
+                "xc": None, "refusal": "", "failure": ""}
+        return obs, info
+
+    # --- Gymnasium API ------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
+              ) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        xc, heading = self._start_state(options or {})
+        self.session = WalkSession.from_xc(self.params, xc, heading=heading)
+        self.session.run_until_request()
+        self.steps = 0
+        self.target = heading if self.heading_target is None else float(self.heading_target)
+        self._leg = self.session.request.leg if self.session.request else 2
+        return self._observe()
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        session = self.session
+        if session is None or session.request is None:
+            raise RuntimeError("step() needs an open swing request: call reset() first "
+                               "(and again after an episode ended)")
+        leg = session.request.leg
+        self._leg = leg
+        refusals = session.refusals
+        session.answer(self.direction(leg, action), "heading")
+        refusal = session.last_refusal.reason if session.refusals > refusals else ""
+        records = session.run_until_request() if session.state is SessionState.WALKING else []
+        self.steps += 1
+        obs, info = self._observe()
+        info["refusal"] = refusal
+        sections = [r for r in records if isinstance(r, StrideRecord)]
+        if sections:
+            info["xc"] = np.array(sections[-1].xc, dtype=float)
+        failures = [r for r in records if isinstance(r, FailureRecord)]
+        failure = failures[-1] if failures else session.failure
+        terminated = session.state is SessionState.FAILED
+        info["failure"] = str(failure) if terminated and failure is not None else ""
+        truncated = not terminated and self.steps >= self.max_steps
+        reward = (self.reward_fn(self, obs, info, terminated) if self.reward_fn is not None
+                  else self.reward(obs, info, terminated))
+        return obs, float(reward), terminated, truncated, info
+
+    def reward(self, obs: np.ndarray, info: Mapping[str, Any], terminated: bool) -> float:
+        """The default reward (module docstring): survival minus the squared heading error
+        (and a penalty for a refused action); ``failure_reward`` on the failing step."""
+        if terminated:
+            return self.failure_reward
+        penalty = self.refusal_penalty if info.get("refusal") else 0.0
+        return 1.0 - self.heading_weight * float(obs[5]) ** 2 - penalty
