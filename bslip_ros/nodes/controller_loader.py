@@ -5,12 +5,12 @@ setuptools entry points spell it). The module is imported with the current worki
 directory first on ``sys.path``, so a controller next to you (``examples/heading_controller.py``
 run from the repository) is found without installing it. The class is either
 
-- an rclpy ``Node`` subclass (typically a subclass of the built-in controller,
-  :class:`bslip_ros.nodes.controller.ControllerNode`, overriding its placement rule): it is
-  constructed with no arguments, so give it a default node name (``bslip_controller`` reads
-  that block of the parameter file); or
-- any other class: it is wrapped by :func:`bslip_ros.nodes.controller.node_for` into the
-  built-in controller node, which calls its ``placement`` method.
+- a controller: a subclass of :class:`bslip_ros.nodes.controller.PlacementController` (or
+  any class with a ``placement(leg, state) -> (direction, frame)`` method), constructed with
+  no arguments and run by the built-in node, ``ControllerNode(controller=MyController())``
+  (node name ``bslip_controller``: it reads that block of the parameter file); or
+- an rclpy ``Node`` subclass (e.g. a subclass of ``ControllerNode``), constructed with no
+  arguments.
 
 Every failure (bad spec, module not importable, no such class, the constructor raising) is a
 :class:`ControllerLoadError` whose message starts with the option and its value, so
@@ -78,17 +78,17 @@ def controller_factory(spec: str) -> Callable[[], Node]:
     cls = load_controller_class(spec)
     if not issubclass(cls, Node) and not callable(getattr(cls, "placement", None)):
         raise ControllerLoadError(
-            f"{OPTION} {spec!r}: {cls.__name__} is neither an rclpy Node (e.g. a subclass of "
-            "bslip_ros.nodes.controller.ControllerNode) nor a class with a "
-            "placement(leg, state) method")
+            f"{OPTION} {spec!r}: {cls.__name__} is neither a controller (a subclass of "
+            "bslip_ros.nodes.controller.PlacementController, or a class with a "
+            "placement(leg, state) method) nor an rclpy Node")
 
     def build() -> Node:
         try:
             if issubclass(cls, Node):
                 return cls()
-            from bslip_ros.nodes.controller import node_for
+            from bslip_ros.nodes.controller import ControllerNode
 
-            return node_for(cls())
+            return ControllerNode(controller=cls())
         except Exception as exc:  # noqa: BLE001 - any constructor error: one clear line
             raise ControllerLoadError(f"{OPTION} {spec!r}: {cls.__name__}() failed: "
                                       f"{type(exc).__name__}: {exc}") from exc
