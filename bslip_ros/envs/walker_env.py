@@ -89,14 +89,19 @@ def heading_direction(alpha: float, beta: float) -> np.ndarray:
 
 
 def load_walker(config: str | Path) -> WalkerParams:
-    """The walker of a parameter file's ``/**:`` block (e.g. config/circle.yaml)."""
-    import yaml
+    """The walker a parameter file (e.g. config/circle.yaml) gives the simulator: the walker
+    keys of its ``/**`` and ``bslip_simulator`` blocks, the later block in the file winning
+    (as in ROS). Raises the spec's error for an unreadable file, the core's
+    ``ParameterError`` for an invalid walker."""
+    from bslip_ros.spec.ros_args import load_params_file
+    from bslip_ros.spec.walker import WALKER_PARAMS, walker_from_values
 
-    from bslip_ros.nodes.walker_params import walker_from_values
-
-    data = yaml.safe_load(Path(config).read_text()) or {}
-    block = (data.get("/**") or {}).get("ros__parameters", {})
-    return walker_from_values(block)
+    names = {p.name for p in WALKER_PARAMS}
+    values: dict[str, Any] = {}
+    for block, params in load_params_file(str(config)):
+        if block.strip("/") in ("**", "bslip_simulator"):
+            values.update({k: v for k, v in params.items() if k in names})
+    return walker_from_values(values)
 
 
 class WalkerEnv(gym.Env[np.ndarray, np.ndarray]):
