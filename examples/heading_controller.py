@@ -19,7 +19,7 @@ from collections.abc import Mapping
 from bslip_ros.model import WalkerParams
 from bslip_ros.nodes.controller import PlacementAnswer, PlacementController
 from bslip_ros.session import SwingRequest
-from examples.heading_feedback import HeadingFeedback, heading_direction
+from examples.heading_feedback import HeadingFeedback
 
 
 class HeadingController(PlacementController):
@@ -34,8 +34,7 @@ class HeadingController(PlacementController):
         self.law = HeadingFeedback(params, target=target)
 
     def placement(self, leg: int, state: SwingRequest) -> PlacementAnswer:
-        alpha, beta = self.law.angles(leg, state.heading)
-        return heading_direction(alpha, beta), "heading"
+        return self.law.direction(leg, state.heading), "heading"
 
     def __repr__(self) -> str:
         return f"HeadingController({self.law!r})"

@@ -79,9 +79,12 @@ def main(argv: list[str] | None = None) -> int:
         result = run(env, opts.strides, controller)
         n = len(result.headings) - 1
         print(f"{name}: heading error after {n} strides = "
-              f"{math.degrees(result.errors[-1]):+.4f} deg "
-              f"(max over the last 10: {math.degrees(np.abs(result.errors[-10:]).max()):.4f} "
-              f"deg){'; ' + result.failure if result.failure else ''}")
+              f"{math.degrees(result.errors[-1]):+.4f} deg (largest "
+              f"{math.degrees(np.abs(result.errors).max()):.4f} deg)"
+              f"{'; ' + result.failure if result.failure else ''}")
+    print(f"azimuth correction at the end: {math.degrees(law.correction):+.4f} deg per leg "
+          f"(the walker's own asymmetry dbeta/2 = "
+          f"{math.degrees(0.5 * (env.params.beta1 + env.params.beta2)):+.4f} deg)")
     return 0
 
 

@@ -76,12 +76,12 @@ def test_seeded_reset_is_reproducible_and_seeds_differ():
 def test_a_fall_terminates_with_the_reason():
     env = WalkerEnv(reference_walker(), max_steps=100)
     obs, _ = env.reset(seed=0)
-    for _ in range(100):  # flat legs placed far outwards: the walker cannot keep walking
-        obs, reward, terminated, truncated, info = env.step(np.array([-0.2, 0.5]))
+    for _ in range(100):  # each foot placed 0.5 rad to the right: the walker falls
+        obs, reward, terminated, truncated, info = env.step(np.array([0.0, 0.5]))
         if terminated:
             break
     assert terminated and not truncated
-    assert info["failure"] and reward == env.failure_reward
+    assert info["failure"].startswith("fall at t = ") and reward == env.failure_reward
     assert obs in env.observation_space
     with pytest.raises(RuntimeError, match="reset"):
         env.step(env.bo_action(1))

@@ -6,11 +6,11 @@ config="config/circle.yaml")``); see :mod:`bslip_ros.envs.walker_env` and docs/g
 
 from gymnasium.envs.registration import register, registry
 
-from bslip_ros.envs.walker_env import WalkerEnv, heading_direction, load_walker
+from bslip_ros.envs.walker_env import WalkerEnv, load_walker
 
 ENV_ID = "bslip_ros/Walker-v0"
 
 if ENV_ID not in registry:
     register(id=ENV_ID, entry_point="bslip_ros.envs.walker_env:WalkerEnv")
 
-__all__ = ["ENV_ID", "WalkerEnv", "heading_direction", "load_walker"]
+__all__ = ["ENV_ID", "WalkerEnv", "load_walker"]

@@ -66,7 +66,13 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from bslip_ros.model import WalkerParams, find_periodic, wrap_angle, xc_from_reduced
+from bslip_ros.model import (
+    WalkerParams,
+    find_periodic,
+    heading_direction,
+    wrap_angle,
+    xc_from_reduced,
+)
 from bslip_ros.session import FailureRecord, SessionState, StrideRecord, WalkSession
 
 #: Half-ranges of the action: dalpha (rad) and beta (rad).
@@ -78,14 +84,6 @@ BOUND_MARGIN = 1.01
 START_TRIES = 100
 
 RewardFn = Callable[["WalkerEnv", np.ndarray, Mapping[str, Any], bool], float]
-
-
-def heading_direction(alpha: float, beta: float) -> np.ndarray:
-    """Unit leg direction CoM -> foot in the heading frame (x along the horizontal velocity,
-    y left, z up) for elevation ``alpha`` below the horizontal and azimuth ``beta`` towards
-    the right (rad)."""
-    ca = math.cos(alpha)
-    return np.array([ca * math.cos(beta), -ca * math.sin(beta), -math.sin(alpha)])
 
 
 def load_walker(config: str | Path) -> WalkerParams:
