@@ -149,3 +149,32 @@ def test_bad_controller_options_name_the_option(tmp_path):
         assert len(lines) == 1 and f"--controller {spec!r}" in lines[0] \
             and expected in lines[0], (spec, proc.stderr)
         assert "Traceback" not in proc.stderr, proc.stderr
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize("source", [
+    # a Node subclass runs as it is
+    "from bslip_ros.nodes.controller import ControllerNode\n\n"
+    "class Mine(ControllerNode):\n"
+    "    def __init__(self):\n"
+    "        super().__init__()\n"
+    "        self.get_logger().info('user controller class Mine is running')\n",
+    # any class with placement(leg, state): run by the built-in node as that function
+    "from bslip_ros.model import BO, reference_walker\n\n"
+    "class Mine:\n"
+    "    def __init__(self):\n"
+    "        print('user controller class Mine is running', flush=True)\n"
+    "        self.walker, self.bo = reference_walker(), BO()\n\n"
+    "    def placement(self, leg, state):\n"
+    "        p = self.bo(leg, state.t, state.y, self.walker)\n"
+    "        return p.direction, p.frame\n",
+], ids=["node-subclass", "plain-class"])
+def test_user_controller_classes_run_in_place_of_ours(tmp_path, source):
+    (tmp_path / "my_controller.py").write_text(source)
+    proc = _run([str(BIN / "bslip-bringup"), "--controller", "my_controller:Mine",
+                 "--strides", "2", "--no-analyzer", "--ros-args",
+                 "--params-file", str(REPO / "config" / "walker.yaml"),
+                 "-p", "bslip_simulator:real_time_factor:=0.0"], cwd=tmp_path)
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 0, out
+    assert "user controller class Mine is running" in out and "done: max_strides = 2" in out

@@ -72,6 +72,8 @@ DEFAULT_TIMEOUT = 10.0
 #: yet (rmw_fastrtps loses an answer sent in that window): wait this long before the first
 #: request to it (s)
 SERVICE_SETTLE = 0.5
+#: longest wait for the walker nodes to be discovered by :meth:`WalkerClient.walker_nodes` (s)
+DISCOVERY_MAX = 3.0
 
 
 class WalkerClient:
@@ -135,6 +137,22 @@ class WalkerClient:
         """Names of the nodes currently seen in this client's namespace."""
         ns = self.namespace or "/"
         return sorted(n for n, s in self.node.get_node_names_and_namespaces() if s == ns)
+
+    def walker_nodes(self, timeout: float = 3.0) -> list[str]:
+        """The walker nodes (simulator, controller, analyzer) running in the namespace, once
+        the set has not changed for :data:`SERVICE_SETTLE` s (discovery of several nodes is
+        not instantaneous; at most ``timeout`` s)."""
+        deadline = time.monotonic() + timeout
+        seen: list[str] = []
+        since = time.monotonic()
+        while True:
+            now = [n for n in WALKER_NODES if n in self.node_names()]
+            if now != seen:
+                seen, since = now, time.monotonic()
+            if (seen and time.monotonic() - since >= SERVICE_SETTLE) \
+                    or time.monotonic() >= deadline:
+                return seen
+            self.executor.spin_once(timeout_sec=0.05)
 
     def call(self, srv_type: type, name: str, request: Any, timeout: float | None = None,
              idempotent: bool = False) -> tuple[Outcome, Any, str, float]:
@@ -279,13 +297,8 @@ class WalkerClient:
         iff every node accepted, and lists each node's outcome."""
         t0 = time.monotonic()
         if nodes is None:
-            running = set(self.node_names())
-            if not running & set(WALKER_NODES):  # maybe not discovered yet: wait a moment
-                limit = self.timeout if timeout is None else float(timeout)
-                self.spin_until(lambda: set(self.node_names()) & set(WALKER_NODES),
-                                min(limit, 2.0))
-                running = set(self.node_names())
-            targets = [n for n in WALKER_NODES if n in running]
+            limit = self.timeout if timeout is None else float(timeout)
+            targets = self.walker_nodes(min(limit, DISCOVERY_MAX))
             if not targets:
                 return failure(ParametersResult, Outcome.UNAVAILABLE,
                                f"no walker node ({', '.join(WALKER_NODES)}) in namespace "

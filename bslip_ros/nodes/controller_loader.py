@@ -5,10 +5,12 @@ setuptools entry points spell it). The module is imported with the current worki
 directory first on ``sys.path``, so a controller next to you (``examples/heading_controller.py``
 run from the repository) is found without installing it. The class is either
 
-- a controller: a subclass of :class:`bslip_ros.nodes.controller.PlacementController` (or
-  any class with a ``placement(leg, state) -> (direction, frame)`` method), constructed with
-  no arguments and run by the built-in node, ``ControllerNode(controller=MyController())``
-  (node name ``bslip_controller``: it reads that block of the parameter file); or
+- a controller: a subclass of :class:`bslip_ros.nodes.controller.PlacementController`
+  (its ``configure`` gets the walker parameters), or any class with a
+  ``placement(leg, state) -> (direction, frame)`` method (run as that function);
+  constructed with no arguments and run by the built-in node,
+  ``ControllerNode(controller=MyController())`` (node name ``bslip_controller``: it reads
+  that block of the parameter file); or
 - an rclpy ``Node`` subclass (e.g. a subclass of ``ControllerNode``), constructed with no
   arguments.
 
@@ -86,9 +88,12 @@ def controller_factory(spec: str) -> Callable[[], Node]:
         try:
             if issubclass(cls, Node):
                 return cls()
-            from bslip_ros.nodes.controller import ControllerNode
+            from bslip_ros.nodes.controller import ControllerNode, PlacementController
 
-            return ControllerNode(controller=cls())
+            controller = cls()
+            if not isinstance(controller, PlacementController):
+                controller = controller.placement  # run as a function of (leg, state)
+            return ControllerNode(controller=controller)
         except Exception as exc:  # noqa: BLE001 - any constructor error: one clear line
             raise ControllerLoadError(f"{OPTION} {spec!r}: {cls.__name__}() failed: "
                                       f"{type(exc).__name__}: {exc}") from exc
