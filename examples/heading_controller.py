@@ -14,6 +14,7 @@ the heading at the first section is held.
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Mapping
 
 from bslip_ros.model import WalkerParams
@@ -29,9 +30,20 @@ class HeadingController(PlacementController):
         self.law: HeadingFeedback | None = None
 
     def configure(self, params: WalkerParams, values: Mapping[str, object]) -> None:
-        target = self.law.target if self.law is not None else None
+        """A law for the new walker; the target and the learnt correction carry over. If the
+        new walker has no periodic gait to derive the law from, the old law stays."""
+        try:
+            law = HeadingFeedback(params)
+        except Exception as exc:  # noqa: BLE001 - e.g. NoSolutionError; never kill the node
+            if self.law is None:
+                raise
+            print(f"HeadingController: kept the previous law: {type(exc).__name__}: {exc}",
+                  file=sys.stderr)
+            return
+        if self.law is not None:
+            law.carry_over(self.law)
         self.params = params
-        self.law = HeadingFeedback(params, target=target)
+        self.law = law
 
     def placement(self, leg: int, state: SwingRequest) -> PlacementAnswer:
         return self.law.direction(leg, state.heading), "heading"

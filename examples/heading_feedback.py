@@ -118,6 +118,13 @@ class HeadingFeedback:
         #: the heading error at the last section (rad)
         self.error = 0.0
 
+    def carry_over(self, previous: HeadingFeedback) -> None:
+        """Continue where ``previous`` (a law for another walker) stands: the same target,
+        error and correction (the integral rescaled to this law's K_i)."""
+        self.target, self.error = previous.target, previous.error
+        self.integral = previous.ki * previous.integral / self.ki
+        self.correction = -self.kp * self.error - self.ki * self.integral
+
     def update(self, leg: int, heading: float) -> float:
         """The correction c (rad) for the swing of ``leg`` requested with the CoM velocity
         heading ``heading`` (rad); updated at each section (leg 2's request)."""
