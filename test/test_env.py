@@ -11,6 +11,8 @@ session's reason; a refused action is reported and the walk goes on; truncation 
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
 import warnings
 from pathlib import Path
 
@@ -121,3 +123,12 @@ def test_bad_arguments_are_named():
         WalkerEnv(xc_noise=-1.0)
     with pytest.raises(ValueError, match="render_mode"):
         WalkerEnv(render_mode="human")
+
+
+def test_the_env_is_ros_free():
+    code = ("import sys, bslip_ros.envs; "
+            "print(sorted(m for m in sys.modules if m.split('.')[0] in ('rclpy', 'rcl_interfaces')"
+            " or m.startswith('bslip_ros.nodes')))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=60, check=True).stdout
+    assert out.strip() == "[]", out

@@ -5,7 +5,7 @@ The env is a thin front end over the ROS-free walk session (:class:`bslip_ros.se
 gait) and runs it to the first *swing request*; each ``step(action)`` answers the open
 request with a leg direction in the ``heading`` frame and runs the walker to the next
 request (half a stride: one step of the gait), or until it fails. No ROS, no wall clock:
-the env is as fast as the kernel (~1 ms per step).
+the env is as fast as the kernel (0.22 ms per step measured, docs/gym.md).
 
 Action (``Box([-0.2, -0.5], [0.2, 0.5])``, float64, rad)
     ``(dalpha, beta)`` for the swing leg w: elevation ``alpha = alpha_w + dalpha`` of the

@@ -161,7 +161,9 @@ def main(args: list[str] | None = None) -> int:
     parser.add_argument("--no-controller", action="store_true",
                         help="do not start the controller (simulator leg_placement bo|wo)")
     parser.add_argument("--controller", metavar="MODULE:CLASS",
-                        help="run this controller class instead of the built-in one "
+                        help="run this controller class (a PlacementController subclass, a "
+                             "class with placement(leg, state), or a Node) instead of the "
+                             "built-in one; imported with the current directory on sys.path "
                              "(e.g. examples.heading_controller:HeadingController)")
     parser.add_argument("--no-analyzer", action="store_true", help="do not start the analyzer")
     options = parser.format_help().split("options:", 1)[-1]
