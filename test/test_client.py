@@ -160,21 +160,27 @@ def test_busy_and_unreadable_answers_are_typed():
     try:
         node = rclpy.create_node("bslip_analyzer", namespace="/standin", context=context)
 
-        def answer(success: bool, message: str):  # noqa: ANN202
+        calls = {"walking_radius": 0, "find_periodic_solution": 0}
+
+        def answer(service: str, success: bool, message: str):  # noqa: ANN202
             def callback(request, response):  # noqa: ANN001, ANN202
+                calls[service] += 1
                 response.success, response.message = success, message
                 return response
-            return callback
+            node.create_service(Trigger, f"~/{service}", callback)
 
-        node.create_service(Trigger, "~/walking_radius", answer(False, "busy: solving"))
-        node.create_service(Trigger, "~/find_periodic_solution", answer(True, '{"x_c": 1}'))
+        answer("walking_radius", False, "busy: solving")
+        answer("find_periodic_solution", True, '{"x_c": 1}')
         executor.add_node(node)
         spinner = threading.Thread(target=lambda: [executor.spin_once(timeout_sec=0.05)
                                                    for _ in iter(stop_spin.is_set, True)])
         spinner.start()
-        with WalkerClient(namespace="standin", timeout=10.0) as client:
-            busy = client.walking_radius()
+        with WalkerClient(namespace="standin", timeout=2.0) as client:
+            t0 = time.monotonic()
+            busy = client.walking_radius()  # asked again until the timeout, then BUSY
             assert busy.outcome is Outcome.BUSY and busy.reason == "busy: solving", busy
+            assert 1.5 < time.monotonic() - t0 < 4.0 and busy.seconds < 2.5
+            assert calls["walking_radius"] > 3
             bad = client.find_periodic_solution()
             assert bad.outcome is Outcome.INVALID and "unreadable answer" in bad.reason, bad
         stop_spin.set()

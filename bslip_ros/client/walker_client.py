@@ -72,6 +72,8 @@ DEFAULT_TIMEOUT = 10.0
 #: yet (rmw_fastrtps loses an answer sent in that window): wait this long before the first
 #: request to it (s)
 SERVICE_SETTLE = 0.5
+#: a query answered "busy" is asked again after this long (s), until its timeout
+BUSY_RETRY = 0.2
 #: longest wait for the walker nodes to be discovered by :meth:`WalkerClient.walker_nodes` (s)
 DISCOVERY_MAX = 3.0
 
@@ -188,13 +190,25 @@ class WalkerClient:
     def _trigger(self, cls: type[CallResult], node: str, service: str,
                  parse: Callable[[str, float], CallResult], timeout: float | None,
                  idempotent: bool) -> Any:
+        """Call a Trigger service and parse its answer. A query (``idempotent``) answered
+        "busy" is asked again every :data:`BUSY_RETRY` s until the timeout."""
         name = self.service_name(node, service)
-        outcome, response, reason, dt = self.call(Trigger, name, Trigger.Request(), timeout,
-                                                  idempotent)
-        if response is None:
-            return failure(cls, outcome, reason, dt)
-        if not response.success:
-            return refused(cls, response.message, dt)
+        limit = self.timeout if timeout is None else float(timeout)
+        t0 = time.monotonic()
+        while True:
+            remaining = max(limit - (time.monotonic() - t0), 0.1)
+            outcome, response, reason, _ = self.call(Trigger, name, Trigger.Request(),
+                                                     remaining, idempotent)
+            dt = time.monotonic() - t0
+            if response is None:
+                return failure(cls, outcome, reason, dt)
+            if response.success:
+                break
+            answer = refused(cls, response.message, dt)
+            if not (idempotent and answer.outcome is Outcome.BUSY
+                    and dt + BUSY_RETRY < limit):
+                return answer
+            self.spin_until(lambda: False, BUSY_RETRY)
         try:
             return parse(response.message, dt)
         except (ValueError, KeyError, TypeError) as exc:
