@@ -105,6 +105,7 @@ class WalkerClient:
             raise
         self._clients: dict[str, Any] = {}
         self._ready_since: dict[str, float] = {}
+        self._walker_nodes: list[str] = []
 
     # --- lifetime -----------------------------------------------------------------------
     def close(self) -> None:
@@ -143,16 +144,21 @@ class WalkerClient:
     def walker_nodes(self, timeout: float = 3.0) -> list[str]:
         """The walker nodes (simulator, controller, analyzer) running in the namespace, once
         the set has not changed for :data:`SERVICE_SETTLE` s (discovery of several nodes is
-        not instantaneous; at most ``timeout`` s)."""
+        not instantaneous; at most ``timeout`` s); at once if it is the set that settled on
+        an earlier call."""
         deadline = time.monotonic() + timeout
         seen: list[str] = []
         since = time.monotonic()
         while True:
             now = [n for n in WALKER_NODES if n in self.node_names()]
+            if now and now == self._walker_nodes:  # the set settled on an earlier call
+                return now
             if now != seen:
                 seen, since = now, time.monotonic()
-            if (seen and time.monotonic() - since >= SERVICE_SETTLE) \
-                    or time.monotonic() >= deadline:
+            if seen and time.monotonic() - since >= SERVICE_SETTLE:
+                self._walker_nodes = seen
+                return seen
+            if time.monotonic() >= deadline:
                 return seen
             self.executor.spin_once(timeout_sec=0.05)
 
