@@ -8,8 +8,9 @@ Run from the repository root (one command; the law straightens config/circle.yam
 The class is a :class:`bslip_ros.nodes.controller.PlacementController`: the built-in node
 does the topics, stamps and parameters and calls :meth:`HeadingController.placement` at
 every swing request. It answers in the ``heading`` frame with the walker's own alpha_i and
-beta_i, the azimuth corrected by the law. Parameter ``heading_target_deg`` is not needed:
-the heading at the first section is held.
+beta_i, the azimuth corrected by the law; it holds the heading of the first section (the
+start). On a walker parameter update the law is derived anew for the new walker and keeps
+its target and learnt correction.
 """
 
 from __future__ import annotations

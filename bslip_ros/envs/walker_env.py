@@ -70,6 +70,7 @@ from bslip_ros.model import (
     WalkerParams,
     find_periodic,
     heading_direction,
+    reference_walker,
     wrap_angle,
     xc_from_reduced,
 )
@@ -118,8 +119,6 @@ class WalkerEnv(gym.Env[np.ndarray, np.ndarray]):
         if config is not None:
             params = load_walker(config)
         if params is None:
-            from bslip_ros.model import reference_walker
-
             params = reference_walker()
         if not int(max_steps) >= 1:
             raise ValueError(f"max_steps = {max_steps} is out of range: must be >= 1")
@@ -157,6 +156,7 @@ class WalkerEnv(gym.Env[np.ndarray, np.ndarray]):
         self.session: WalkSession | None = None
         self.steps = 0
         self.target = 0.0
+        self._leg = 2  # the swing leg of the last step (the observation after a failure)
 
     # --- helpers ------------------------------------------------------------------------
     def bo_action(self, leg: int) -> np.ndarray:
@@ -197,7 +197,8 @@ class WalkerEnv(gym.Env[np.ndarray, np.ndarray]):
             leg, t, y = self._leg, session.t, session.y
         stance = 3 - leg
         feet = session.walker.feet
-        foot = np.array(feet.get(stance, feet.get(leg, y[:3] * [1.0, 1.0, 0.0])), dtype=float)
+        foot = feet.get(stance, feet.get(leg))
+        foot = np.array([y[0], y[1], 0.0] if foot is None else foot, dtype=float)
         psi = math.atan2(y[4], y[3])
         c, s = math.cos(psi), math.sin(psi)
         d = foot[:2] - y[:2]
