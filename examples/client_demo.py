@@ -31,6 +31,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--record", type=float, default=2.0, help="seconds to record")
     opts = parser.parse_args(argv)
     with WalkerClient(namespace=opts.namespace, timeout=opts.timeout) as client:
+        ready = client.wait_until_ready(timeout=3.0 * opts.timeout)
+        print(f"walker nodes: {ready.outcome.value}{': ' + ready.reason if ready.reason else ''}")
         sol = client.find_periodic_solution()
         if not sol.ok:
             print(f"find_periodic_solution: {sol.outcome.value}: {sol.reason}")

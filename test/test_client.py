@@ -53,6 +53,8 @@ def walker(tmp_path_factory):
 
 def test_find_periodic_solution_is_typed_and_equals_the_core(walker):
     proc, client, _ = walker
+    ready = client.wait_until_ready()
+    assert ready.ok and ready.outcome is Outcome.SUCCEEDED, (ready.reason, node_output(proc))
     sol = client.find_periodic_solution()
     assert sol.outcome is Outcome.SUCCEEDED, (sol.reason, node_output(proc))
     core = find_periodic(reference_walker("A", 0.05, dbeta=math.radians(2.0)))
@@ -132,6 +134,9 @@ def test_a_missing_node_is_unavailable_within_the_timeout():
         assert np.all(np.isnan(sol.x_c))
         params = client.set_walker_parameters({"dk": 1.0})
         assert params.outcome is Outcome.UNAVAILABLE
+        ready = client.wait_until_ready(timeout=0.5)
+        assert ready.outcome is Outcome.UNAVAILABLE
+        assert "bslip_simulator, bslip_controller, bslip_analyzer" in ready.reason
 
 
 def test_a_server_that_never_answers_times_out():

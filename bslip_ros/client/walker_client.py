@@ -141,6 +141,26 @@ class WalkerClient:
         ns = self.namespace or "/"
         return sorted(n for n, s in self.node.get_node_names_and_namespaces() if s == ns)
 
+    def wait_until_ready(self, nodes: Iterable[str] = WALKER_NODES,
+                         timeout: float | None = None) -> CallResult:
+        """Wait until every node of ``nodes`` serves its parameters (so it is up and
+        discovered); UNAVAILABLE with the missing ones after ``timeout`` s."""
+        limit = self.timeout if timeout is None else float(timeout)
+        t0 = time.monotonic()
+        clients = {}
+        for node in nodes:
+            name = self.service_name(node, "get_parameters")
+            if name not in self._clients:
+                self._clients[name] = self.node.create_client(GetParameters, name)
+            clients[node] = self._clients[name]
+        self.spin_until(lambda: all(c.service_is_ready() for c in clients.values()), limit)
+        missing = [n for n, c in clients.items() if not c.service_is_ready()]
+        dt = time.monotonic() - t0
+        if missing:
+            return CallResult(Outcome.UNAVAILABLE, f"not running after {limit:g} s in namespace "
+                              f"{self.namespace or '/'!r}: {', '.join(missing)}", dt)
+        return CallResult(Outcome.SUCCEEDED, "", dt)
+
     def walker_nodes(self, timeout: float = 3.0) -> list[str]:
         """The walker nodes (simulator, controller, analyzer) running in the namespace, once
         the set has not changed for :data:`SERVICE_SETTLE` s (discovery of several nodes is
