@@ -76,7 +76,10 @@ def test_walking_radius_measured_equals_the_core(walker):
         r = client.walking_radius()
         if r.ok and r.n_strides >= 2 or time.monotonic() > deadline:
             break
-        assert r.outcome is Outcome.FAILED, r  # "need at least 2 stride poses": typed
+        # fewer than 2 stride poses so far: a typed refusal ("need at least 2 stride poses"),
+        # or (just 2 poses) a radius of one stride; ask again
+        assert r.outcome in (Outcome.FAILED, Outcome.SUCCEEDED), r
+        assert r.ok or "need at least 2 stride poses" in r.reason, r
         time.sleep(0.5)
     assert r.ok, (r.reason, node_output(proc))
     core = find_periodic(reference_walker("A", 0.05, dbeta=math.radians(2.0))).metrics.radius
