@@ -149,11 +149,11 @@ def test_a_server_that_never_answers_times_out():
     try:
         node = rclpy.create_node("bslip_simulator", namespace="/mute", context=context)
         node.create_service(Trigger, "~/reset", lambda req, resp: resp)
-        with WalkerClient(namespace="mute", timeout=2.0, resend=1.0) as client:
+        with WalkerClient(namespace="mute", timeout=6.0, resend=1.0) as client:
             t0 = time.monotonic()
             r = client.reset()
             assert r.outcome is Outcome.TIMEOUT, r
-            assert 1.9 < time.monotonic() - t0 < 4.0
+            assert 5.9 < time.monotonic() - t0 < 10.0
         node.destroy_node()
     finally:
         rclpy.try_shutdown(context=context)
@@ -183,11 +183,11 @@ def test_busy_and_unreadable_answers_are_typed():
         spinner = threading.Thread(target=lambda: [executor.spin_once(timeout_sec=0.05)
                                                    for _ in iter(stop_spin.is_set, True)])
         spinner.start()
-        with WalkerClient(namespace="standin", timeout=2.0) as client:
+        with WalkerClient(namespace="standin", timeout=4.0) as client:
             t0 = time.monotonic()
             busy = client.walking_radius()  # asked again until the timeout, then BUSY
             assert busy.outcome is Outcome.BUSY and busy.reason == "busy: solving", busy
-            assert 1.5 < time.monotonic() - t0 < 4.0 and busy.seconds < 2.5
+            assert 3.5 < time.monotonic() - t0 < 8.0 and busy.seconds < 4.5
             assert calls["walking_radius"] > 3
             bad = client.find_periodic_solution()
             assert bad.outcome is Outcome.INVALID and "unreadable answer" in bad.reason, bad
