@@ -60,6 +60,11 @@ def bringup_parser() -> argparse.ArgumentParser:
                         "if the walk fails first)")
     parser.add_argument("--no-controller", action="store_true",
                         help="do not start the controller (simulator leg_placement bo|wo)")
+    parser.add_argument("--controller", metavar="MODULE:CLASS",
+                        help="run this controller class (a PlacementController subclass, a "
+                             "class with placement(leg, state), or a Node) instead of the "
+                             "built-in one; imported with the current directory on sys.path "
+                             "(e.g. examples.heading_controller:HeadingController)")
     parser.add_argument("--no-analyzer", action="store_true", help="do not start the analyzer")
     parser.add_argument("--executor", choices=("single", "events"), default="single",
                         help="executor of the three nodes (default single: the policy "
