@@ -176,10 +176,16 @@ def regular_step(r4, energy, k, l0, alpha, beta, m, g, frame, psi0, rtol, atol):
     """The reduced map in the regular chart, compiled end to end: (ok, S(R) (4,), dS/dR
     (4, 4), kernel outputs of the stride, y0 (6,), dy0 (6, 4), dy (6, 4), dfoot (3, 4))."""
     ok, y0, jac, _jp = _chart_regular(r4, energy, k[0], l0[0], m, g)
+    if not ok:  # unreachable at this energy: no stride
+        nan = np.nan
+        none = (kn.FAIL_NUMERICAL, 0.0, np.full(6, nan), np.full(3, nan), np.full(4, nan),
+                np.full((4, 6), nan), np.full((4, 3), nan), 0, np.zeros((6, 4)),
+                np.zeros((3, 4)))
+        return False, np.zeros(4), np.zeros((4, 4)), none, y0, jac
     out = kn.stride_kernel(y0, np.zeros(3), k, l0, alpha, beta, m, g, frame, psi0, rtol, atol,
                            kn.H_MAX, kn.T_PHASE_MAX, jac, np.zeros((3, 4)),
                            np.zeros((kn.N_PAR, 4)))
-    if not ok or out[0] != kn.OK:
+    if out[0] != kn.OK:
         return False, np.zeros(4), np.zeros((4, 4)), out, y0, jac
     value, jy, jf = _section_regular(out[2], out[3])
     return True, value, jy @ out[8] + jf @ out[9], out, y0, jac
