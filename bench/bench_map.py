@@ -4,7 +4,8 @@ out to its stability boundary, with 1 and with 2 worker processes.
 Prints the number of points, the wall and CPU time of each run, the speed-up and the machine
 load (the 2 cores are shared with other work: a speed-up well below 2 with "cores busy" < 2
 means the other cores were taken), checks that both runs give identical numbers and writes the PNG
-to out/bench_map_A_0.05.png (and the data next to it). Budget: < 60 s with 2 processes.
+to out/bench_map_A_0.05.png (and the data next to it). Budget: < 15 s with 2 processes on an
+idle machine (issue 10).
 
     .venv/bin/python bench/bench_map.py [--workers-list 1,2] [--dalpha-max 30]
 """
@@ -27,7 +28,7 @@ from bslip_ros.figures.radius_map import COLUMNS, MapSpec, compute_map, map_grid
 from bslip_ros.sweep import engine_context  # noqa: E402
 from bslip_ros.sweep.store import ResultsFile  # noqa: E402
 
-BUDGET_S = 60.0
+BUDGET_S = 15.0  # issue 10: the full panel with 2 workers on an idle machine
 
 
 def _cpu_s() -> float:

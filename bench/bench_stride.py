@@ -12,15 +12,16 @@ import time
 import numpy as np
 
 from bslip_ros.benchmark import compare_with_baseline
-from bslip_ros.model import find_periodic, reference_walker, xc_to_state
-from bslip_ros.model.stride import stride_fast
+from bslip_ros.model import BO, find_periodic, reference_walker, xc_to_state
+from bslip_ros.model.stride import policy_frame, stride_fast
 
 
 def raw_engine_rate(seconds: float = 2.0) -> float:
     """Strides/s of the compiled stride called directly (as Newton and the maps do)."""
     p = reference_walker()
     y0, f1 = xc_to_state(find_periodic(p).xc)
-    args = (np.array(p.k), np.array(p.l0), np.array(p.alpha), np.array(p.beta), p.m, p.g, 0, 0.0)
+    args = (np.array(p.k), np.array(p.l0), np.array(p.alpha), np.array(p.beta), p.m, p.g,
+            policy_frame(BO()), 0.0)
     stride_fast(y0, f1, *args, rtol=1e-9, atol=1e-11)
     n, t0 = 0, time.perf_counter()
     while time.perf_counter() - t0 < seconds:
