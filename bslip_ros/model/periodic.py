@@ -35,10 +35,10 @@ NEWTON_TOL = 1e-12
 #: A solution is accepted when the residual is below this, even if Newton stagnates above
 #: NEWTON_TOL at the integrator's noise floor.
 ACCEPT_TOL = 1e-10
-NEWTON_MAX_ITER = 25
+NEWTON_MAX_ITER = 12
 #: smallest line-search step factor (halving from 1): a Newton run that needs shorter steps
 #: is far from a solution, and giving up early keeps "no solution" points cheap
-MIN_LAMBDA = 2.0**-8
+MIN_LAMBDA = 2.0**-6
 #: largest Newton step per coordinate (m, m/s, m, rad)
 MAX_STEP = 0.05
 
