@@ -263,7 +263,7 @@ def test_a_placement_with_the_wrong_stamp_is_diagnosed_precisely(launch, ros_nod
     on the console, and never re-publishes a stamp."""
     probe = WalkerProbe(ros_node)
     ProbeController(ros_node, _bo_answer(reference_walker("A", 0.05), 12_301_000_000))
-    sim = launch(_sim("walker.yaml", wait_for_subscribers=1, command_timeout=0.3, **FREE),
+    sim = launch(_sim("walker.yaml", wait_for_subscribers=1, command_timeout=1.0, **FREE),
                  "sim")
     text = "placements for leg 2 arrive stamped 12.301 s, the request was 0.000 s"
 
@@ -272,9 +272,9 @@ def test_a_placement_with_the_wrong_stamp_is_diagnosed_precisely(launch, ros_nod
                    for s in probe.diagnostic_statuses())
 
     assert probe.spin_until(diagnosed, 30.0), [s.message for s in probe.diagnostic_statuses()]
-    probe.drain(1.5)  # several command_timeouts
+    probe.drain(3.0)  # several command_timeouts
     err = sim.stderr_path.read_text()
-    assert err.count("no placement for leg 2") == 1 and text in err, err
+    assert err.count("within 1 s of its swing request") == 1 and text in err, err
     assert len(probe.swing[2]) == 1 and not probe.swing[1]  # the request, once
     stamps = [ns(o.header.stamp) for o in probe.odom]
     assert stamps == [0]  # the start sample, then holding: nothing re-published
@@ -451,6 +451,7 @@ def test_controller_death_in_lockstep_holds_and_recovers(launch, ros_node):
     assert probe.spin_until(lambda: len(probe.strides) >= 3, 60.0), node_output(sim)
     assert stop(ctrl, signal.SIGKILL) == -signal.SIGKILL
     killed = time.monotonic()
+    logged_before = len(sim.stderr_path.read_text())  # (a start-up hold may be logged too)
 
     def holding() -> bool:
         return any(s.level == s.ERROR and "no placement for leg" in s.message
@@ -476,14 +477,15 @@ def test_controller_death_in_lockstep_holds_and_recovers(launch, ros_node):
     last_request = max(ns(o.header.stamp) for leg in (1, 2) for o in probe.swing[leg])
     assert last_request == held
     assert sim.poll() is None, node_output(sim)
-    assert sim.stderr_path.read_text().count("no placement for leg") == 1
+    hold_log = sim.stderr_path.read_text()[logged_before:]
+    assert hold_log.count(f"within {timeout:g} s of its swing request") == 1, hold_log
 
     probe.diagnostics.clear()
     ctrl2 = launch(_ctrl("walker.yaml"), "controller2")
     assert probe.spin_until(lambda: len(probe.strides) >= n_strides + 3, 60.0), \
         node_output(sim) + node_output(ctrl2)
     assert any(s.level == s.OK for s in probe.diagnostic_statuses())
-    assert "placement received after" in sim.stderr_path.read_text()  # the hold's end
+    assert "placement received after" in sim.stderr_path.read_text()[logged_before:]  # end
     # still the offline stride map: lockstep lost nothing while holding
     solution = find_periodic(reference_walker("A", 0.05))
     assert max(np.abs(xc - solution.xc).max() for xc in probe.section_xcs()) < 1e-8
