@@ -42,6 +42,7 @@ from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.signals import SignalHandlerOptions
 from std_srvs.srv import Trigger
 
+from bslip_ros.nodes.service_qos import service_qos
 from bslip_ros.client.results import (
     CallResult,
     GetParametersResult,
@@ -151,7 +152,8 @@ class WalkerClient:
         for node in nodes:
             name = self.service_name(node, "get_parameters")
             if name not in self._clients:
-                self._clients[name] = self.node.create_client(GetParameters, name)
+                self._clients[name] = self.node.create_client(GetParameters, name,
+                                                                 qos_profile=service_qos())
             clients[node] = self._clients[name]
         self.spin_until(lambda: all(c.service_is_ready() for c in clients.values()), limit)
         missing = [n for n, c in clients.items() if not c.service_is_ready()]
@@ -193,7 +195,8 @@ class WalkerClient:
         deadline = t0 + limit
         client = self._clients.get(name)
         if client is None:
-            client = self._clients[name] = self.node.create_client(srv_type, name)
+            client = self._clients[name] = self.node.create_client(srv_type, name,
+                                                                   qos_profile=service_qos())
         if not self.spin_until(client.service_is_ready, limit):
             self._ready_since.pop(name, None)
             return (Outcome.UNAVAILABLE, None, f"service {name} not available within "
