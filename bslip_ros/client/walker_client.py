@@ -42,7 +42,6 @@ from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.signals import SignalHandlerOptions
 from std_srvs.srv import Trigger
 
-from bslip_ros.nodes.service_qos import service_qos
 from bslip_ros.client.results import (
     CallResult,
     GetParametersResult,
@@ -60,6 +59,7 @@ from bslip_ros.client.results import (
     parse_walking_radius,
     refused,
 )
+from bslip_ros.nodes.service_qos import service_qos
 
 ANALYZER = "bslip_analyzer"
 SIMULATOR = "bslip_simulator"
