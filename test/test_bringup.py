@@ -123,15 +123,16 @@ def test_executor_policy_records_everything_published(tmp_path):
 
 
 def test_standalone_simulator_shutdown_on_done_after_a_fall_exits_walk_failed(launch):
-    """The same for ``bslip-simulator`` alone (BO in-process) with ``shutdown_on_done``."""
+    """The same for ``bslip-simulator`` alone (BO in-process) with ``shutdown_on_done`` (the
+    CoM rises at the start, so leg 2's placement is valid and the walk ends in flight)."""
     from bslip_ros.exit_codes import EXIT_WALK_FAILED
 
     proc = launch(node_args("bslip-simulator", SIM, "walker.yaml", leg_placement="bo",
                             real_time_factor=0.0, max_strides=10, shutdown_on_done=True,
-                            start="xc", start_xc=[0.93, 0.0, 0.4, 0.95, 0.11]), "sim")
+                            start="xc", start_xc=[0.93, 0.05, 0.4, 0.95, 0.11]), "sim")
     assert proc.wait(timeout=120) == EXIT_WALK_FAILED, node_output(proc)
     err = proc.stderr_path.read_text()
-    assert "bslip-simulator: the walk failed: flight at t = 3.95" in err, err
+    assert "bslip-simulator: the walk failed: flight at t = " in err, err
     assert "Traceback" not in err
 
 

@@ -213,6 +213,10 @@ class AnalyzerNode(Node):
         if self.values["record"]:
             ok, msg = self.start_recording()
             if not ok:
+                # the query thread is already in rcl: stop it before the error ends the
+                # process, or its C++ side aborts ("terminate called without an active
+                # exception", exit -6 instead of 2)
+                self.destroy_node()
                 raise NodeParameterError("bag_name", msg)
         self.solve_in_background()
 
