@@ -186,3 +186,87 @@ def test_wo_with_the_bo_azimuths_rotated_places_the_same_feet(a005):
     wo = stride(y, foot1, p.replace(beta1=p.beta1 - psi[0], beta2=p.beta2 - psi[1]), WO(0.0))
     for a, b in zip(bo.events, wo.events, strict=True):
         np.testing.assert_allclose(a.point, b.point, atol=1e-12)
+
+
+def _single_support_reference(params, y0, foot, touchdown_height):
+    """solve_ivp of leg 1's single support (dense events, max_step 1e-4 s): the time the
+    CoM descends through ``touchdown_height``, and the apex height before the stance leg
+    unloads."""
+    from scipy.integrate import solve_ivp
+
+    k, l0 = params.k[0], params.l0[0]
+
+    def f(_t, y):
+        d = y[:3] - foot
+        length = np.linalg.norm(d)
+        a = k * (l0 - length) / (length * params.m) * d
+        a[2] -= params.g
+        return np.r_[y[3:], a]
+
+    def unload(_t, y):
+        return np.linalg.norm(y[:3] - foot) - l0
+
+    def touchdown(_t, y):
+        return y[2] - touchdown_height
+
+    unload.terminal, unload.direction = True, 1
+    touchdown.terminal, touchdown.direction = True, -1
+    r = solve_ivp(f, (0.0, 2.0), y0, rtol=1e-12, atol=1e-14, events=[touchdown, unload],
+                  max_step=1e-4, dense_output=True)
+    t = np.linspace(0.0, r.t[-1], 20001)
+    return (r.t_events[0][0] if r.t_events[0].size else None), float(r.sol(t)[2].max())
+
+
+@pytest.mark.parametrize(("rtol", "margin", "tol"),
+                         [(1e-11, 1e-5, 1e-9), (1e-11, 3e-5, 1e-9), (1e-8, 1e-5, 1e-6),
+                          (1e-8, 3e-5, 1e-6)])
+def test_grazing_touchdown_inside_one_step_is_found(a005, rtol, margin, tol):
+    """The CoM's single-support apex only ``margin`` above the swing foot's touchdown
+    height: it rises through that height and falls back within one integrator step (no
+    sign change at the step ends). The touchdown must still be found, at the time of an
+    independent solve_ivp reference, not reported as a flight when the stance leg unloads."""
+    p = a005.params
+    w = Walker.from_xc(p, a005.xc)
+    _t, z_apex = _single_support_reference(p, w.y, w.feet[1], -1.0)
+    height = z_apex - margin
+    t_ref, _ = _single_support_reference(p, w.y, w.feet[1], height)
+    uz = -height / p.l0[1]
+    w.rtol = rtol
+    w.place(2, Placement(np.array([math.sqrt(1.0 - uz * uz), 0.0, uz]), Frame.WORLD))
+    phase = w.run_phase()
+    assert phase.failure is None and phase.event.kind == "touchdown"
+    assert abs(w.t - t_ref) < tol
+
+
+def _integrate_to_event(y0, feet, l0, g, code, td_height=0.0):
+    """The kernel's integrator with no leg loaded (straight line or parabola: its dense
+    output is exact), a loose tolerance and steps up to 1 s, until event ``code``."""
+    from bslip_ros.model import kernel as kn
+
+    nc = 0
+    out = kn._integrate(np.asarray(y0, float), 0.0, np.asarray(feet, float),
+                        np.zeros(2, dtype=np.bool_), np.array([1e4, 1e4]), np.asarray(l0, float),
+                        80.0, g, nc, np.zeros((2, 3, nc)), np.zeros((kn.N_PAR, nc)),
+                        np.array([code]), td_height, 1e-6, 1e-6, 1.0, 5.0, 0.0, 1.0,
+                        np.empty(0), np.empty((0, 6)), 0)
+    return out[0] == kn._ST_EVENT and out[3] == code, out[1]
+
+
+@pytest.mark.parametrize("gap", [1e-4, 1e-6, 1e-8])
+def test_root_pairs_inside_one_step_minimum_and_maximum(gap):
+    """Analytic cases whose two roots lie inside one (1 s) step. A CoM on a straight line
+    (g = 0) passing a foot at closest distance d: with rest length d + gap the leg reloads
+    (its length falls through l0) at t = (1 - sqrt(l0² - d²)) / v. A parabola whose apex is
+    ``gap`` above the touchdown height: touchdown at t = (vz + sqrt(2 g gap)) / g."""
+    from bslip_ros.model import kernel as kn
+
+    d, v = 0.9, 2.0
+    l0 = d + gap
+    ok, t = _integrate_to_event([-1.0, 0.0, 1.0, v, 0.0, 0.0], [[0.0, 0.0, 1.0 - d], [0, 0, 0]],
+                                [l0, l0], 0.0, kn.EV_RELOAD_1)
+    assert ok and t == pytest.approx((1.0 - math.sqrt(l0 * l0 - d * d)) / v, abs=1e-12)
+    g, vz, z0 = 9.81, 0.3, 1.0
+    height = z0 + vz * vz / (2 * g) - gap
+    ok, t = _integrate_to_event([0.0, 0.0, z0, 1.0, 0.0, vz], np.zeros((2, 3)), [1.0, 1.0], g,
+                                kn.EV_TOUCHDOWN, height)
+    assert ok and t == pytest.approx((vz + math.sqrt(2 * g * gap)) / g, abs=1e-10)

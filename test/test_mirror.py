@@ -79,3 +79,15 @@ def test_the_mirror_construction_solves_the_mirrored_walker():
     np.testing.assert_allclose(np.sort(np.abs(msol.eigenvalues)),
                                np.sort(np.abs(sol.eigenvalues)), atol=1e-8)
     assert msol.metrics.heading_change == pytest.approx(-sol.metrics.heading_change, rel=1e-7)
+
+
+def test_c005_dk_branch_end_exists_on_both_sides():
+    """C(0.05)'s Δk branch ends in a fold near |Δk| = 5449 N/m on both sides. Gaits there
+    have a grazing touchdown (the single-support apex ~1e-4 m above the touchdown height)
+    whose two crossings lie inside one integrator step; they must be found on both sides
+    (a lost touchdown made the branch end at +5431 / -5412 N/m, not mirror-symmetric)."""
+    for dk in (5440.0, 5445.0):
+        a = find_periodic(reference_walker("C", 0.05, dk=dk))
+        b = find_periodic(reference_walker("C", 0.05, dk=-dk))
+        assert a.max_abs_eigenvalue == pytest.approx(b.max_abs_eigenvalue, abs=1e-6)
+        assert a.metrics.heading_change == pytest.approx(-b.metrics.heading_change, rel=1e-6)

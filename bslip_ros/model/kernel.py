@@ -12,8 +12,11 @@ Integrator: an adaptive Dormand–Prince 8(5,3) Runge–Kutta method (Hairer's D
 for Numba. Its Butcher tableau is taken from SciPy's ``dop853_coefficients`` module at
 import time (the coefficients are data; stepping, error control, dense output and event
 location are our own). Events are located on the 7th-order dense output by a bracketed
-Illinois iteration (to ~1e-15 s); the step is capped at ``h_max`` so that two sign changes
-of one event function cannot hide inside one step (scipy#9228).
+Illinois iteration (to ~1e-15 s). A root pair of an event function inside one step (no
+sign change at the step ends, scipy#9228: a grazing touchdown, a leg that reaches its rest
+length and recompresses) is found from the sign change of the function's rate: the extremum
+is located on the dense output and the function tested there (:func:`_step_root`). The step
+is capped at ``h_max`` so that a step holds at most one extremum of an event function.
 
 State ``y = [x, y, z, vx, vy, vz]`` in the world frame (m, m/s), time in s. Legs are
 0-based here (index 0 = leg 1 = the right leg). A leg in contact has its foot at ``feet[i]``
@@ -69,7 +72,7 @@ ERR_EXPONENT = -1.0 / 8.0
 #: every printed digit of the paper; 1e-11 keeps Newton residuals far below 1e-10.
 RTOL = 1e-11
 ATOL = 1e-12
-#: Maximum step (s): bounds the chance of two sign changes of an event function in one step.
+#: Maximum step (s): at most one extremum of an event function inside one step.
 H_MAX = 0.05
 #: Maximum duration of one contact phase (s) before "no touchdown" / "no takeoff".
 T_PHASE_MAX = 5.0
@@ -270,6 +273,89 @@ def _dense_coefficients(y, y_new, K, h, F, j0, j1):
 
 
 @njit(cache=True)
+def event_rate(code, y, feet):
+    """Time derivative of event function ``code`` at state ``y`` (its value's rate, from
+    the CoM position and velocity): ż for touchdown and fall, the leg's lengthening rate
+    e·v for the leg events."""
+    if code == EV_TOUCHDOWN or code == EV_FALL:  # noqa: SIM109
+        return y[5]
+    i = 0 if code == EV_UNLOAD_1 or code == EV_RELOAD_1 else 1  # noqa: SIM109
+    dx, dy, dz, length = _leg_vector(y, feet[i])
+    return (dx * y[3] + dy * y[4] + dz * y[5]) / length
+
+
+@njit(cache=True)
+def _dense_event(kind, code, y_old, F, x, feet, l0, td_height, tmp):
+    """Event function ``code`` (``kind`` 0) or its rate (``kind`` 1) on the dense output
+    at fraction ``x`` of the last step."""
+    _dense_eval(y_old, F, x, tmp, 6)
+    if kind == 0:
+        return event_value(code, tmp, feet, l0, td_height)
+    return event_rate(code, tmp, feet)
+
+
+@njit(cache=True)
+def _locate(kind, code, y_old, F, h, t, xa, xb, ga, gb, feet, l0, td_height, tmp):
+    """Root of the event function (or its rate) in the step fraction [xa, xb], where it
+    has opposite signs ga, gb: bracketed Illinois iteration to ~1e-15 s. Returns the end of
+    the final bracket on ``gb``'s side (after the event)."""
+    side = 0
+    for _ in range(100):
+        xr = (xa * gb - xb * ga) / (gb - ga)
+        if not (xr > xa and xr < xb):
+            xr = 0.5 * (xa + xb)
+        gr = _dense_event(kind, code, y_old, F, xr, feet, l0, td_height, tmp)
+        if gr == 0.0:
+            return xr
+        if (gr > 0.0) == (gb > 0.0):
+            xb = xr
+            gb = gr
+            if side == 1:
+                ga *= 0.5
+            side = 1
+        else:
+            xa = xr
+            ga = gr
+            if side == -1:
+                gb *= 0.5
+            side = -1
+        if (xb - xa) * h < 1e-15 * (1.0 + abs(t)):
+            break
+    return xb
+
+
+@njit(cache=True)
+def _step_root(code, y_old, F, h, t, g_old, g_new, r_old, r_new, feet, l0, td_height, tmp):
+    """Fraction in (0, 1] of the last step at which event ``code`` fires, or 2.0.
+
+    With ``q = direction * g`` the event is q rising through 0. Besides a sign change of q
+    between the step's ends, a root pair inside one step is found: if q's rate changes
+    sign so that q has an interior maximum (both ends q < 0) or minimum (both ends q >= 0),
+    the extremum is located on the dense output (root of the rate) and q tested there; the
+    event is then the rising root before the maximum, or the one after the minimum. (A
+    grazing touchdown: the CoM rises through the touchdown height and falls back within
+    one step; a leg that reaches its rest length and recompresses.)"""
+    d = _event_direction(code)
+    qo = d * g_old
+    qn = d * g_new
+    if qo < 0.0 and qn >= 0.0:
+        return _locate(0, code, y_old, F, h, t, 0.0, 1.0, g_old, g_new, feet, l0, td_height, tmp)
+    ro = d * r_old
+    rn = d * r_new
+    maximum = qo < 0.0 and qn < 0.0 and ro > 0.0 and rn < 0.0
+    minimum = qo >= 0.0 and qn >= 0.0 and ro < 0.0 and rn > 0.0
+    if not (maximum or minimum):
+        return 2.0
+    xs = _locate(1, code, y_old, F, h, t, 0.0, 1.0, r_old, r_new, feet, l0, td_height, tmp)
+    gs = _dense_event(0, code, y_old, F, xs, feet, l0, td_height, tmp)
+    if maximum and d * gs >= 0.0:
+        return _locate(0, code, y_old, F, h, t, 0.0, xs, g_old, gs, feet, l0, td_height, tmp)
+    if minimum and d * gs < 0.0:
+        return _locate(0, code, y_old, F, h, t, xs, 1.0, gs, g_new, feet, l0, td_height, tmp)
+    return 2.0
+
+
+@njit(cache=True)
 def _integrate(Y0, t0, feet, active, k, l0, m, g, nc, pf, dpar, codes, td_height, rtol, atol,
                h_max, t_max, dt_out, h_init, ts, ys, n_samples):
     """Integrate from ``(t0, Y0)`` until the first event in ``codes``.
@@ -286,6 +372,7 @@ def _integrate(Y0, t0, feet, active, k, l0, m, g, nc, pf, dpar, codes, td_height
     tmp = np.empty(n)
     F = np.empty((7, n))
     g_old = np.empty(n_codes)
+    r_old = np.empty(n_codes)
     n_rhs = 0
     cap = ts.shape[0]
     next_sample = 0.0
@@ -293,6 +380,7 @@ def _integrate(Y0, t0, feet, active, k, l0, m, g, nc, pf, dpar, codes, td_height
         next_sample = (np.floor(t0 / dt_out) + 1.0) * dt_out
     for c in range(n_codes):
         g_old[c] = event_value(codes[c], y, feet, l0, td_height)
+        r_old[c] = event_rate(codes[c], y, feet)
     rhs(y, feet, active, k, l0, m, g, nc, pf, dpar, K[0])
     n_rhs += 1
     h = min(h_init, h_max)
@@ -342,44 +430,14 @@ def _integrate(Y0, t0, feet, active, k, l0, m, g, nc, pf, dpar, codes, td_height
         for c in range(n_codes):
             code = codes[c]
             g_new = event_value(code, y_new, feet, l0, td_height)
-            if _event_direction(code) > 0:
-                crossed = g_old[c] < 0.0 and g_new >= 0.0
-            else:
-                crossed = g_old[c] > 0.0 and g_new <= 0.0
-            if crossed:
-                xa = 0.0
-                xb = 1.0
-                ga = g_old[c]
-                gb = g_new
-                side = 0
-                for _ in range(100):
-                    xr = (xa * gb - xb * ga) / (gb - ga)
-                    if not (xr > xa and xr < xb):
-                        xr = 0.5 * (xa + xb)
-                    _dense_eval(y, F, xr, tmp, 6)
-                    gr = event_value(code, tmp, feet, l0, td_height)
-                    if gr == 0.0:
-                        xa = xr
-                        xb = xr
-                        break
-                    if (gr > 0.0) == (gb > 0.0):
-                        xb = xr
-                        gb = gr
-                        if side == 1:
-                            ga *= 0.5
-                        side = 1
-                    else:
-                        xa = xr
-                        ga = gr
-                        if side == -1:
-                            gb *= 0.5
-                        side = -1
-                    if (xb - xa) * h < 1e-15 * (1.0 + abs(t)):
-                        break
-                if xb < best_x:
-                    best_x = xb
-                    best_c = c
+            r_new = event_rate(code, y_new, feet)
+            x_root = _step_root(code, y, F, h, t, g_old[c], g_new, r_old[c], r_new, feet, l0,
+                                td_height, tmp)
+            if x_root < best_x:
+                best_x = x_root
+                best_c = c
             g_old[c] = g_new
+            r_old[c] = r_new
         t_stop = t + h
         if best_c >= 0:
             t_stop = t + best_x * h
