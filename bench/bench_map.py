@@ -4,8 +4,11 @@ out to its stability boundary, with 1 and with 2 worker processes.
 Prints the number of points, the wall and CPU time of each run, the speed-up and the machine
 load (the 2 cores are shared with other work: a speed-up well below 2 with "cores busy" < 2
 means the other cores were taken), checks that both runs give identical numbers and writes the PNG
-to out/bench_map_A_0.05.png (and the data next to it). Budget: < 15 s with 2 processes on an
-idle machine (issue 10).
+to out/bench_map_A_0.05.png (and the data next to it). Issue 10's ratio: the map's points per
+second per worker against one 4x4 central-difference Jacobian of our compiled stride
+(bench_point_cost.fd_jacobian_cost, timed in the same run), i.e. what one map point costs in
+FD Jacobians (CPU, so that it does not depend on the other load). Budget: < 15 s with 2
+processes on an idle machine (issue 10).
 
     .venv/bin/python bench/bench_map.py [--workers-list 1,2] [--dalpha-max 30]
 """
@@ -28,6 +31,9 @@ from bslip_ros.figures.radius_map import COLUMNS, MapSpec, compute_map, map_grid
 from bslip_ros.sweep import engine_context  # noqa: E402
 from bslip_ros.sweep.store import ResultsFile  # noqa: E402
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_point_cost import fd_jacobian_cost  # noqa: E402
+
 BUDGET_S = 15.0  # issue 10: the full panel with 2 workers on an idle machine
 
 
@@ -42,7 +48,7 @@ _REPLAY: dict[tuple[int, int], dict] = {}
 REPLAY_LATENCY_S = 0.0015
 
 
-def _replay_point(spec, ia, ik, seeds):
+def _replay_point(spec, ia, ik, seeds, mirror_seeds=None):
     """Stand-in for solve_point: the computed map's answer after a fixed sleep (no CPU)."""
     time.sleep(REPLAY_LATENCY_S)
     # a start candidate that failed is not in the data: it was not stable
@@ -89,6 +95,11 @@ def main() -> int:
         compute_map(MapSpec(config="A", beta0=0.05, dalpha_step_deg=0.5, dk_step=1000.0,
                             dalpha_max_deg=0.5, dk_max=1000.0), engine, progress=False)
 
+    load_j = os.getloadavg()[0]
+    j_wall, j_cpu = fd_jacobian_cost()
+    print(f"4x4 central-difference Jacobian of the compiled stride (8 strides): "
+          f"{1e3 * j_cpu:.3f} ms CPU = {1 / j_cpu:.0f} per CPU second "
+          f"({1e3 * j_wall:.3f} ms wall; load average {load_j:.2f})", flush=True)
     times: dict[int, float] = {}
     results = {}
     for workers in [int(w) for w in args.workers_list.split(",")]:
@@ -108,6 +119,11 @@ def main() -> int:
               f"{times[workers]:.1f} s = {1000 * times[workers] / len(points):.2f} ms/point "
               f"wall; CPU {cpu:.1f} s (all processes), {cpu / times[workers]:.2f} cores busy "
               f"(load average before: {load0:.2f})", flush=True)
+        per_worker_wall = len(points) / (times[workers] * workers)
+        per_cpu = len(points) / cpu
+        print(f"  {per_worker_wall:.0f} points/s per worker (wall), {per_cpu:.0f} points per CPU "
+              f"second: one map point = {cpu / len(points) / j_cpu:.2f} FD "
+              f"Jacobians (CPU; issue 10 asks <= ~1)", flush=True)
 
     runs = list(results.values())
     identical = all(len(r) == len(runs[0]) and all(

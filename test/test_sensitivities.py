@@ -161,3 +161,16 @@ def test_table1_by_the_implicit_function_theorem_equals_richardson(case):
             values.append((k[0] - k[1]) / (2 * step) * factor)
         richardson = (4 * values[1] - values[0]) / 3
         assert ours[par] == pytest.approx(richardson, rel=1e-6), par
+
+
+def test_compiled_wrap_is_wrap_angle():
+    """The compiled Newton's angle wrap (residuals in ζ) is coords.wrap_angle exactly."""
+    import math
+
+    from bslip_ros.model import sensitivity as msens
+    from bslip_ros.model.coords import wrap_angle
+
+    values = [0.0, 1e-17, -1e-17, math.pi, -math.pi, 3.2, -3.2, 6.0, -6.0, 2 * math.pi,
+              -2 * math.pi, math.nextafter(math.pi, 4.0), math.nextafter(-math.pi, -4.0)]
+    for a in values:
+        assert msens._wrap(a) == wrap_angle(a), a

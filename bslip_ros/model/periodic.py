@@ -21,7 +21,7 @@ import numpy as np
 
 from . import kernel as kn
 from . import sensitivity as sens
-from .coords import reduced, section_kinetic_energy, state_to_xc, wrap_angle, xc_to_state
+from .coords import reduced, section_kinetic_energy, state_to_xc, xc_to_state
 from .gait import GaitMetrics, gait_metrics
 from .kernel import OK
 from .mirror import mirror_section, mirrored
@@ -247,52 +247,20 @@ def _sorted_eigenvalues(jac: np.ndarray) -> np.ndarray:
     return eig[np.argsort(-np.abs(eig), kind="stable")]
 
 
-def _x4_residual(r4: np.ndarray, s4: np.ndarray) -> float:
-    a, b = sens.regular_to_x4(r4), sens.regular_to_x4(s4)
-    d = b - a
-    d[3] = wrap_angle(d[3])
-    return float(np.max(np.abs(d)))
-
-
 def _newton(smap: ReducedMap, guess: Sequence[float], tol: float, max_iter: int):
     """Newton in the regular chart from the x4 ``guess``: (x4, residual, iterations,
     Jacobian dS/dR at the solution, the SeededStride there). Residuals are max|S(x) - x|
-    in x4."""
+    in x4. The loop is compiled (:func:`~.sensitivity.newton_regular`)."""
     r = sens.x4_to_regular(np.asarray(guess, dtype=float))
-    out = smap.evaluate(r, regular=True)
-    if out is None:
+    p = smap.params
+    outcome, r, res, it, jac, raw, y0, dy0 = sens.newton_regular(
+        r, p.energy, smap._k, smap._l0, smap._alpha, smap._beta, p.m, p.g, smap._frame,
+        smap.policy.psi0, smap.rtol, smap.atol, tol, max_iter, MAX_STEP, MIN_LAMBDA)
+    if outcome == sens.NEWTON_START_FAILS:
         raise NoSolutionError("the stride from the starting guess fails (no walk)")
-    s, jac, run = out[0], out[1], out[3]
-    d = s - r
-    res = _x4_residual(r, s)
-    it = 0
-    for it in range(1, max_iter + 1):
-        if res < tol:
-            return sens.regular_to_x4(r), res, it - 1, jac, run
-        try:
-            dx = -np.linalg.solve(jac - np.eye(4), d)
-        except np.linalg.LinAlgError:
-            break
-        big = float(np.max(np.abs(dx)))
-        lam = min(1.0, MAX_STEP / big) if big > 0 else 1.0
-        norm = float(np.max(np.abs(d)))
-        accepted = False
-        while lam >= MIN_LAMBDA:
-            r_try = r + lam * dx
-            out = smap.evaluate(r_try, regular=True)
-            if out is not None:
-                d_try = out[0] - r_try
-                res_try = _x4_residual(r_try, out[0])
-                norm_try = float(np.max(np.abs(d_try)))
-                if norm_try < norm * (1.0 - 1e-4 * lam) or res_try < tol:
-                    r, d, res, jac, run = r_try, d_try, res_try, out[1], out[3]
-                    accepted = True
-                    break
-            lam *= 0.5
-        if not accepted:
-            break
-    if res < ACCEPT_TOL:
-        return sens.regular_to_x4(r), res, it, jac, run
+    if outcome == sens.NEWTON_CONVERGED or res < ACCEPT_TOL:
+        run = SeededStride(raw[:8], y0, dy0, raw[8], raw[9])
+        return sens.regular_to_x4(r), float(res), int(it), jac, run
     raise NoSolutionError(f"Newton did not converge (residual {res:.2e} after {it} iterations)")
 
 

@@ -191,6 +191,87 @@ def regular_step(r4, energy, k, l0, alpha, beta, m, g, frame, psi0, rtol, atol):
     return True, value, jy @ out[8] + jf @ out[9], out, y0, jac
 
 
+
+@njit(cache=True)
+def _wrap(a):
+    """:func:`~.coords.wrap_angle` for |a| < 3π, compiled: math.remainder(a, 2π) is a for
+    |a| <= π and a ∓ 2π (exact, Sterbenz) beyond."""
+    two_pi = 2.0 * math.pi
+    w = a
+    if a > math.pi:
+        w = a - two_pi
+    elif a < -math.pi:
+        w = a + two_pi
+    return math.pi if w == -math.pi else w
+
+
+@njit(cache=True)
+def _x4_of(r):
+    """:func:`regular_to_x4`, compiled."""
+    a, b, z = r[0], r[1], r[2]
+    return np.array([z, r[3], math.sqrt(a * a + b * b + z * z), _wrap(-math.atan2(-b, -a))])
+
+
+@njit(cache=True)
+def _x4_residual(r, s):
+    """max |x4(S) - x4(R)| (the ζ difference wrapped)."""
+    d = _x4_of(s) - _x4_of(r)
+    d[3] = _wrap(d[3])
+    return np.max(np.abs(d))
+
+
+#: outcomes of :func:`newton_regular`
+NEWTON_CONVERGED = 0
+NEWTON_START_FAILS = 1
+NEWTON_STOPPED = 2
+
+
+@njit(cache=True)
+def newton_regular(r, energy, k, l0, alpha, beta, m, g, frame, psi0, rtol, atol, tol,
+                   max_iter, max_step, min_lambda):
+    """Newton on S(R) = R in the regular chart, compiled (the loop of
+    :func:`~.periodic._newton`): a step of at most ``max_step`` (max-norm), halved down to
+    ``min_lambda`` until max|S - R| decreases, residuals max|S(x) - x| in x4. Returns
+    (outcome, R, residual, iterations, dS/dR, kernel outputs, y0, dy0) at the last accepted
+    point; outcome NEWTON_STOPPED: the iteration ended above ``tol`` (the caller decides
+    whether the residual is acceptable)."""
+    ok, s, jac, raw, y0, dy0 = regular_step(r, energy, k, l0, alpha, beta, m, g, frame, psi0,
+                                            rtol, atol)
+    if not ok:
+        return NEWTON_START_FAILS, r, np.inf, 0, jac, raw, y0, dy0
+    d = s - r
+    res = _x4_residual(r, s)
+    eye = np.eye(4)
+    it = 0
+    for it in range(1, max_iter + 1):
+        if res < tol:
+            return NEWTON_CONVERGED, r, res, it - 1, jac, raw, y0, dy0
+        try:
+            dx = -np.linalg.solve(jac - eye, d)
+        except Exception:  # noqa: BLE001 (singular: Numba raises a plain exception)
+            break
+        big = np.max(np.abs(dx))
+        lam = min(1.0, max_step / big) if big > 0 else 1.0
+        norm = np.max(np.abs(d))
+        accepted = False
+        while lam >= min_lambda:
+            r_try = r + lam * dx
+            ok, s_try, jac_try, raw_try, y0_try, dy0_try = regular_step(
+                r_try, energy, k, l0, alpha, beta, m, g, frame, psi0, rtol, atol)
+            if ok:
+                d_try = s_try - r_try
+                res_try = _x4_residual(r_try, s_try)
+                if np.max(np.abs(d_try)) < norm * (1.0 - 1e-4 * lam) or res_try < tol:
+                    r, d, res, jac = r_try, d_try, res_try, jac_try
+                    raw, y0, dy0 = raw_try, y0_try, dy0_try
+                    accepted = True
+                    break
+            lam *= 0.5
+        if not accepted:
+            break
+    return NEWTON_STOPPED, r, res, it, jac, raw, y0, dy0
+
+
 def x4_to_regular(x4: Sequence[float]) -> np.ndarray:
     """The same section state (heading 0, foot at the origin) in the regular chart. A guess
     with l1 < z (e.g. extrapolated across the chart's singularity) maps to the CoM above the
