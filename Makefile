@@ -21,11 +21,12 @@ export PIP_DISABLE_PIP_VERSION_CHECK := 1
 export PIP_ROOT_USER_ACTION := ignore
 export MPLBACKEND ?= Agg
 
-.PHONY: help venv run test lint bench clean distclean
+.PHONY: help venv run test workspace lint bench clean distclean
 
 help:
 	@echo "make run    - set up .venv if needed, then run the project's main job"
 	@echo "make test   - set up .venv if needed, then ruff check + the whole pytest suite"
+	@echo "make workspace - only the ROS workspace checks (rosdep keys, colcon build/test, launch files)"
 	@echo "make bench  - set up .venv if needed, then run every bench/*.py"
 	@echo "make clean  - remove build/test caches (keeps .venv); make distclean also removes .venv"
 
@@ -52,6 +53,12 @@ lint: $(STAMP)
 # pytest exits 5 when it collects no tests; make treats that (like any non-zero status) as failure.
 test: lint
 	$(BIN)/pytest
+
+# Part of `make test` too: rosdep resolves package.xml offline against the rosdistro snapshot,
+# colcon builds and tests a copy of the package in a temporary workspace, the installed
+# bringup walks 3 strides, the launch files name only installed things (~30 s).
+workspace: $(STAMP)
+	$(BIN)/pytest test/test_workspace.py
 
 bench: $(STAMP)
 	@shopt -s nullglob; files=(bench/*.py); \

@@ -21,6 +21,7 @@
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
   <!-- The RMW the PyPI wheels ship; on a full ROS 2 install any RMW works. -->
   <exec_depend>rmw_fastrtps_cpp</exec_depend>
 
@@ -31,14 +32,23 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
 
-  <!-- Not packaged by Debian/Ubuntu: installed with pip through rosdep's "-pip" keys.
-       numba compiles the stride map; rosbags writes rosbag2 MCAP directories (rosbag2 itself
-       is not used, it has no PyPI wheels); mcap + mcap-ros2-support read bags back
-       independently. -->
-  <exec_depend>python3-numba-pip</exec_depend>
+  <!-- numba: the stride map's compiler (Debian/Ubuntu package python3-numba).
+       rosbags writes rosbag2 MCAP directories (rosbag2 itself is not used: it has no PyPI
+       wheels); it is not packaged by Debian/Ubuntu, hence rosdep's pip key.
+       `bslip bag-reindex` uses `mcap`, which has no rosdep key; the key `mcap-ros2-support`
+       (no python3- prefix; pip) depends on it and brings it in (the tests also read bags back
+       with mcap-ros2-support, independently of rosbags). dask.distributed (only for the sweeps' Dask scheduler option) has no rosdep key either:
+       it is optional, install it with `pip install -r requirements.txt`.
+       Every key here resolves in rosdistro's rosdep/*.yaml (test/test_workspace.py). -->
+  <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
-  <exec_depend>python3-mcap-pip</exec_depend>
-  <exec_depend>python3-mcap-ros2-support-pip</exec_depend>
+  <exec_depend>mcap-ros2-support</exec_depend>
+
+  <!-- launch/*.launch.xml (`ros2 launch bslip_ros walker.launch.xml`): the XML front end and
+       the Node action. Not needed by the executables themselves. -->
+  <exec_depend>ros2launch</exec_depend>
+  <exec_depend>launch_xml</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-pytest-timeout</test_depend>

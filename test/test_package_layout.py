@@ -33,8 +33,10 @@ ROS_EXEC_DEPENDS = {
     "diagnostic_msgs",
     "rcl_interfaces",
 }
-PY_EXEC_DEPENDS = {"python3-numpy", "python3-scipy", "python3-yaml", "python3-matplotlib"}
-BAG_EXEC_DEPENDS = {"python3-rosbags-pip", "python3-mcap-pip", "python3-mcap-ros2-support-pip"}
+PY_EXEC_DEPENDS = {"python3-numpy", "python3-scipy", "python3-yaml", "python3-matplotlib",
+                   "python3-numba"}
+#: rosdep keys as spelt in rosdistro (test_workspace.py resolves every key with rosdep)
+BAG_EXEC_DEPENDS = {"python3-rosbags-pip", "mcap-ros2-support"}
 
 
 @pytest.fixture(scope="module")

@@ -1,0 +1,2 @@
+# Reduced copy of rosdep/base.yaml of the rosdistro snapshot (see README.md here)
+{}
