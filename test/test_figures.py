@@ -185,7 +185,7 @@ def test_cli_map_energy_gait_write_pngs(tmp_path, capsys):
     printed = capsys.readouterr().out.split()
     pngs = [p for p in printed if p.endswith(".png")]
     csvs = [p for p in printed if p.endswith(".csv")]
-    assert len(pngs) == 3 and len(csvs) == 2
+    assert len(pngs) == 3 and len(csvs) == 3  # map, energy, gait
     sizes = [_png_size(p) for p in pngs]
     assert sizes == [(1500, 1050), (1500, 1050), (1800, 900)]
     for p in pngs:

@@ -7,6 +7,26 @@ counter-clockwise turn is positive). A stride with |gamma| < 1e-10 rad (the core
 is straight: kappa = 0, r = inf,
 reported as ``None`` in JSON (never a division error).
 
+Straight walking (:func:`summarize_radii`): a measured curvature is never exactly zero when the
+stride poses carry noise (a controller that is not in lockstep, a replayed or foreign bag), and
+the mean of per-stride radii of a straight walk is meaningless (e.g. -110 m with a std of
+1.5 km). The walk is reported straight when the mean curvature is within
+:data:`STRAIGHT_SIGMAS` standard errors of zero: |mean kappa| < max(3 sigma / sqrt(n),
+:data:`CURVATURE_RESOLUTION`), sigma = the stride-to-stride noise of kappa estimated from
+successive differences, std(diff kappa) / sqrt(2) (insensitive to a steady curvature and to a
+slow drift). A lockstep run of the straight gait has sigma = 0 (every kappa is exactly 0);
+a circling gait's curvature (e.g. 0.086 1/m) is many orders above its noise.
+
+Heading and lateral deviation (:func:`heading_and_lateral`): per stride pose, the heading
+change from the first pose (unwrapped) and the CoM's distance from the start line, the
+straight line through the first two stride-start positions (left positive), in m.
+
+Leg force profiles (:func:`stride_force_profiles`): each leg's force resampled on the stride
+phase s in [0, 1] (0 = stride start, 1 = the next) of every stride, split into its vertical
+component and its lateral one (along the left normal of the stride's walking direction, the
+CoM displacement from its start to the next, as for the step width; the velocity heading at
+the section is off it by the CoM's sway); plotted as mean +- std over the strides.
+
 Step width (MODEL.md: lateral distance between successive footholds in the frame aligned with
 the walking direction; the core's ``gait_metrics`` convention): per stride between two stride
 poses, the footholds [p1 (leg 1's last touchdown at or before the stride start), p2 (leg 2's
@@ -43,6 +63,11 @@ def wrap_angle(a: np.ndarray | float) -> np.ndarray | float:
 #: |gamma| [rad] below which a stride counts as straight (the core's
 #: ``bslip_ros.model.gait.STRAIGHT_HEADING_CHANGE``; repeated to keep this module NumPy-only).
 STRAIGHT_HEADING_CHANGE = 1e-10
+#: a walk is straight when |mean curvature| < this many standard errors of the mean
+STRAIGHT_SIGMAS = 3.0
+#: [1/m] curvatures below this are numerical zero (the core's 1e-10 rad per stride over
+#: strides of 0.1 m or more), the straightness threshold when the noise is smaller still
+CURVATURE_RESOLUTION = 1e-9
 
 
 def stride_radii(xs: Sequence[float], ys: Sequence[float],
@@ -67,16 +92,37 @@ def _num(x: float) -> float | None:
     return float(x) if math.isfinite(x) else None
 
 
+def curvature_noise(kappa: np.ndarray) -> float:
+    """Stride-to-stride noise [1/m] of per-stride curvatures: std(diff kappa) / sqrt(2)
+    (NaN with fewer than 2 strides)."""
+    kappa = np.asarray(kappa, dtype=float)
+    if len(kappa) < 2:
+        return math.nan
+    return float(np.std(np.diff(kappa)) / math.sqrt(2.0))
+
+
+def straight_threshold(kappa: np.ndarray) -> float:
+    """|mean curvature| [1/m] below which the walk counts as straight (module docstring)."""
+    sigma = curvature_noise(kappa)
+    if not math.isfinite(sigma):
+        return CURVATURE_RESOLUTION
+    return max(STRAIGHT_SIGMAS * sigma / math.sqrt(len(kappa)), CURVATURE_RESOLUTION)
+
+
 def summarize_radii(per_stride: list[tuple[float, float]]) -> dict:
     """Mean and std of per-stride curvature and radius (JSON-ready; inf -> None).
 
-    ``radius_mean``/``radius_std`` are over the per-stride radii (None if any is infinite);
-    ``radius_of_mean_curvature`` = 1 / mean curvature (None when straight).
+    ``straight``: |mean curvature| < ``straight_threshold`` [1/m] (module docstring), with
+    ``curvature_noise`` the stride-to-stride noise [1/m]; ``radius_of_mean_curvature`` =
+    1 / mean curvature (None when straight). ``radius_mean``/``radius_std`` are over the
+    per-stride radii (None if any is infinite; meaningless near straight walking).
     """
     kappa = np.array([p[0] for p in per_stride], dtype=float)
     radius = np.array([p[1] for p in per_stride], dtype=float)
     all_finite = bool(len(radius)) and bool(np.all(np.isfinite(radius)))
     k_mean = float(np.mean(kappa)) if len(kappa) else math.nan
+    threshold = straight_threshold(kappa)
+    straight = bool(len(kappa)) and abs(k_mean) < threshold
     return {
         "n_strides": len(per_stride),
         "curvature_per_stride": [_num(k) for k in kappa],
@@ -85,9 +131,10 @@ def summarize_radii(per_stride: list[tuple[float, float]]) -> dict:
         "curvature_std": _num(float(np.std(kappa))) if len(kappa) else None,
         "radius_mean": _num(float(np.mean(radius))) if all_finite else None,
         "radius_std": _num(float(np.std(radius))) if all_finite else None,
-        "radius_of_mean_curvature": _num(1.0 / k_mean) if k_mean not in (0.0,) and
-        math.isfinite(k_mean) else None,
-        "straight": bool(len(kappa)) and bool(np.all(kappa == 0.0)),
+        "radius_of_mean_curvature": None if straight or k_mean == 0.0 else _num(1.0 / k_mean),
+        "curvature_noise": _num(curvature_noise(kappa)),
+        "straight_threshold": threshold,
+        "straight": straight,
     }
 
 
@@ -186,6 +233,45 @@ def energy_series(bag: WalkerBag) -> tuple[np.ndarray, np.ndarray] | None:
     return t, e
 
 
+def heading_and_lateral(stride_pos: np.ndarray, stride_yaw: np.ndarray
+                        ) -> tuple[np.ndarray, np.ndarray]:
+    """Per stride pose (at least 2): heading change from the first pose [rad, unwrapped, CCW
+    positive] and lateral deviation [m] of the CoM from the start line: the line through the
+    first two stride-start CoM positions, i.e. along the first stride's walking direction
+    (the velocity heading at the section is off that direction by the CoM's sway), left
+    positive."""
+    yaw = np.unwrap(np.asarray(stride_yaw, dtype=float))
+    p = np.asarray(stride_pos, dtype=float)[:, :2]
+    d = p[1] - p[0]
+    left = np.array([-d[1], d[0]]) / float(np.hypot(d[0], d[1]))
+    return yaw - yaw[0], (p - p[0]) @ left
+
+
+def stride_force_profiles(bag: WalkerBag, n_phase: int = 201) -> dict | None:
+    """Leg forces over the stride phase (module docstring), or None without 2 stride poses.
+
+    Returns ``{"phase": (n_phase,), "legN": {"vertical": (strides, n_phase),
+    "lateral": (strides, n_phase)}}`` in N, for the legs with wrench samples.
+    """
+    s = bag.stride
+    if s is None or len(s) < 2:
+        return None
+    phase = np.linspace(0.0, 1.0, n_phase)
+    t0, t1 = s.t[:-1, None], s.t[1:, None]
+    times = t0 + (t1 - t0) * phase[None, :]  # (strides, n_phase)
+    chord = np.diff(s.values["pos"][:, :2], axis=0)  # the stride's walking direction
+    yaw = np.arctan2(chord[:, 1], chord[:, 0])[:, None]
+    out: dict = {"phase": phase}
+    for leg in (1, 2):
+        w = bag.wrench.get(leg)
+        if w is None or not len(w):
+            continue
+        f = w.values["force"]
+        fx, fy, fz = (np.interp(times, w.t, f[:, i]) for i in range(3))
+        out[f"leg{leg}"] = {"vertical": fz, "lateral": -np.sin(yaw) * fx + np.cos(yaw) * fy}
+    return out
+
+
 def analyze(bag: WalkerBag) -> dict:
     """The offline gait report of a bag (JSON-ready dict; see README 'Analyzer and bags')."""
     report: dict = {"bag": str(bag.path),
@@ -197,9 +283,13 @@ def analyze(bag: WalkerBag) -> dict:
         report["strides"] = {"n": len(s) - 1, "durations": np.diff(s.t).tolist(),
                              "duration": _stats(np.diff(s.t))}
         report["radius"] = summarize_radii(radii)
+        heading, lateral = heading_and_lateral(s.values["pos"], s.values["yaw"])
+        report["heading_deg"] = np.degrees(heading).tolist()
+        report["lateral_deviation"] = lateral.tolist()
     else:
         report["strides"] = {"n": 0, "durations": [], "duration": _stats(np.zeros(0))}
         report["radius"] = None
+        report["heading_deg"] = report["lateral_deviation"] = []
     td_t, legs, pts = footholds(bag)
     if s is not None and len(s) >= 2:
         widths = stride_step_widths(s.t, s.values["pos"], td_t, legs, pts)
@@ -228,8 +318,14 @@ def analyze(bag: WalkerBag) -> dict:
     return report
 
 
+#: plot colour and side of each leg (MODEL.md: leg 1 is the right leg)
+LEG_STYLE = {1: ("tab:blue", "right"), 2: ("tab:red", "left")}
+
+
 def plot(bag: WalkerBag, out_dir: str) -> list[str]:
-    """Write ``path_top_view.png`` and ``leg_forces.png`` into ``out_dir``; returns the paths."""
+    """Write ``path_top_view.png`` (top view, heading and lateral deviation against stride)
+    and ``leg_forces.png`` (vertical and lateral force of each leg over the stride phase,
+    mean +- std over the strides) into ``out_dir``; returns the paths."""
     import os
 
     import matplotlib
@@ -239,16 +335,18 @@ def plot(bag: WalkerBag, out_dir: str) -> list[str]:
 
     os.makedirs(out_dir, exist_ok=True)
     files = []
-    fig, ax = plt.subplots(figsize=(7, 7))
+    fig = plt.figure(figsize=(12, 7))
+    grid = fig.add_gridspec(2, 2, width_ratios=(1.4, 1.0))
+    ax = fig.add_subplot(grid[:, 0])
     if bag.odom is not None and len(bag.odom):
         p = bag.odom.values["pos"]
         ax.plot(p[:, 0], p[:, 1], "k-", lw=0.8, label="CoM")
-    for leg, color in ((1, "tab:blue"), (2, "tab:red")):
+    for leg, (color, side) in LEG_STYLE.items():
         s = bag.touchdown.get(leg)
         if s is not None and len(s):
             q = s.values["point"]
             ax.plot(q[:, 0], q[:, 1], "o", ms=3, color=color,
-                    label=f"leg {leg} footholds ({'left' if leg == 1 else 'right'})")
+                    label=f"leg {leg} footholds ({side})")
     if bag.stride is not None and len(bag.stride):
         q = bag.stride.values["pos"]
         ax.plot(q[:, 0], q[:, 1], "x", color="tab:green", label="stride starts")
@@ -257,21 +355,51 @@ def plot(bag: WalkerBag, out_dir: str) -> list[str]:
     ax.set_ylabel("y [m] (world)")
     ax.set_title("Top view")
     ax.legend(loc="best", fontsize=8)
+    ax_h, ax_l = fig.add_subplot(grid[0, 1]), fig.add_subplot(grid[1, 1])
+    if bag.stride is not None and len(bag.stride) >= 2:
+        heading, lateral = heading_and_lateral(bag.stride.values["pos"],
+                                               bag.stride.values["yaw"])
+        k = np.arange(len(heading))
+        ax_h.plot(k, np.degrees(heading), "o-", ms=3, color="tab:purple")
+        ax_l.plot(k, lateral * 100.0, "o-", ms=3, color="tab:orange")
+    else:
+        ax_h.text(0.5, 0.5, "fewer than 2 stride poses", ha="center", transform=ax_h.transAxes)
+    ax_h.set_ylabel("heading change [deg]\n(+ = left, CCW)")
+    ax_h.set_title("Heading and lateral deviation per stride")
+    ax_l.set_ylabel("lateral deviation [cm]\n(from the start line, + = left)")
+    ax_l.set_xlabel("stride")
+    for a in (ax_h, ax_l):
+        a.grid(alpha=0.3)
+    fig.tight_layout()
     path = os.path.join(out_dir, "path_top_view.png")
     fig.savefig(path, dpi=120)
     plt.close(fig)
     files.append(path)
 
-    fig, ax = plt.subplots(figsize=(9, 4))
-    for leg, color in ((1, "tab:blue"), (2, "tab:red")):
-        w = bag.wrench.get(leg)
-        if w is not None and len(w):
-            ax.plot(w.t, np.linalg.norm(w.values["force"], axis=1), color=color, lw=0.8,
-                    label=f"leg {leg}")
-    ax.set_xlabel("sim time [s]")
-    ax.set_ylabel("|F| [N]")
-    ax.set_title("Leg forces")
-    ax.legend(loc="best")
+    fig, axes = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
+    profiles = stride_force_profiles(bag)
+    if profiles is None:
+        axes[0].text(0.5, 0.5, "fewer than 2 stride poses: no stride phase",
+                     ha="center", transform=axes[0].transAxes)
+    else:
+        pct = 100.0 * profiles["phase"]
+        for leg, (color, side) in LEG_STYLE.items():
+            if f"leg{leg}" not in profiles:
+                continue
+            for ax, part in zip(axes, ("vertical", "lateral"), strict=True):
+                f = profiles[f"leg{leg}"][part]
+                mean, std = f.mean(axis=0), f.std(axis=0)
+                ax.fill_between(pct, mean - std, mean + std, color=color, alpha=0.3, lw=0)
+                ax.plot(pct, mean, color=color, lw=1.2,
+                        label=f"leg {leg} ({side}): mean ± std over {len(f)} strides")
+        axes[0].legend(loc="best", fontsize=8)
+    axes[0].set_ylabel("vertical force [N]")
+    axes[1].set_ylabel("lateral force [N]\n(+ = left of the walking direction)")
+    axes[1].set_xlabel("stride phase [%] (0 = stride start: takeoff of leg 2)")
+    axes[0].set_title("Leg forces (ground reaction forces) over the stride")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
     path = os.path.join(out_dir, "leg_forces.png")
     fig.savefig(path, dpi=120)
     plt.close(fig)

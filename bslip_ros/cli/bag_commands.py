@@ -64,6 +64,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 # ---------------------------------------------------------------------------------------------
 def cmd_analyze(args: argparse.Namespace) -> int:
+    _refuse_non_bag(Path(args.bag))
     from bslip_ros.bags.analysis import analyze, plot
     from bslip_ros.bags.reader import BagReadError, read_walker_bag
 
@@ -91,18 +92,13 @@ def format_report(r: dict) -> str:
     d = s["duration"]
     lines.append(f"strides: {s['n']}  duration mean {_fmt(d['mean'], ' s')} "
                  f"(std {_fmt(d['std'], ' s', 3)})")
-    rad = r["radius"]
-    if rad is None:
-        lines.append("walking radius: n/a (fewer than 2 stride poses)")
-    elif rad["straight"]:
-        lines.append("walking radius: infinite (straight walking, curvature 0)")
-    else:
-        lines.append(f"walking radius: mean {_fmt(rad['radius_mean'], ' m')} "
-                     f"(std {_fmt(rad['radius_std'], ' m', 3)}, n = {rad['n_strides']}); "
-                     f"curvature mean {_fmt(rad['curvature_mean'], ' 1/m')}")
-        per = ", ".join(_fmt(x, "", 6) for x in rad["radius_per_stride"][:10])
-        more = " ..." if len(rad["radius_per_stride"]) > 10 else ""
-        lines.append(f"  per stride [m]: {per}{more}")
+    lines.append(_radius_line(r["radius"]))
+    if r.get("heading_deg"):
+        lat = r["lateral_deviation"]
+        lines.append(f"heading change over {len(r['heading_deg']) - 1} strides: "
+                     f"{_fmt(r['heading_deg'][-1], ' deg', 3)}; lateral deviation from the "
+                     f"start line: final {_fmt(lat[-1], ' m', 3)}, max |.| "
+                     f"{_fmt(max(abs(x) for x in lat), ' m', 3)}")
     w = r["step_width"]
     lines.append(f"step width: mean {_fmt(w['mean'], ' m')} (std {_fmt(w['std'], ' m', 3)}, "
                  f"n = {w['n']})")
@@ -119,6 +115,27 @@ def format_report(r: dict) -> str:
     for p in r.get("plots", []):
         lines.append(f"plot: {p}")
     return "\n".join(lines)
+
+
+def _radius_line(rad: dict | None) -> str:
+    """The walking radius in words: straight below the noise threshold, else 1 / mean kappa."""
+    if rad is None:
+        return "walking radius: n/a (fewer than 2 stride poses)"
+    noise = (f"stride-to-stride noise {_fmt(rad['curvature_noise'], ' 1/m', 2)}, "
+             f"n = {rad['n_strides']}")
+    if rad["straight"]:
+        return (f"walking radius: straight (|κ| < {rad['straight_threshold']:.2g} 1/m; "
+                f"mean κ {_fmt(rad['curvature_mean'], ' 1/m', 2)}, {noise})")
+    turn = "left (CCW)" if rad["curvature_mean"] > 0 else "right (CW)"
+    return (f"walking radius: {_fmt(rad['radius_of_mean_curvature'], ' m', 4)}, turning "
+            f"{turn} (1 / mean κ; κ = {_fmt(rad['curvature_mean'], ' 1/m', 4)}, {noise})")
+
+
+def _refuse_non_bag(path: Path) -> None:
+    """A directory with neither metadata.yaml nor a .mcap file is not a bag: say so."""
+    if path.is_dir() and not (path / "metadata.yaml").exists() and not any(path.glob("*.mcap")):
+        raise UsageError(f"{path} is not a bag: no metadata.yaml and no .mcap file in it "
+                         "(give the bag's directory, e.g. bags/<start time>)")
 
 
 # ---------------------------------------------------------------------------------------------

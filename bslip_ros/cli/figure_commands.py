@@ -211,12 +211,57 @@ def run_gait(args: argparse.Namespace) -> int:
     title = (f"{args.config} (β0 = {args.beta0:g} rad): Δk = {args.dk:g} N/m, "
              f"Δα = {args.dalpha:g}°, Δβ = {args.dbeta:g}°, Δl0 = {args.dl0:g} m, "
              f"E = {args.energy:g} J, max|λ| = {run.solution.max_abs_eigenvalue:.3f}")
+    print(write_gait_data(run, out / f"{stem}.csv", args))
     print(plot_gait(run, out / f"{stem}.png", title))
     return 0
 
 
+#: ``bslip gait``'s data file: one row per output sample of the simulated strides
+GAIT_COLUMNS: list[tuple[str, type]] = [
+    ("t", float), ("stride", int),
+    ("x", float), ("y", float), ("z", float), ("vx", float), ("vy", float), ("vz", float),
+    ("f1x", float), ("f1y", float), ("f1z", float), ("f2x", float), ("f2y", float),
+    ("f2z", float), ("f1_lateral", float), ("f2_lateral", float),
+]
+
+
+def write_gait_data(run, path: Path, args: argparse.Namespace) -> Path:  # noqa: ANN001
+    """Write the simulated gait as CSV (same layout as the sweep files: one ``# bslip-sweep
+    {json}`` line, a header, rows). Columns: t [s]; stride (index; a section instant starts
+    the next stride); CoM x, y, z [m] and vx, vy, vz [m/s] (world frame); each leg's force
+    on the CoM = its ground reaction force f{leg}{x,y,z} [N] (world frame; 0 in swing) and
+    f{leg}_lateral [N] (along the horizontal left normal of the velocity heading: left
+    positive; the vertical GRF is f{leg}z). The metadata line holds the walker, the periodic
+    solution x_c = [z, zdot, |v|, l1, zeta], its max |eigenvalue|, the stride start times
+    [s] and the footholds [[leg, x, y, z], ...] [m] in touchdown order."""
+    import numpy as np
+
+    from bslip_ros.figures.gait_panels import heading_frame_forces
+    from bslip_ros.sweep.store import ResultsFile
+
+    _, lateral = heading_frame_forces(run)
+    starts = np.asarray(run.section_times, dtype=float)
+    stride = np.clip(np.searchsorted(starts, run.t, side="right") - 1, 0, len(starts) - 2)
+    names = [name for name, _ in GAIT_COLUMNS]
+    values = np.column_stack([run.t, stride, run.y, run.forces.reshape(len(run.t), 6),
+                              lateral])
+    rows = [{name: (int(v) if name == "stride" else float(v))
+             for name, v in zip(names, row, strict=True)} for row in values]
+    meta = {"kind": "gait", "config": args.config, "beta0": args.beta0, "dk": args.dk,
+            "dalpha_deg": args.dalpha, "dbeta_deg": args.dbeta, "dl0": args.dl0,
+            "energy": args.energy, "strides": args.strides,
+            "xc": [float(v) for v in run.solution.xc],
+            "max_abs_eigenvalue": float(run.solution.max_abs_eigenvalue),
+            "stride_starts": [float(t) for t in starts],
+            "footholds": [[leg, *map(float, p)] for leg, p in run.footholds]}
+    with ResultsFile(path, GAIT_COLUMNS, meta) as store:
+        store.open()
+        store.append(rows)
+    return path
+
+
 def run_energy(args: argparse.Namespace) -> int:
-    from bslip_ros.figures.energy_scan import COLUMNS, EnergySpec, compute_energy_scan
+    from bslip_ros.figures.energy_scan import COLUMNS, EnergySpec, compute_energy_scan, csv_rows
     from bslip_ros.figures.plotting import plot_energy
     from bslip_ros.sweep.store import ResultsFile
 
@@ -241,7 +286,7 @@ def run_energy(args: argparse.Namespace) -> int:
     data = out / f"{stem}.csv"
     with ResultsFile(data, COLUMNS, spec.meta()) as store:
         store.open()
-        store.append(points)
+        store.append(csv_rows(points))
     title = (f"{args.config} (β0 = {args.beta0:g} rad): Δk = {args.dk:g} N/m, "
              f"Δα = {args.dalpha:g}°, Δβ = {args.dbeta:g}°, Δl0 = {args.dl0:g} m")
     print(data)

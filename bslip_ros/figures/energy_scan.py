@@ -5,11 +5,14 @@ energy nearest the walker's reference energy (816 J, clipped into the range), so
 built-in reference gait; from there two independent chains (towards higher and lower E) each
 seed every Newton solve by extrapolation from the previous energies' solutions (quadratic,
 secant, then the previous solution alone) and stop at the first energy without a
-periodic solution (recorded as NaN). Unstable solutions are recorded and the chain goes on.
-The two chains run as two tasks of the sweep engine, so parallel == serial.
+periodic solution (status ``no_solution``, or ``invalid`` for an energy the walker cannot
+have). Unstable solutions are recorded and the chain goes on. The two chains run as two tasks
+of the sweep engine, so parallel == serial. The scan holds every grid energy: those beyond a
+chain's end get status :data:`NOT_REACHED`.
 
 Data columns: see :data:`COLUMNS` (x_c in m, m/s, m/s, m, rad; curvature in 1/m, ROS sign:
-counter-clockwise positive; radius in m).
+counter-clockwise positive; radius in m). In memory a missing number is NaN; in the CSV
+(:func:`csv_rows`) every number of an energy without a gait is an empty field.
 """
 
 from __future__ import annotations
@@ -28,6 +31,14 @@ COLUMNS: list[tuple[str, type]] = [
     ("max_abs_eig", float), ("stable", bool), ("curvature", float), ("radius", float),
     ("residual", float), ("status", str),
 ]
+
+#: numeric columns: empty in the CSV for an energy without a periodic gait
+NUMBER_COLUMNS = [name for name, kind in COLUMNS if kind is float and name != "energy"]
+#: status of a grid energy that no chain reached (each stops at its first energy without a
+#: gait, so whether one exists there is not known)
+NOT_REACHED = "not_reached"
+#: statuses of an energy with a periodic gait
+GAIT_STATUSES = ("stable", "unstable")
 
 
 @dataclass(frozen=True)
@@ -76,10 +87,14 @@ def solve_energy(spec: EnergySpec, i: int, seeds: list[np.ndarray] | None) -> di
     except ParameterError:
         status = "invalid"
     if sol is None:
-        row = {name: math.nan for name, _ in COLUMNS}
-        row.update(i=i, energy=energy, stable=False, status=status)
-        return row
+        return _gaitless_row(i, energy, status)
     return solution_row(sol, i=i, energy=energy)
+
+
+def _gaitless_row(i: int, energy: float, status: str) -> dict[str, Any]:
+    row: dict[str, Any] = {name: math.nan for name, _ in COLUMNS}
+    row.update(i=i, energy=energy, stable=False, status=status)
+    return row
 
 
 def energy_chain(spec: EnergySpec, direction: int) -> list[dict[str, Any]]:
@@ -91,7 +106,7 @@ def energy_chain(spec: EnergySpec, direction: int) -> list[dict[str, Any]]:
     prev, history = start, [row_xc(start)]
     n = len(spec.energies())
     i = i0 + direction
-    while 0 <= i < n and prev["status"] in ("stable", "unstable"):
+    while 0 <= i < n and prev["status"] in GAIT_STATUSES:
         prev = solve_energy(spec, i, predictor_seeds(history))
         out.append(prev)
         history = [row_xc(prev), *history[:2]]
@@ -106,9 +121,19 @@ def _chain_task(args: tuple[EnergySpec, int]) -> list[dict[str, Any]]:
 def compute_energy_scan(spec: EnergySpec, workers: int | None = None,
                         scheduler: str | None = None, progress: bool = True
                         ) -> list[dict[str, Any]]:
-    """Both chains on the sweep engine; every computed point sorted by energy."""
+    """Both chains on the sweep engine: one row per grid energy, in energy order (the
+    energies no chain reached with status :data:`NOT_REACHED` and NaN numbers)."""
     from bslip_ros.sweep import run_tasks
 
     chains = run_tasks(_chain_task, [(spec, +1), (spec, -1)], workers=workers,
                        scheduler=scheduler, progress=progress, desc="energy")
-    return sorted((p for chain in chains for p in chain), key=lambda p: p["i"])
+    computed = {p["i"]: p for chain in chains for p in chain}
+    return [computed.get(i) or _gaitless_row(i, float(e), NOT_REACHED)
+            for i, e in enumerate(spec.energies())]
+
+
+def csv_rows(points: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The scan's rows for the CSV: every number of an energy without a gait is None (an empty
+    field), not NaN."""
+    return [p if p["status"] in GAIT_STATUSES else {**p, **dict.fromkeys(NUMBER_COLUMNS)}
+            for p in points]

@@ -9,8 +9,9 @@ encoding="utf-8")``)::
     ...                                     <- one row per computed point, appended as computed
 
 Floats are written with ``repr`` (exact round trip, ``nan``/``inf`` spelled out), booleans
-as 0/1. On ``resume`` the metadata must equal the new sweep's; an incomplete last line (an
-interrupted write) is dropped and the file is rewritten cleanly before appending.
+as 0/1, None as an empty field (read back as NaN in a float column). On ``resume`` the
+metadata must equal the new sweep's; an incomplete last line (an interrupted write) is
+dropped and the file is rewritten cleanly before appending.
 """
 
 from __future__ import annotations
@@ -32,6 +33,8 @@ class ResumeMismatchError(ValueError):
 
 
 def _format(value: Any) -> str:
+    if value is None:
+        return ""
     if isinstance(value, bool):
         return "1" if value else "0"
     if isinstance(value, float):
@@ -42,6 +45,8 @@ def _format(value: Any) -> str:
 def _parse(value: str, kind: type) -> Any:
     if kind is bool:
         return value.strip() in ("1", "True", "true")
+    if kind is float and not value.strip():
+        return math.nan
     return kind(value)
 
 
