@@ -14,6 +14,7 @@ parameter spec), not against a list kept here:
   parser; ``bslip-<exe> --option`` / ``ros2 run bslip_ros <exe> --option``: the executable
   exists (setup.py) and its ``--help`` lists the option; ``ros2 launch bslip_ros <file>``: the
   launch file exists;
+- relative links (``[x](nodes.md)``) outside HTML comments point at existing files;
 - ROS parameters: every ``-p [node:]name:=value`` names a parameter of that node (the spec,
   ``bslip_ros.spec.nodes``), and a backticked snake_case word that is not a parameter but
   within a typo of one (``max_stides``) is reported with the parameter it resembles.
@@ -51,6 +52,8 @@ ROS2_LAUNCH = re.compile(r"\bros2 launch bslip_ros ([\w.-]+)")
 P_ARG = re.compile(r"(?<!\S)-p\s+([\w:]+):=")
 #: placeholders in ``-p [node:]name:=value`` as the docs spell the syntax
 PLACEHOLDERS = {"name", "node"}
+LINK = re.compile(r"\]\(([^)#\s]+)(?:#[^)]*)?\)")
+COMMENT = re.compile(r"<!--.*?-->", re.S)
 SNAKE = re.compile(r"^[a-z][a-z0-9]*(?:_[a-z0-9]+)+$")
 
 
@@ -182,6 +185,11 @@ def missing_paths(text: str) -> list[str]:
     return bad
 
 
+def missing_links(page: Path, text: str) -> list[str]:
+    links = LINK.findall(COMMENT.sub("", text))
+    return [t for t in links if "://" not in t and not (page.parent / t).exists()]
+
+
 # ---------------------------------------------------------------------------------------------
 # command lines
 
@@ -300,8 +308,9 @@ def test_python_names_exist(page):
 
 
 @pytest.mark.parametrize("page", PAGES, ids=_rel)
-def test_repository_paths_exist(page):
-    bad = missing_paths(page.read_text(encoding="utf-8"))
+def test_repository_paths_and_links_exist(page):
+    text = page.read_text(encoding="utf-8")
+    bad = missing_paths(text) + [f"link {t}" for t in missing_links(page, text)]
     assert not bad, f"{_rel(page)} names missing paths: {bad}"
 
 
@@ -325,6 +334,8 @@ def test_the_checks_catch_what_they_are_for():
             "ros2 launch bslip_ros nothing.launch.xml\n```\n")
     assert len(missing_dotted(text)) == 2
     assert missing_paths(text) == ["bslip_ros/model/nothing.py"]
+    assert missing_links(REPO / "README.md", "[a](docs/nope.md) <!-- [b](nope2.md) -->") == [
+        "docs/nope.md"]
     bad = bad_command_lines(text)
     assert any("--no-such-option" in b for b in bad) and any("frobnicate" in b for b in bad)
     assert any("bslip-nothing" in b for b in bad) and any("nothing.launch" in b for b in bad)
