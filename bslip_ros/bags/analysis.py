@@ -9,13 +9,12 @@ reported as ``None`` in JSON (never a division error).
 
 Straight walking (:func:`summarize_radii`): a measured curvature is never exactly zero when the
 stride poses carry noise (a controller that is not in lockstep, a replayed or foreign bag), and
-the mean of per-stride radii of a straight walk is meaningless (e.g. -110 m with a std of
-1.5 km). The walk is reported straight when the mean curvature is within
-:data:`STRAIGHT_SIGMAS` standard errors of zero: |mean kappa| < max(3 sigma / sqrt(n),
-:data:`CURVATURE_RESOLUTION`), sigma = the stride-to-stride noise of kappa estimated from
-successive differences, std(diff kappa) / sqrt(2) (insensitive to a steady curvature and to a
-slow drift). A lockstep run of the straight gait has sigma = 0 (every kappa is exactly 0);
-a circling gait's curvature (e.g. 0.086 1/m) is many orders above its noise.
+the mean of per-stride radii of a straight walk is meaningless. The walk is reported straight
+when the mean curvature is within :data:`STRAIGHT_SIGMAS` standard errors of zero:
+|mean kappa| < max(3 sigma / sqrt(n), :data:`CURVATURE_RESOLUTION`), sigma = the
+stride-to-stride noise of kappa estimated from successive differences, std(diff kappa) /
+sqrt(2) (insensitive to a steady curvature and to a slow drift). Measured noise levels:
+docs/bags.md.
 
 Heading and lateral deviation (:func:`heading_and_lateral`): per stride pose, the heading
 change from the first pose (unwrapped) and the CoM's distance from the start line, the

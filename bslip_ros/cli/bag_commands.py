@@ -97,7 +97,7 @@ def format_report(r: dict) -> str:
         lat = r["lateral_deviation"]
         lines.append(f"heading change over {len(r['heading_deg']) - 1} strides: "
                      f"{_fmt(r['heading_deg'][-1], ' deg', 3)}; lateral deviation from the "
-                     f"start line: final {_fmt(lat[-1], ' m', 3)}, max |.| "
+                     f"start line: final {_fmt(lat[-1], ' m', 3)}, largest "
                      f"{_fmt(max(abs(x) for x in lat), ' m', 3)}")
     w = r["step_width"]
     lines.append(f"step width: mean {_fmt(w['mean'], ' m')} (std {_fmt(w['std'], ' m', 3)}, "
