@@ -105,7 +105,7 @@ CLI_CASES: list[tuple[str, tuple[str, ...]]] = [
     ("replay {corrupt}", ("cannot open bag",)),
     ("replay {empty} --topics", ("--topics", "expected at least one")),
     ("analyze-bag {missing}", ("no such bag",)),
-    ("analyze-bag {empty}", ("no metadata.yaml", "bag-reindex")),
+    ("analyze-bag {empty}", ("is not a bag", "no metadata.yaml")),
     ("analyze-bag {corrupt}", ("cannot open bag",)),
     ("analyze-bag {garbage_mcap}", ("cannot open bag",)),
     ("bag-reindex {missing}", ("no such bag",)),
