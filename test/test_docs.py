@@ -23,11 +23,13 @@ parameter spec), not against a list kept here:
 from __future__ import annotations
 
 import ast
+import builtins
 import difflib
 import functools
 import importlib
 import importlib.util
 import inspect
+import math
 import re
 import subprocess
 import sys
@@ -154,6 +156,10 @@ def model_argument_names() -> set[str]:
     return names
 
 
+#: call-like names in formulas that are Python's or math's, not the model's (``cos(psi0 - beta)``)
+NOT_MODEL_NAMES = set(dir(builtins)) | set(dir(math)) | {"np", "numpy"}
+
+
 def missing_core_calls(text: str) -> list[str]:
     """Call-like names ``a(``, ``A.b(``, ``obj.b(`` in code spans of the core API page."""
     model = importlib.import_module("bslip_ros.model")
@@ -161,7 +167,7 @@ def missing_core_calls(text: str) -> list[str]:
     for span in code_lines(text):
         for call in re.findall(r"(?<![\w.])([A-Za-z_]\w*(?:\.[A-Za-z_]\w*)*)\(", span):
             head, *rest = call.split(".")
-            if head in dir(__builtins__) or head in {"np", "math", "radians", "dict", "max"}:
+            if head in NOT_MODEL_NAMES:
                 continue
             if not rest and head in model_argument_names():
                 continue  # a callable the caller passes in, e.g. policy(leg, ...)
@@ -339,7 +345,8 @@ def test_the_checks_catch_what_they_are_for():
     bad = bad_command_lines(text)
     assert any("--no-such-option" in b for b in bad) and any("frobnicate" in b for b in bad)
     assert any("bslip-nothing" in b for b in bad) and any("nothing.launch" in b for b in bad)
-    assert missing_core_calls("`find_periodic(params)`, `Walker.nope(x)`") == ["Walker.nope"]
+    assert missing_core_calls("`find_periodic(params)`, `Walker.nope(x)`, `cos(a - b)`, "
+                              "`str(x)`") == ["Walker.nope"]
     spec = {"bslip_simulator": {"max_strides", "publish_rate"}}
     bad = bad_parameters("```\n-p bslip_simulator:max_stides:=5\n```\nand `publish_rat`", spec)
     assert len(bad) == 2 and all("did you mean" in b for b in bad)
