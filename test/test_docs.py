@@ -185,8 +185,9 @@ def missing_paths(text: str) -> list[str]:
     bad = []
     for span in INLINE.findall(text):
         path = span.strip()
-        if (path.startswith(REPO_TOP) and re.fullmatch(r"[\w./-]+", path)
-                and "*" not in path and not (REPO / path).exists()):
+        looks_like_file = path.endswith("/") or re.search(r"\.\w+$", path)  # not a gym id
+        if (path.startswith(REPO_TOP) and re.fullmatch(r"[\w./-]+", path) and looks_like_file
+                and not (REPO / path).exists()):
             bad.append(path)
     return bad
 
@@ -339,7 +340,8 @@ def test_the_checks_catch_what_they_are_for():
             "bslip frobnicate\n.venv/bin/bslip-nothing --ros-args\n"
             "ros2 launch bslip_ros nothing.launch.xml\n```\n")
     assert len(missing_dotted(text)) == 2
-    assert missing_paths(text) == ["bslip_ros/model/nothing.py"]
+    assert missing_paths(text + " `bslip_ros/Walker-v0` `bslip_ros/nowhere/`") == [
+        "bslip_ros/model/nothing.py", "bslip_ros/nowhere/"]
     assert missing_links(REPO / "README.md", "[a](docs/nope.md) <!-- [b](nope2.md) -->") == [
         "docs/nope.md"]
     bad = bad_command_lines(text)
