@@ -1,6 +1,6 @@
 """Baseline for ``bslip bench``: the same stride written plainly with scipy's solve_ivp.
 
-A straightforward implementation of MODEL.md's stride (SS(1) -> TD(2) -> DS -> TO(1) ->
+A straightforward implementation of docs/model.md's stride (SS(1) -> TD(2) -> DS -> TO(1) ->
 SS(2) -> TD(1) -> DS -> TO(2), BO placement, terminal events with directions), as a user
 would write it with SciPy: Python right-hand side, ``solve_ivp(method="DOP853")`` per phase.
 It is kept independent of the compiled engine on purpose (no shared code but the walker's

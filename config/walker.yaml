@@ -8,7 +8,7 @@
 # Angles in degrees here, radians in the core; beta0 in rad (as in the paper).
 /**:
   ros__parameters:
-    config: A            # A | B | C (MODEL.md reference configurations)
+    config: A            # A | B | C (docs/model.md reference configurations)
     beta0: 0.05          # rad, antisymmetric leg azimuth
     dk: 0.0              # N/m, k_1,2 = k0 +- dk/2
     dalpha_deg: 0.0      # deg, alpha_1,2 = alpha0 +- dalpha/2

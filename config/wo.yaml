@@ -2,7 +2,7 @@
 # same gait that is stable under BO is unstable under WO.
 #
 # The BO gait is carried over to WO with the core's BO -> WO transfer
-# (bslip_ros.model.wo_transfer, MODEL.md "Stability"): the start state is the BO periodic
+# (bslip_ros.model.wo_transfer, docs/model.md "Stability"): the start state is the BO periodic
 # x_c, rotated to the heading below, and each leg's WO azimuth is beta_i + psi_i (psi_i the
 # velocity heading at that leg's touchdown). Both policies then give the same footholds -
 # for a while: the WO map has an eigenvalue of about 6.8, so the rounding of these numbers

@@ -241,7 +241,7 @@ def test_find_periodic_solution_agrees_with_core(launch, ros_node, tmp_path):
         labels = [d.label for d in latest[-1].layout.dim]
         assert labels[:5] == ["xc_z", "xc_zdot", "xc_v", "xc_l1", "xc_zeta"]
         assert latest[-1].data[labels.index("stable")] == float(got["stable"])
-    # physical checks independent of the code: MODEL.md's typical x_c of A(0.05), stability
+    # physical checks independent of the code: docs/model.md's typical x_c of A(0.05), stability
     # of the straight reference (paper: stable under BO), dbeta = 2 deg turns right (ROS < 0)
     ok, msg = call_trigger(ros_node, f"{NODE}/find_periodic_solution")
     assert _solve(msg)["stable"] is False  # the last gait, E = 800 J

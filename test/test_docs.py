@@ -352,3 +352,23 @@ def test_the_checks_catch_what_they_are_for():
     spec = {"bslip_simulator": {"max_strides", "publish_rate"}}
     bad = bad_parameters("```\n-p bslip_simulator:max_stides:=5\n```\nand `publish_rat`", spec)
     assert len(bad) == 2 and all("did you mean" in b for b in bad)
+
+
+#: the model page's old name, outside the repository (built so that this file does not cite it)
+OLD_MODEL_PAGE = re.compile(r"(?<![\w/])" + "MODEL" + r"\.md")
+SKIP_DIRS = {".venv", ".git", "build", "install", "log", "__pycache__", "data"}
+
+
+def test_code_cites_the_model_page_in_the_repository():
+    """The conventions page is docs/model.md; the shared page it came from is not in a clone."""
+    bad = []
+    for path in sorted(REPO.rglob("*")):
+        rel = path.relative_to(REPO)
+        if (SKIP_DIRS & set(rel.parts) or not path.is_file()
+                or path.suffix not in {".py", ".md", ".yaml", ".xml", ".txt", ".cfg", ".toml"}):
+            continue
+        for number, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
+            if OLD_MODEL_PAGE.search(line):
+                bad.append(f"{rel}:{number}")
+    assert not bad, ("cite docs/model.md instead (sed -i 's#\\(^\\|[^/A-Za-z_]\\)" + "MODEL"
+                     + "\\.md#\\1docs/model.md#g' <files>): " + ", ".join(bad))

@@ -1,4 +1,4 @@
-"""The numerical core against the paper, MODEL.md and physical properties (no ROS)."""
+"""The numerical core against the paper, docs/model.md and physical properties (no ROS)."""
 
 from __future__ import annotations
 

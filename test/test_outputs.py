@@ -217,7 +217,7 @@ def test_gait_data_file_holds_the_plotted_gait(tmp_path, capsys):
     assert len(meta["footholds"]) == 7 and len(meta["stride_starts"]) == 4
     assert np.all(np.diff(d["t"]) >= 0) and set(d["stride"]) == {0, 1, 2}
     walker = reference_walker("A", 0.05, dk=1000.0)
-    # energy along the samples: conserved (MODEL.md: 1/2 m v^2 + m g z + sum F^2 / (2 k))
+    # energy along the samples: conserved (docs/model.md: 1/2 m v^2 + m g z + sum F^2 / (2 k))
     v2 = d["vx"] ** 2 + d["vy"] ** 2 + d["vz"] ** 2
     spring = sum((d[f"f{i}x"] ** 2 + d[f"f{i}y"] ** 2 + d[f"f{i}z"] ** 2) / (2 * walker.k[i - 1])
                  for i in (1, 2))

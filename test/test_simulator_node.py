@@ -140,7 +140,7 @@ def test_free_run_events_forces_energy_and_bo_stays_periodic(launch, ros_node):
 
 
 def _radius_from_strides(poses) -> float:
-    """1 / mean curvature from stride poses (MODEL.md: kappa = 2 sin(gamma/2) / d)."""
+    """1 / mean curvature from stride poses (docs/model.md: kappa = 2 sin(gamma/2) / d)."""
     kappas = []
     for a, b in zip(poses[:-1], poses[1:], strict=True):
         gamma = math.remainder(yaw(b.pose.orientation) - yaw(a.pose.orientation), 2 * math.pi)

@@ -154,7 +154,7 @@ class WalkerProbe:
 
     def section_xcs(self) -> list[np.ndarray]:
         """x_c at each stride pose after the start, from odom (the state at that stamp) and
-        the last leg-1 touchdown point before it (MODEL.md: l1 = |r - p1|, zeta)."""
+        the last leg-1 touchdown point before it (docs/model.md: l1 = |r - p1|, zeta)."""
         states = self.odom_by_stamp()
         td1 = sorted((ns(p.header.stamp), xyz(p.point)) for p in self.events["leg1/touchdown"])
         out = []

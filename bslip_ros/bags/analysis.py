@@ -1,6 +1,6 @@
 """Gait analysis of recorded walker data (pure NumPy; used offline and by the analyzer node).
 
-Walking radius (MODEL.md): between consecutive stride poses (CoM at the Poincare section and
+Walking radius (docs/model.md): between consecutive stride poses (CoM at the Poincare section and
 its velocity heading), gamma = heading change (wrapped to (-pi, pi]), d = horizontal distance,
 r = d / (2 sin(gamma / 2)), curvature kappa = 2 sin(gamma / 2) / d (ROS sign: a
 counter-clockwise turn is positive). A stride with |gamma| < 1e-10 rad (the core's threshold)
@@ -26,7 +26,7 @@ component and its lateral one (along the left normal of the stride's walking dir
 CoM displacement from its start to the next, as for the step width; the velocity heading at
 the section is off it by the CoM's sway); plotted as mean +- std over the strides.
 
-Step width (MODEL.md: lateral distance between successive footholds in the frame aligned with
+Step width (docs/model.md: lateral distance between successive footholds in the frame aligned with
 the walking direction; the core's ``gait_metrics`` convention): per stride between two stride
 poses, the footholds [p1 (leg 1's last touchdown at or before the stride start), p2 (leg 2's
 touchdown in the stride), p1' (leg 1's)], the walking direction = the CoM displacement over the
@@ -34,7 +34,7 @@ stride; step width = mean of |(p2 - p1) . n| and |(p1' - p2) . n|, n the horizon
 (:func:`step_widths` is the stride-free variant: distance of each foothold from the line
 through its neighbours.)
 
-Energy (MODEL.md): E = 1/2 m |v|^2 + m g z + sum_legs F^2 / (2 k) with F = |leg force|
+Energy (docs/model.md): E = 1/2 m |v|^2 + m g z + sum_legs F^2 / (2 k) with F = |leg force|
 (= k (l0 - l) for a compressed spring), evaluated at the odom samples; the leg forces come
 from the wrench samples with the same stamp (zero when a leg has no sample there = swing).
 """
@@ -317,7 +317,7 @@ def analyze(bag: WalkerBag) -> dict:
     return report
 
 
-#: plot colour and side of each leg (MODEL.md: leg 1 is the right leg)
+#: plot colour and side of each leg (docs/model.md: leg 1 is the right leg)
 LEG_STYLE = {1: ("tab:blue", "right"), 2: ("tab:red", "left")}
 
 

@@ -132,7 +132,7 @@ def cmd_stability(args: argparse.Namespace) -> int:
           f"({math.degrees(b[0]):.4f} deg), beta2 = {b[1]:.6f} rad ({math.degrees(b[1]):.4f} deg)")
     if not sol.metrics.is_straight:
         print("note: this gait turns; the 6D map has no fixed point and the BO->WO transfer "
-              "is defined for straight gaits only (MODEL.md)")
+              "is defined for straight gaits only (docs/model.md)")
     return 0
 
 

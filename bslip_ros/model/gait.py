@@ -1,5 +1,5 @@
 """Gait measures of one stride: walking radius and curvature, stride length and duration,
-step width (MODEL.md, "Walking radius").
+step width (docs/model.md, "Walking radius").
 
 Signs follow ROS (REP 103): a counter-clockwise turn seen from above (to the left, towards
 leg 1) has positive curvature. The paper's Table 1 counts the opposite way.

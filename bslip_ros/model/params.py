@@ -155,7 +155,7 @@ class WalkerParams:
         )
 
     def differences(self) -> dict[str, float]:
-        """The difference parameters of MODEL.md: dk (N/m), dalpha, dbeta (rad), dl0 (m)."""
+        """The difference parameters of docs/model.md: dk (N/m), dalpha, dbeta (rad), dl0 (m)."""
         return {
             "dk": self.k1 - self.k2,
             "dalpha": self.alpha1 - self.alpha2,
@@ -176,7 +176,7 @@ def reference_walker(
     dl0: float = 0.0,
     energy: float = REFERENCE_ENERGY,
 ) -> WalkerParams:
-    """A walker from a reference configuration and the difference parameters of MODEL.md.
+    """A walker from a reference configuration and the difference parameters of docs/model.md.
 
     ``config`` is "A", "B" or "C"; ``beta0`` (rad) the antisymmetric azimuth; ``dk`` (N/m),
     ``dalpha`` (rad), ``dbeta`` (rad), ``dl0`` (m) the leg differences (leg 1 gets +half):

@@ -1,7 +1,7 @@
 """Relative periodic gaits: the reduced stride map, Newton–Raphson, continuation, stability.
 
 The reduced map S acts on the four free coordinates x = [z, ż, l1, ζ] at fixed energy
-(|v| follows from E). A periodic gait solves D(x) = S(x) - x = 0 (MODEL.md). Newton uses a
+(|v| follows from E). A periodic gait solves D(x) = S(x) - x = 0 (docs/model.md). Newton uses a
 forward-difference Jacobian, a step limit and a backtracking line search; the eigenvalues of
 the reduced map come from a central-difference Jacobian at the solution (stable iff all
 |λ| < 1). Without a starting guess, :func:`find_periodic` continues from the nearest built-in
@@ -35,7 +35,7 @@ FD_NEWTON = 1e-7
 FD_EIG = 1e-5
 
 #: Starting points for the symmetric reference gaits at E = 816 J, [z, ż, l1, ζ]. These are
-#: only initial guesses for Newton, rounded to 4 digits: A(0.05) from MODEL.md; B(0.05) and
+#: only initial guesses for Newton, rounded to 4 digits: A(0.05) from docs/model.md; B(0.05) and
 #: C(0.05) from a grid scan of Newton starts (the stable branch; B and C also have unstable
 #: periodic gaits nearby); the β0 = 0.10 ones by continuation in β0. Every solution is
 #: re-solved to NEWTON_TOL, so these digits never reach a result.

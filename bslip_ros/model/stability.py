@@ -1,4 +1,4 @@
-"""The 6D full-state return map and the BO -> WO transfer (MODEL.md, "Stability").
+"""The 6D full-state return map and the BO -> WO transfer (docs/model.md, "Stability").
 
 Full state at the section: CoM position relative to the leg-1 foot (x - p_x, y - p_y, z) and
 velocity (vx, vy, vz), no rotation removed (m, m/s, world axes). Under BO its Jacobian has

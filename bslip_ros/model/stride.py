@@ -19,7 +19,7 @@ from . import integrator as ig
 from .params import WalkerParams
 from .policies import BO, WO, Policy
 
-#: Default integration tolerances (relative, absolute). MODEL.md: 1e-10 already reproduces
+#: Default integration tolerances (relative, absolute). docs/model.md: 1e-10 already reproduces
 #: every printed digit of the paper; 1e-11 keeps Newton residuals far below 1e-10.
 RTOL = 1e-11
 ATOL = 1e-12

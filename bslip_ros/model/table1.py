@@ -2,7 +2,7 @@
 difference parameters at the symmetric gaits, in the paper's units and sign.
 
 Each derivative is a central difference of re-solved periodic gaits at ±h around the
-symmetric solution (MODEL.md: h = 100 N/m, 0.1°, 0.1°, 0.5 mm reach the printed digits).
+symmetric solution (docs/model.md: h = 100 N/m, 0.1°, 0.1°, 0.5 mm reach the printed digits).
 Paper sign: a turn to the right (towards leg 2) is positive, i.e. -(ROS curvature).
 Units: 1/km per kN/m (Δk), per degree (Δα, Δβ), per mm (Δl0).
 """
