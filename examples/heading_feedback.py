@@ -4,7 +4,7 @@ The problem: an asymmetric walker (e.g. config/circle.yaml: both legs' azimuth t
 dbeta/2 = 1 deg) walks a circle: its periodic gait turns by gamma_0 per stride (~5 deg). The
 law holds the heading psi of the CoM velocity at the Poincaré section (takeoff of leg 2) at
 a target by turning both legs' azimuth by a common correction c (rad, towards the right like
-beta, MODEL.md) on top of the walker's own BO placement (alpha_i, beta_i, heading frame).
+beta, docs/model.md) on top of the walker's own BO placement (alpha_i, beta_i, heading frame).
 c is updated at each section and used for both steps of the stride, so the per-step
 lateral sway of the heading does not enter the loop.
 

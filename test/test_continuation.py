@@ -71,7 +71,7 @@ def test_dk_branch_is_mirror_symmetric(dk_branch):
 
 
 def test_a_stiffer_right_leg_turns_left(dk_branch):
-    """MODEL.md: leg 1 is the right leg; Δk > 0 (stiffer right leg) turns left, κ > 0."""
+    """docs/model.md: leg 1 is the right leg; Δk > 0 (stiffer right leg) turns left, κ > 0."""
     for p in dk_branch.points:
         if 100 < p.value < 2000:
             assert p.solution.metrics.curvature > 0
@@ -92,7 +92,7 @@ def test_energy_branch_through_the_a1_straight_gait_changes_veering_direction():
     _branch, rows, summary = speed_sweep("A", 0.05, -2000.0, dalpha, (806.0, 826.0))
     changes = [c for c in summary["sign_changes"] if abs(c["energy"] - 816.0) < 0.5]
     assert len(changes) == 1
-    # MODEL.md / paper: A1 veers to the right (κ < 0) for higher energies, left for lower
+    # docs/model.md / paper: A1 veers to the right (κ < 0) for higher energies, left for lower
     above = [r for r in rows if 817.0 < r["energy"] < 826.0]
     below = [r for r in rows if 806.0 < r["energy"] < 815.0]
     assert above and below
@@ -154,7 +154,7 @@ def test_step_width_prediction_matches_table1_and_veering_grows_with_step_width(
     beta0 = np.array([r["beta0"] for r in rows])
     slope = np.array([r["curvature_per_unit"] for r in rows])
     width = np.array([r["step_width"] for r in rows])
-    # Table 1 (a turn towards leg 2, the left leg, positive: our sign, MODEL.md):
+    # Table 1 (a turn towards leg 2, the left leg, positive: our sign, docs/model.md):
     # 7.554 (β0 = 0.05), 14.955 (β0 = 0.10) 1/km per kN/m
     assert np.interp(0.05, beta0, slope) == pytest.approx(7.554, rel=0.02)
     assert np.interp(0.10, beta0, slope) == pytest.approx(14.955, rel=0.02)

@@ -149,7 +149,7 @@ def test_no_import_cycle_in_the_model_and_one_place_for_contact():
             assert "(l0[i] - length)" not in text and "EV_UNLOAD" not in text, path.name
 
 
-# --- the paper's leg convention (MODEL.md: leg 1 is the right leg) ----------------------
+# --- the paper's leg convention (docs/model.md: leg 1 is the right leg) ----------------------
 def test_leg_1_is_the_right_leg_its_force_points_left_in_its_single_support(a005):
     """§2.2: a stride begins with single support of leg 1 and is a right step followed by a
     left step; right steps accelerate the CoM to the left."""

@@ -1,4 +1,4 @@
-"""Leg-swap mirror symmetry as a property (MODEL.md, "Stability"): swapping the legs,
+"""Leg-swap mirror symmetry as a property (docs/model.md, "Stability"): swapping the legs,
 (Δk, Δα, Δβ, Δl0) -> (-Δk, -Δα, -Δβ, -Δl0), mirrors the gait: the same reduced-map
 eigenvalues, the opposite heading change, and every Figure 3 map is point-symmetric."""
 

@@ -41,7 +41,7 @@ def _of(records, kind):
 
 
 def _energy(sample: Sample, params) -> float:
-    """E = 1/2 m |v|^2 + m g z + sum F^2 / (2 k) (MODEL.md), from a sample alone."""
+    """E = 1/2 m |v|^2 + m g z + sum F^2 / (2 k) (docs/model.md), from a sample alone."""
     y, f = sample.y, sample.forces
     e = 0.5 * params.m * float(y[3:] @ y[3:]) + params.m * params.g * y[2]
     return e + sum(float(f[i] @ f[i]) / (2.0 * params.k[i]) for i in range(2))
@@ -217,7 +217,7 @@ def test_wo_world_frame_session_and_parameter_updates_at_the_section(straight):
 @pytest.mark.parametrize("dbeta_deg", [2.0, -2.0])
 def test_a_positive_dbeta_steers_the_way_docs_placement_md_says(dbeta_deg):
     """docs/placement.md: the sign of the turn for a positive dbeta (measured here on the
-    periodic gait with BO; MODEL.md: leg 1 right, beta towards the right)."""
+    periodic gait with BO; docs/model.md: leg 1 right, beta towards the right)."""
     solution = find_periodic(reference_walker("A", 0.05, dbeta=math.radians(dbeta_deg)))
     session = WalkSession.from_xc(solution.params, solution.xc, policy=BO(), dt_out=None)
     strides = _of(session.run(strides=3), StrideRecord)

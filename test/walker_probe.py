@@ -176,7 +176,7 @@ class WalkerProbe:
     def section_xcs(self) -> list[np.ndarray]:
         """x_c at each stride pose after the start, from the state at that stamp (odom, or
         leg 2's swing request, which is opened at the section) and the last leg-1 touchdown
-        point before it (MODEL.md: l1 = |r - p1|, zeta)."""
+        point before it (docs/model.md: l1 = |r - p1|, zeta)."""
         states = self.odom_by_stamp()
         states.update((ns(o.header.stamp), odometry_state(o)) for o in self.swing[2])
         td1 = sorted((ns(p.header.stamp), xyz(p.point)) for p in self.events["leg1/touchdown"])

@@ -4,7 +4,7 @@ Angles are in degrees on the command line (radians in the core); stiffness in N/
 in m, energy in J. ``--json`` prints one JSON object on stdout; a radius is JSON null when
 the gait walks straight. Curvatures and radii use the ROS sign (counter-clockwise seen from
 above = to the left = positive); Table 1's sign is the same (a turn towards leg 2, the left
-leg, is positive: MODEL.md). Leg 1 is the right leg.
+leg, is positive: docs/model.md). Leg 1 is the right leg.
 """
 
 from __future__ import annotations
@@ -133,7 +133,7 @@ def cmd_stability(args: argparse.Namespace) -> int:
           f"({math.degrees(b[0]):.4f} deg), beta2 = {b[1]:.6f} rad ({math.degrees(b[1]):.4f} deg)")
     if not sol.metrics.is_straight:
         print("note: this gait turns; the 6D map has no fixed point and the BO->WO transfer "
-              "is defined for straight gaits only (MODEL.md)")
+              "is defined for straight gaits only (docs/model.md)")
     return 0
 
 

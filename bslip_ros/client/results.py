@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-#: x_c component names, in order (MODEL.md: [z, ż, |v|, l1, ζ]).
+#: x_c component names, in order (docs/model.md: [z, ż, |v|, l1, ζ]).
 XC_FIELDS = ("z", "zdot", "v", "l1", "zeta")
 
 

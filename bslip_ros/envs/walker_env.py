@@ -11,7 +11,7 @@ Action (``Box([-0.2, -0.5], [0.2, 0.5])``, float64, rad)
     ``(dalpha, beta)`` for the swing leg w: elevation ``alpha = alpha_w + dalpha`` of the
     leg below the horizontal (``alpha_w`` the walker's configured angle of attack of that
     leg) and azimuth ``beta`` measured from the heading **towards the right**
-    (MODEL.md). In the heading frame (x along the horizontal CoM velocity at touchdown, y
+    (docs/model.md). In the heading frame (x along the horizontal CoM velocity at touchdown, y
     left, z up) the leg direction CoM -> foot is
     ``u = [cos(alpha) cos(beta), -cos(alpha) sin(beta), -sin(alpha)]``; the leg touches down
     when its foot point r + l0_w u reaches the ground. The walker's own BO gait is the

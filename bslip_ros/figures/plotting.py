@@ -23,7 +23,7 @@ DPI = 150
 FIGSIZE = (10.0, 7.0)  # map and energy: 1500 x 1050 px
 GAIT_FIGSIZE = (12.0, 6.0)  # gait: 1800 x 900 px
 
-#: Legend names of the legs (MODEL.md: leg 1 is the right leg)
+#: Legend names of the legs (docs/model.md: leg 1 is the right leg)
 LEG_LABELS = {1: "leg 1 (right)", 2: "leg 2 (left)"}
 
 

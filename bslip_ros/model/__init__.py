@@ -2,7 +2,7 @@
 
 Pure Python + NumPy/SciPy/Numba, never rclpy. SI units, angles in radians, REP 103 world
 frame (x forward, y left, z up); leg 1 = the right leg, leg 2 = the left leg; azimuths β, ζ
-towards the right (MODEL.md). One compiled kernel (:mod:`.kernel`) holds contact, events,
+towards the right (docs/model.md). One compiled kernel (:mod:`.kernel`) holds contact, events,
 failure reasons and sensitivities. See docs/core_api.md.
 """
 

@@ -68,7 +68,7 @@ MIN_FACTOR = 0.2
 MAX_FACTOR = 10.0
 ERR_EXPONENT = -1.0 / 8.0
 
-#: Default integration tolerances (relative, absolute). MODEL.md: 1e-10 already reproduces
+#: Default integration tolerances (relative, absolute). docs/model.md: 1e-10 already reproduces
 #: every printed digit of the paper; 1e-11 keeps Newton residuals far below 1e-10.
 RTOL = 1e-11
 ATOL = 1e-12

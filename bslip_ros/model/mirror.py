@@ -1,8 +1,8 @@
-"""Leg-swap mirror symmetry (MODEL.md, "Stability").
+"""Leg-swap mirror symmetry (docs/model.md, "Stability").
 
 Reflecting the world in the vertical x-z plane (y -> -y) and swapping the legs maps a walk of
 one walker onto a walk of its mirror image: the walker with the legs exchanged and the
-azimuths negated (k1' = k2, α1' = α2, l01' = l02, β1' = -β2 and vice versa). For MODEL.md's
+azimuths negated (k1' = k2, α1' = α2, l01' = l02, β1' = -β2 and vice versa). For docs/model.md's
 difference parameters this is (Δk, Δα, Δβ, Δl0) -> (-Δk, -Δα, -Δβ, -Δl0) at fixed β0. The
 mirror image's Poincaré section (SS on its leg 1) is the reflection of the original's
 mid-stride section (SS on leg 2, after the takeoff of leg 1), so the two periodic gaits have

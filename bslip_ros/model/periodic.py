@@ -1,7 +1,7 @@
 """Relative periodic gaits: the reduced stride map, Newton–Raphson, continuation, stability.
 
 The reduced map S acts on the four free coordinates x = [z, ż, l1, ζ] at fixed energy
-(|v| follows from E). A periodic gait solves D(x) = S(x) - x = 0 (MODEL.md). Newton works
+(|v| follows from E). A periodic gait solves D(x) = S(x) - x = 0 (docs/model.md). Newton works
 in the regular chart (CoM relative to the stance foot, :mod:`.sensitivity`) with the exact
 Jacobian of the variational equations, a step limit and a backtracking line search; the
 eigenvalues of the reduced map are those of that Jacobian at the solution (stable iff all
@@ -43,7 +43,7 @@ MIN_LAMBDA = 2.0**-6
 MAX_STEP = 0.05
 
 #: Starting points for the symmetric reference gaits at E = 816 J, [z, ż, l1, ζ]. These are
-#: only initial guesses for Newton, rounded to 4 digits: A(0.05) from MODEL.md; B(0.05) and
+#: only initial guesses for Newton, rounded to 4 digits: A(0.05) from docs/model.md; B(0.05) and
 #: C(0.05) from a grid scan of Newton starts (the stable branch; B and C also have unstable
 #: periodic gaits nearby); the β0 = 0.10 ones by continuation in β0. Every solution is
 #: re-solved to NEWTON_TOL, so these digits never reach a result.
@@ -236,7 +236,7 @@ class ReducedMap:
     def parameter_jacobian(self, x4: Sequence[float], names: Sequence[str]
                            ) -> np.ndarray | None:
         """∂S/∂p (4, len(names)) in the x4 chart at fixed x4 and energy, for per-leg
-        parameters (k1, ..., l02) or MODEL.md's differences (dk, dalpha, dbeta, dl0);
+        parameters (k1, ..., l02) or docs/model.md's differences (dk, dalpha, dbeta, dl0);
         SI units, radians."""
         out = self.evaluate(x4, names)
         return None if out is None else out[2]
@@ -329,7 +329,7 @@ class PeriodicSensitivity:
 
 def periodic_sensitivity(solution: PeriodicSolution, names: Sequence[str]
                          ) -> PeriodicSensitivity:
-    """d(periodic gait)/dp for per-leg parameters (k1, ..., l02) or MODEL.md's differences
+    """d(periodic gait)/dp for per-leg parameters (k1, ..., l02) or docs/model.md's differences
     (dk, dalpha, dbeta, dl0), at fixed energy: (I - ∂S/∂R) dR/dp = ∂S/∂p."""
     names = tuple(names)
     smap = ReducedMap(solution.params, solution.policy)

@@ -9,7 +9,7 @@ velocity AT TOUCHDOWN, y left, z up). The leg touches down when its foot point
 ``u`` is rotated about z by the velocity heading at that instant, so ``u_z`` is unchanged),
 so every admissible direction gives a physical touchdown with no energy injected.
 
-With MODEL.md's convention (leg 1 right, azimuths β towards the right) the foot lands at
+With docs/model.md's convention (leg 1 right, azimuths β towards the right) the foot lands at
 ``r + l0 [cos α cos(ψ - β), cos α sin(ψ - β), -sin α]``: :class:`BO` is the heading-frame
 placement from α_leg, β_leg (ψ = the velocity heading at touchdown), :class:`WO` the
 world-frame one (ψ = ψ_0).

@@ -4,7 +4,7 @@ The compiled kernel integrates the variational equations with the state (same ad
 steps) and applies the event corrections at every touchdown and takeoff
 (:mod:`.kernel`). This module seeds it and maps the result to coordinates:
 
-- the **x4 chart** [z, ż, l1, ζ] of MODEL.md (the API's reduced coordinates). Its inverse
+- the **x4 chart** [z, ż, l1, ζ] of docs/model.md (the API's reduced coordinates). Its inverse
   puts the CoM at horizontal distance ρ = sqrt(l1² - z²) from the foot, which is singular
   where the CoM is almost above the stance foot (ρ -> 0);
 - the **regular chart** R = [a, b, z, ż]: the CoM's horizontal position relative to the
@@ -14,7 +14,7 @@ steps) and applies the event corrections at every touchdown and takeoff
 
 Both charts are at fixed energy E (the horizontal speed follows from it), heading 0 and the
 leg-1 foot at the origin at the start of the stride. Parameters are differentiated in the
-kernel's order :data:`PARAMETERS`, or along the difference parameters of MODEL.md
+kernel's order :data:`PARAMETERS`, or along the difference parameters of docs/model.md
 (:data:`DIFFERENCES`: dk, dalpha, dbeta, dl0). Units: SI, radians.
 """
 
@@ -36,7 +36,7 @@ from .stride import param_arrays, policy_frame, stride_fast
 
 #: the per-leg parameters, in the kernel's seed order
 PARAMETERS = ("k1", "k2", "alpha1", "alpha2", "beta1", "beta2", "l01", "l02")
-#: MODEL.md's difference parameters as combinations of the per-leg ones (leg 1 gets +half;
+#: docs/model.md's difference parameters as combinations of the per-leg ones (leg 1 gets +half;
 #: β0 is antisymmetric, Δβ turns both legs the same way)
 DIFFERENCES: dict[str, dict[str, float]] = {
     "dk": {"k1": 0.5, "k2": -0.5},
@@ -361,7 +361,7 @@ def stride_sensitivity(params: WalkerParams, y0: Sequence[float], foot1: Sequenc
 
 def curvature_gradient(y0: np.ndarray, y1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(∂κ/∂y0, ∂κ/∂y1), each (6,), of κ = 2 sin(γ/2)/d between section states ``y0`` and
-    ``y1`` (γ the heading change, d the horizontal distance; MODEL.md "Walking radius")."""
+    ``y1`` (γ the heading change, d the horizontal distance; docs/model.md "Walking radius")."""
     gamma = wrap_angle(math.atan2(y1[4], y1[3]) - math.atan2(y0[4], y0[3]))
     dx, dy = y1[0] - y0[0], y1[1] - y0[1]
     d = math.hypot(dx, dy)

@@ -1,4 +1,4 @@
-"""The 6D full-state return map and the BO -> WO transfer (MODEL.md, "Stability").
+"""The 6D full-state return map and the BO -> WO transfer (docs/model.md, "Stability").
 
 Full state at the section: CoM position relative to the leg-1 foot (x - p_x, y - p_y, z) and
 velocity (vx, vy, vz), no rotation removed (m, m/s, world axes). Under BO its Jacobian has
@@ -62,7 +62,7 @@ class WOTransfer:
 def wo_transfer(solution: PeriodicSolution) -> WOTransfer:
     """Rotate the BO periodic state about the vertical so that after one stride the CoM's
     world-y is unchanged; β_i^WO = β_i - (ψ_i - ψ_0) with ψ_i the velocity heading at leg
-    i's touchdown in that stride (ψ_0 = 0; azimuths towards the right, MODEL.md). Both
+    i's touchdown in that stride (ψ_0 = 0; azimuths towards the right, docs/model.md). Both
     policies then give the same footholds."""
     p = solution.params
     k, l0 = np.array(p.k), np.array(p.l0)

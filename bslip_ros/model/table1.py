@@ -4,10 +4,10 @@ difference parameters at the symmetric gaits, in the paper's units and sign.
 Each derivative comes from the implicit-function theorem at the symmetric periodic solution:
 (I - ∂S/∂x) dx*/dp = ∂S/∂p with the exact Jacobians of the variational equations, then
 dκ/dp through the stride (:func:`~.periodic.periodic_sensitivity`). The paper's way, a central
-difference of re-solved gaits at ±h (MODEL.md: h = 100 N/m, 0.1°, 0.1°, 0.5 mm), is kept as
+difference of re-solved gaits at ±h (docs/model.md: h = 100 N/m, 0.1°, 0.1°, 0.5 mm), is kept as
 :func:`curvature_derivative_fd` for a cross-check.
 Sign: Table 1 counts a turn towards leg 2's side (the left) as positive, which is our ROS
-sign (MODEL.md, "Walking radius"): no flip anywhere.
+sign (docs/model.md, "Walking radius"): no flip anywhere.
 Units: 1/km per kN/m (Δk), per degree (Δα, Δβ), per mm (Δl0).
 """
 

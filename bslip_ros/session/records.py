@@ -134,7 +134,7 @@ class Refusal:
 class StrideRecord:
     """The walker at a Poincaré section (takeoff of leg 2, single support on leg 1):
     ``index`` 0 is the start, then one per completed stride. ``foot1`` (3,) is the stance
-    foot, ``xc`` = [z, zdot, |v|, l1, zeta] (MODEL.md), ``heading`` (rad) that of the
+    foot, ``xc`` = [z, zdot, |v|, l1, zeta] (docs/model.md), ``heading`` (rad) that of the
     horizontal velocity."""
 
     index: int
