@@ -58,6 +58,15 @@ COLUMNS: list[tuple[str, type]] = [
 ]
 
 
+#: Integration tolerance (relative; absolute = MAP_RTOL / 10) and Newton residual (max|S(x) -
+#: x|) of a map point. Looser than the model's defaults (Table 1 needs those: it differences
+#: re-solved gaits): MODEL.md, 1e-10 reproduces every printed digit and agrees with 1e-12 to
+#: ~1e-7, far below what a map shows (|λ|max to 1e-6, status, radius contours). On the full
+#: A(0.05) map every point keeps its status and |λ|max moves by < 1e-6 against the defaults.
+MAP_RTOL = 1e-10
+MAP_NEWTON_TOL = 1e-10
+
+
 @dataclass(frozen=True)
 class MapSpec:
     """What a map sweeps. Angles in degrees here (the CLI's units), Δk in N/m, Δl0 in m."""
@@ -71,6 +80,9 @@ class MapSpec:
     dk_max: float = 20000.0
     dbeta_deg: float = 0.0
     dl0: float = 0.0
+    #: the map's own tolerances (looser than Table 1's, see MAP_RTOL)
+    rtol: float = MAP_RTOL
+    newton_tol: float = MAP_NEWTON_TOL
 
     def params(self, ia: int, ik: int):
         """WalkerParams of grid point (ia, ik) (raises ParameterError if out of range)."""
@@ -92,7 +104,8 @@ def _nan_point(spec: MapSpec, ia: int, ik: int, status: str) -> dict[str, Any]:
     return row
 
 
-def solve_seeded(params, seeds: list[np.ndarray] | None, mirror_seeds=None):
+def solve_seeded(params, seeds: list[np.ndarray] | None, mirror_seeds=None,
+                 tol: float = MAP_NEWTON_TOL, rtol: float = MAP_RTOL):
     """The periodic gait of ``params``, or None when none is found.
 
     ``seeds``: starting guesses (x_c) tried in order, each by Newton alone
@@ -100,20 +113,23 @@ def solve_seeded(params, seeds: list[np.ndarray] | None, mirror_seeds=None):
     without a guess (continuation from the built-in reference gait). ``mirror_seeds``: a
     callable giving guesses at the mirror-image walker's section, tried after ``seeds`` with
     :func:`~bslip_ros.model.solve_from_mirror` (what the mirrored grid point tries first: the
-    search is then the same for a point and its leg-swapped mirror)."""
+    search is then the same for a point and its leg-swapped mirror). ``tol``, ``rtol``: the
+    Newton residual and integration tolerance of the seeded solves (:data:`MAP_RTOL`)."""
     from bslip_ros.model import NoSolutionError, find_periodic, solve_from, solve_from_mirror
+
+    tols = {"tol": tol, "rtol": rtol, "atol": 0.1 * rtol}
 
     try:
         if seeds is None:
             return find_periodic(params)
         for seed in seeds:
             try:
-                return solve_from(params, np.asarray(seed))
+                return solve_from(params, np.asarray(seed), **tols)
             except NoSolutionError:
                 continue
         for seed in mirror_seeds() if mirror_seeds is not None else ():
             try:
-                return solve_from_mirror(params, np.asarray(seed))
+                return solve_from_mirror(params, np.asarray(seed), **tols)
             except NoSolutionError:
                 continue
     except NoSolutionError:
@@ -147,7 +163,7 @@ def solve_point(spec: MapSpec, ia: int, ik: int, seeds: list[np.ndarray] | None,
         params = spec.params(ia, ik)
     except ParameterError:
         return _nan_point(spec, ia, ik, "invalid")
-    sol = solve_seeded(params, seeds, mirror_seeds)
+    sol = solve_seeded(params, seeds, mirror_seeds, spec.newton_tol, spec.rtol)
     if sol is None:
         return _nan_point(spec, ia, ik, "no_solution")
     return solution_row(sol, ia=ia, ik=ik, dalpha_deg=ia * spec.dalpha_step_deg,

@@ -247,7 +247,8 @@ def _sorted_eigenvalues(jac: np.ndarray) -> np.ndarray:
     return eig[np.argsort(-np.abs(eig), kind="stable")]
 
 
-def _newton(smap: ReducedMap, guess: Sequence[float], tol: float, max_iter: int):
+def _newton(smap: ReducedMap, guess: Sequence[float], tol: float, max_iter: int,
+            min_lambda: float = MIN_LAMBDA):
     """Newton in the regular chart from the x4 ``guess``: (x4, residual, iterations,
     Jacobian dS/dR at the solution, the SeededStride there). Residuals are max|S(x) - x|
     in x4. The loop is compiled (:func:`~.sensitivity.newton_regular`)."""
@@ -255,7 +256,7 @@ def _newton(smap: ReducedMap, guess: Sequence[float], tol: float, max_iter: int)
     p = smap.params
     outcome, r, res, it, jac, raw, y0, dy0 = sens.newton_regular(
         r, p.energy, smap._k, smap._l0, smap._alpha, smap._beta, p.m, p.g, smap._frame,
-        smap.policy.psi0, smap.rtol, smap.atol, tol, max_iter, MAX_STEP, MIN_LAMBDA)
+        smap.policy.psi0, smap.rtol, smap.atol, tol, max_iter, MAX_STEP, min_lambda)
     if outcome == sens.NEWTON_START_FAILS:
         raise NoSolutionError("the stride from the starting guess fails (no walk)")
     if outcome == sens.NEWTON_CONVERGED or res < ACCEPT_TOL:
@@ -288,28 +289,36 @@ def _solution(smap: ReducedMap, x4: np.ndarray, residual: float, iterations: int
 
 
 def solve_from(params: WalkerParams, guess_xc: Sequence[float], policy: BO | WO | None = None,
-               tol: float = NEWTON_TOL) -> PeriodicSolution:
-    """Newton from a starting x_c (5 numbers; |v| is ignored and recomputed from E)."""
-    smap = ReducedMap(params, policy)
-    x4, res, it, jac, run = _newton(smap, reduced(guess_xc), tol, NEWTON_MAX_ITER)
+               tol: float = NEWTON_TOL, rtol: float = RTOL, atol: float = ATOL,
+               max_iter: int = NEWTON_MAX_ITER, min_lambda: float = MIN_LAMBDA
+               ) -> PeriodicSolution:
+    """Newton from a starting x_c (5 numbers; |v| is ignored and recomputed from E), to the
+    residual ``tol`` in at most ``max_iter`` iterations, line search down to ``min_lambda``
+    (1: full steps only), integration tolerances ``rtol``/``atol`` (defaults: Table 1's)."""
+    smap = ReducedMap(params, policy, rtol, atol)
+    x4, res, it, jac, run = _newton(smap, reduced(guess_xc), tol, max_iter, min_lambda)
     return _solution(smap, x4, res, it, jac, run)
 
 
 def solve_from_mirror(params: WalkerParams, guess_mirror_xc: Sequence[float],
-                      policy: BO | None = None, tol: float = NEWTON_TOL) -> PeriodicSolution:
+                      policy: BO | None = None, tol: float = NEWTON_TOL, rtol: float = RTOL,
+                      atol: float = ATOL, max_iter: int = NEWTON_MAX_ITER,
+                      min_lambda: float = MIN_LAMBDA) -> PeriodicSolution:
     """The BO gait of ``params`` found by Newton on its mirror-image walker
     (:func:`~.mirror.mirrored`) from ``guess_mirror_xc``, a guess at the mirror's section
     (e.g. extrapolated from neighbours' :func:`~.mirror.mirror_section`), then reflected
     back at mid-stride and polished by Newton on ``params``. A map that tries these seeds
-    after its own makes its search symmetric under the leg swap."""
+    after its own makes its search symmetric under the leg swap. Tolerances as
+    :func:`solve_from`."""
     policy = BO() if policy is None else policy
-    mmap = ReducedMap(mirrored(params), policy)
-    xm, _res, _it, _jac, _run = _newton(mmap, reduced(guess_mirror_xc), tol, NEWTON_MAX_ITER)
+    mmap = ReducedMap(mirrored(params), policy, rtol, atol)
+    xm, _res, _it, _jac, _run = _newton(mmap, reduced(guess_mirror_xc), tol, max_iter,
+                                        min_lambda)
     back = mirror_section(mmap.params, mmap.xc(xm))
     if back is None:
         raise NoSolutionError("the mirrored solution's half stride fails")
-    smap = ReducedMap(params, policy)
-    x4, res, it, jac, run = _newton(smap, reduced(back), tol, NEWTON_MAX_ITER)
+    smap = ReducedMap(params, policy, rtol, atol)
+    x4, res, it, jac, run = _newton(smap, reduced(back), tol, max_iter, min_lambda)
     return _solution(smap, x4, res, it, jac, run)
 
 
