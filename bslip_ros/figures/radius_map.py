@@ -16,7 +16,8 @@ Deterministic scheme (identical results serially, on processes or on Dask):
    points of the half-row, then the secant from two, then the previous point itself, each
    tried if Newton fails from the one before; Newton alone
    (:func:`~bslip_ros.model.solve_from`), no continuation from the reference, so a point
-   without a periodic solution near its neighbour's is "no_solution" (and costs ~10 ms).
+   without a periodic solution near its neighbour's is "no_solution" (and costs ~4 ms: see
+   MAP_MIN_LAMBDA).
 3. Row ia+s (s = +1 for Δα > 0, -1 for Δα < 0; row 0 feeds both) starts at the first
    stable one of up to MAX_START_TRIES candidates: the points of row ia's stable run
    [lo, hi] ordered by distance from its middle trunc((lo + hi) / 2) (rounded towards 0, ties
@@ -65,6 +66,13 @@ COLUMNS: list[tuple[str, type]] = [
 #: A(0.05) map every point keeps its status and |λ|max moves by < 1e-6 against the defaults.
 MAP_RTOL = 1e-10
 MAP_NEWTON_TOL = 1e-10
+#: Newton iterations per seed: every converging solve of the full A(0.05) map takes <= 5 (the
+#: predictor seeds are close), so a seed still unconverged after 6 is given up (cheaper
+#: "no_solution" points, the same statuses and numbers as with the model's 12).
+MAP_NEWTON_MAX_ITER = 6
+#: Smallest line-search factor of a map solve: every converging solve of the full A(0.05)
+#: map takes full Newton steps only, so a seed whose step is not accepted whole is given up.
+MAP_MIN_LAMBDA = 1.0
 
 
 @dataclass(frozen=True)
@@ -117,7 +125,8 @@ def solve_seeded(params, seeds: list[np.ndarray] | None, mirror_seeds=None,
     Newton residual and integration tolerance of the seeded solves (:data:`MAP_RTOL`)."""
     from bslip_ros.model import NoSolutionError, find_periodic, solve_from, solve_from_mirror
 
-    tols = {"tol": tol, "rtol": rtol, "atol": 0.1 * rtol}
+    tols = {"tol": tol, "rtol": rtol, "atol": 0.1 * rtol, "max_iter": MAP_NEWTON_MAX_ITER,
+            "min_lambda": MAP_MIN_LAMBDA}
 
     try:
         if seeds is None:
