@@ -72,17 +72,16 @@ def gait_metrics(y0: np.ndarray, y1: np.ndarray, footholds: list[np.ndarray],
     """Measures of one stride from section state ``y0`` to ``y1`` (6,) with the footholds
     [p1, p2, p1'] in order of contact and the stride ``duration`` (s)."""
     gamma, d, kappa = curvature_from_sections(y0[:3], y0[3:], y1[:3], y1[3:])
-    direction = np.array([y1[0] - y0[0], y1[1] - y0[1]])
-    norm = float(np.linalg.norm(direction))
-    direction = direction / norm if norm > 0 else np.array([1.0, 0.0])
-    normal = np.array([-direction[1], direction[0]])
-    widths = [abs(float((np.asarray(b)[:2] - np.asarray(a)[:2]) @ normal))
+    dx, dy = float(y1[0] - y0[0]), float(y1[1] - y0[1])
+    norm = math.hypot(dx, dy)
+    nx, ny = (-dy / norm, dx / norm) if norm > 0 else (0.0, 1.0)  # left of the walk
+    widths = [abs(float(b[0] - a[0]) * nx + float(b[1] - a[1]) * ny)
               for a, b in zip(footholds[:-1], footholds[1:], strict=True)]
     return GaitMetrics(
         heading_change=gamma,
         stride_length=d,
         curvature=kappa,
         radius=radius_from_curvature(kappa),
-        step_width=float(np.mean(widths)) if widths else math.nan,
+        step_width=sum(widths) / len(widths) if widths else math.nan,
         stride_duration=float(duration),
     )

@@ -45,6 +45,9 @@ def _require(name: str, value: float, unit: str = "", *, low: float | None = Non
     """
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ParameterError(name, f"{name} = {value!r} is not a number")
+    if (math.isfinite(value) and (low is None or value > low)
+            and (high is None or value < high)):
+        return float(value)  # valid: no message to build (a map checks ~10^5 values)
     u = shown_unit if shown_unit is not None else unit
     if low is not None and high is not None:
         rng = f"a finite number in ({low * to_shown:g}, {high * to_shown:g})"
@@ -54,13 +57,10 @@ def _require(name: str, value: float, unit: str = "", *, low: float | None = Non
         rng = f"a finite number < {high * to_shown:g}"
     else:
         rng = "a finite number"
-    if (not math.isfinite(value) or (low is not None and value <= low)
-            or (high is not None and value >= high)):
-        shown = f"{value * to_shown:g}" if math.isfinite(value) else f"{value}"
-        raise ParameterError(
-            name, f"{name} = {shown}{' ' + u if u else ''} is out of range: must be {rng}"
-            f"{' ' + u if u else ''}")
-    return float(value)
+    shown = f"{value * to_shown:g}" if math.isfinite(value) else f"{value}"
+    raise ParameterError(
+        name, f"{name} = {shown}{' ' + u if u else ''} is out of range: must be {rng}"
+        f"{' ' + u if u else ''}")
 
 
 @dataclass(frozen=True)
