@@ -12,11 +12,13 @@ Deterministic scheme (identical results serially, on processes or on Dask):
    ik_s±1, ik_s±2, ..., each point seeded from its neighbour towards ik_s, until the first point
    that is not stable (no solution, or max|λ| >= 1; that point is recorded) or |Δk| > dk_max.
    The two half-rows are independent tasks (each finds the same start point, step 3).
-   Seeds (:func:`predictor_seeds`): the quadratic extrapolation from the three previous
-   points of the half-row, then the secant from two, then the previous point itself, each
-   tried if Newton fails from the one before; Newton alone
+   Seeds (:func:`predictor_seeds`): the cubic extrapolation from the four previous points
+   of the half-row, then the quadratic from three, then the previous point itself (the
+   secant from two while fewer are known), each tried if Newton fails from the one before;
+   Newton alone
    (:func:`~bslip_ros.model.solve_from`), no continuation from the reference, so a point
-   without a periodic solution near its neighbour's is "no_solution" (and costs ~10 ms).
+   without a periodic solution near its neighbour's is "no_solution" (and costs ~4 ms: see
+   MAP_MIN_LAMBDA).
 3. Row ia+s (s = +1 for Δα > 0, -1 for Δα < 0; row 0 feeds both) starts at the first
    stable one of up to MAX_START_TRIES candidates: the points of row ia's stable run
    [lo, hi] ordered by distance from its middle trunc((lo + hi) / 2) (rounded towards 0, ties
@@ -68,6 +70,22 @@ COLUMNS: list[tuple[str, type]] = [
 ]
 
 
+#: Integration tolerance (relative; absolute = MAP_RTOL / 10) and Newton residual (max|S(x) -
+#: x|) of a map point. Looser than the model's defaults (Table 1 needs those: it differences
+#: re-solved gaits): MODEL.md, 1e-10 reproduces every printed digit and agrees with 1e-12 to
+#: ~1e-7, far below what a map shows (|λ|max to 1e-6, status, radius contours). On the full
+#: A(0.05) map every point keeps its status and |λ|max moves by < 1e-6 against the defaults.
+MAP_RTOL = 1e-10
+MAP_NEWTON_TOL = 1e-10
+#: Newton iterations per seed: every converging solve of the full A(0.05) map takes <= 5 (the
+#: predictor seeds are close), so a seed still unconverged after 6 is given up (cheaper
+#: "no_solution" points, the same statuses and numbers as with the model's 12).
+MAP_NEWTON_MAX_ITER = 6
+#: Smallest line-search factor of a map solve: every converging solve of the full A(0.05)
+#: map takes full Newton steps only, so a seed whose step is not accepted whole is given up.
+MAP_MIN_LAMBDA = 1.0
+
+
 @dataclass(frozen=True)
 class MapSpec:
     """What a map sweeps. Angles in degrees here (the CLI's units), Δk in N/m, Δl0 in m."""
@@ -81,6 +99,9 @@ class MapSpec:
     dk_max: float = 20000.0
     dbeta_deg: float = 0.0
     dl0: float = 0.0
+    #: the map's own tolerances (looser than Table 1's, see MAP_RTOL)
+    rtol: float = MAP_RTOL
+    newton_tol: float = MAP_NEWTON_TOL
 
     def params(self, ia: int, ik: int):
         """WalkerParams of grid point (ia, ik) (raises ParameterError if out of range)."""
@@ -131,7 +152,8 @@ def no_solution_cause(params, seeds: list[np.ndarray] | None) -> str:
     return "no_solution"
 
 
-def solve_seeded(params, seeds: list[np.ndarray] | None, mirror_seeds=None):
+def solve_seeded(params, seeds: list[np.ndarray] | None, mirror_seeds=None,
+                 tol: float = MAP_NEWTON_TOL, rtol: float = MAP_RTOL):
     """The periodic gait of ``params``, or None when none is found.
 
     ``seeds``: starting guesses (x_c) tried in order, each by Newton alone
@@ -139,20 +161,24 @@ def solve_seeded(params, seeds: list[np.ndarray] | None, mirror_seeds=None):
     without a guess (continuation from the built-in reference gait). ``mirror_seeds``: a
     callable giving guesses at the mirror-image walker's section, tried after ``seeds`` with
     :func:`~bslip_ros.model.solve_from_mirror` (what the mirrored grid point tries first: the
-    search is then the same for a point and its leg-swapped mirror)."""
+    search is then the same for a point and its leg-swapped mirror). ``tol``, ``rtol``: the
+    Newton residual and integration tolerance of the seeded solves (:data:`MAP_RTOL`)."""
     from bslip_ros.model import NoSolutionError, find_periodic, solve_from, solve_from_mirror
+
+    tols = {"tol": tol, "rtol": rtol, "atol": 0.1 * rtol, "max_iter": MAP_NEWTON_MAX_ITER,
+            "min_lambda": MAP_MIN_LAMBDA}
 
     try:
         if seeds is None:
             return find_periodic(params)
         for seed in seeds:
             try:
-                return solve_from(params, np.asarray(seed))
+                return solve_from(params, np.asarray(seed), **tols)
             except NoSolutionError:
                 continue
         for seed in mirror_seeds() if mirror_seeds is not None else ():
             try:
-                return solve_from_mirror(params, np.asarray(seed))
+                return solve_from_mirror(params, np.asarray(seed), **tols)
             except NoSolutionError:
                 continue
     except NoSolutionError:
@@ -186,7 +212,7 @@ def solve_point(spec: MapSpec, ia: int, ik: int, seeds: list[np.ndarray] | None,
         params = spec.params(ia, ik)
     except ParameterError:
         return _nan_point(spec, ia, ik, "invalid", "invalid_parameter")
-    sol = solve_seeded(params, seeds, mirror_seeds)
+    sol = solve_seeded(params, seeds, mirror_seeds, spec.newton_tol, spec.rtol)
     if sol is None:
         return _nan_point(spec, ia, ik, "no_solution", no_solution_cause(params, seeds))
     return solution_row(sol, ia=ia, ik=ik, dalpha_deg=ia * spec.dalpha_step_deg,
@@ -195,12 +221,17 @@ def solve_point(spec: MapSpec, ia: int, ik: int, seeds: list[np.ndarray] | None,
 
 def predictor_seeds(history: list[np.ndarray]) -> list[np.ndarray]:
     """Guesses for the next point of a continuation from the last solutions ``history``
-    (most recent first, equally spaced in the parameter): the quadratic extrapolation
-    3 x1 - 3 x2 + x3 (three points), the secant 2 x1 - x2 (two), then x1 itself."""
+    (most recent first, equally spaced in the parameter), three at most: from four points
+    the cubic extrapolation 4 x1 - 6 x2 + 4 x3 - x4, then the quadratic, then x1; from
+    three the quadratic 3 x1 - 3 x2 + x3, the secant 2 x1 - x2, x1; from two the secant
+    and x1. (The cubic first: 9 % fewer Newton iterations on the full A(0.05) map, the
+    same statuses.)"""
     seeds = []
+    if len(history) >= 4:
+        seeds.append(4.0 * history[0] - 6.0 * history[1] + 4.0 * history[2] - history[3])
     if len(history) >= 3:
         seeds.append(3.0 * history[0] - 3.0 * history[1] + history[2])
-    if len(history) >= 2:
+    if 2 <= len(history) <= 3:
         seeds.append(2.0 * history[0] - history[1])
     seeds.append(history[0])
     return seeds
@@ -242,7 +273,7 @@ def half_row_task(spec: MapSpec, ia: int, direction: int, start: dict[str, Any] 
     candidate's result is the row's only point. Candidates are always solved afresh (never
     read from ``known``), so a resumed run picks the same start.
     ``known``: points of this row already computed (resume), used instead of re-solving.
-    Each further point is seeded by :func:`predictor_seeds` from the previous three points
+    Each further point is seeded by :func:`predictor_seeds` from the previous four points
     of the half-row. Returns the points in walking order; the start point is included only for
     direction +1.
     """
@@ -266,7 +297,7 @@ def half_row_task(spec: MapSpec, ia: int, direction: int, start: dict[str, Any] 
                                              mirror_seeds_of(spec, history))
         out.append(point)
         prev = point
-        history = [point, *history[:2]]
+        history = [point, *history[:3]]
         ik += direction
     if out and prev is out[-1] and prev["stable"] and not prev.get("cause"):
         out[-1] = dict(prev, cause="limit")  # the walk was stopped by |Δk| > dk_max
