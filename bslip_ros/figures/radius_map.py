@@ -72,7 +72,7 @@ COLUMNS: list[tuple[str, type]] = [
 
 #: Integration tolerance (relative; absolute = MAP_RTOL / 10) and Newton residual (max|S(x) -
 #: x|) of a map point. Looser than the model's defaults (Table 1 needs those: it differences
-#: re-solved gaits): MODEL.md, 1e-10 reproduces every printed digit and agrees with 1e-12 to
+#: re-solved gaits): docs/model.md, 1e-10 reproduces every printed digit and agrees with 1e-12 to
 #: ~1e-7, far below what a map shows (|λ|max to 1e-6, status, radius contours). On the full
 #: A(0.05) map every point keeps its status and |λ|max moves by < 1e-6 against the defaults.
 MAP_RTOL = 1e-10
