@@ -82,3 +82,26 @@ def test_cli_map_rejects_a_bad_mark(tmp_path):
     from bslip_ros.cli.main import main
 
     assert main(["map", "--mark", "A1:1", "--out", str(tmp_path)]) == 2
+
+
+@pytest.mark.parametrize("sign", [1, -1])
+def test_a_fold_just_past_the_row_end_is_named_on_both_sides(sign):
+    """Row Δα = ±11.7° of the default A(0.05) map ends at Δk = ∓1950 N/m: its branch folds
+    ~1.3 N/m further on. The continuation's first step goes round that fold and comes back
+    beyond the start, outside the 50 N/m interval; the end must still be the fold, for the
+    row and its leg-swapped mirror alike (it used to read "no_convergence" on one side)."""
+    import math
+
+    from bslip_ros.analysis.continuation import BranchSpec, continue_branch
+    from bslip_ros.figures.radius_map import _nan_point, continued_cause, solve_point
+
+    spec = MapSpec()  # the default map: 0.1° x 50 N/m
+    branch = continue_branch(BranchSpec(
+        config="A", beta0=0.05, dalpha=math.radians(sign * 11.7), param="dk",
+        lo=-1950.0 if sign > 0 else 0.0, hi=0.0 if sign > 0 else 1950.0,
+        stop_at_instability=True), directions=(-sign,))
+    near = min((p for p in branch.points if p.stable), key=lambda p: abs(p.value + sign * 1950))
+    good = solve_point(spec, sign * 117, -sign * 39, [near.solution.xc])
+    assert good["stable"] and good["max_abs_eig"] > 0.95
+    bad = _nan_point(spec, sign * 117, -sign * 40, "no_solution", "no_solution")
+    assert continued_cause(spec, good, bad, -sign) == "fold"

@@ -11,7 +11,8 @@ d(S(x; p) - x)/du, oriented along the direction of travel) and corrects with New
 control: h grows by 1.5 after an easy corrector (<= 2 iterations, up to ``h_max``) and halves
 after a failed one.
 
-Eigenvalues of the 4D reduced map are computed at every point (``solve_from`` at the point).
+Eigenvalues of the 4D reduced map are computed at every point, from the exact Jacobian of
+the corrector's last evaluation (at the converged point, no further solve).
 Where max|λ| crosses 1 between two points the crossing is located by bisection in arclength
 (to ``tol`` in the parameter's SI units, or a tiny arclength at a fold) and classified by the
 critical eigenvalue: **fold** (real, through +1), **flip** (real, through -1),
@@ -85,7 +86,10 @@ class BranchSpec:
     [``lo``, ``hi``] (SI; None = the parameter's default range). ``h0``, ``h_max``,
     ``h_min``: arclength steps; ``tol``: bisection tolerance in the parameter (SI; None:
     1e-4 x scale); ``max_points`` per direction; ``stop_at_instability``: end a direction at
-    the first loss of stability (``bslip ranges``) instead of following the branch on."""
+    the first loss of stability (``bslip ranges``) instead of following the branch on.
+    ``rtol``: relative integration tolerance (absolute: rtol / 10; default the model's,
+    Table 1's) and ``corrector_tol``: the corrector's residual max|S(R) - R| (m, m/s); the
+    map's boundary causes use its looser ones (:data:`~bslip_ros.figures.radius_map.MAP_RTOL`)."""
 
     config: str = "A"
     beta0: float = 0.05
@@ -103,6 +107,8 @@ class BranchSpec:
     tol: float | None = None
     max_points: int = 200
     stop_at_instability: bool = False
+    rtol: float = 1e-11
+    corrector_tol: float = CORRECTOR_TOL
 
     def __post_init__(self) -> None:
         if self.param not in PARAMETERS:
@@ -217,7 +223,8 @@ class _Probe:
         if m is None:
             if len(self._maps) > 64:
                 self._maps.clear()
-            m = self._maps[value] = ReducedMap(self.spec.walker(value))
+            m = self._maps[value] = ReducedMap(self.spec.walker(value),
+                                               rtol=self.spec.rtol, atol=0.1 * self.spec.rtol)
         return m
 
     def __call__(self, r: np.ndarray, value: float) -> np.ndarray | None:
@@ -250,11 +257,11 @@ EXACT_PARAMETER_COLUMNS: dict[str, dict[str, float]] = {
 
 
 def sensitivities(probe: _Probe, r: np.ndarray, value: float
-                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-    """(S, ∂S/∂R (4, 4), ∂S/∂p (4,)) at (R, value) in the regular chart, or None when a
-    stride fails. The one place that computes them: exact, from the model's variational
-    equations (``ReducedMap.evaluate``), for every parameter but the energy, whose ∂S/∂E is
-    a forward difference."""
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, Any] | None:
+    """(S, ∂S/∂R (4, 4), ∂S/∂p (4,), the seeded stride) at (R, value) in the regular chart,
+    or None when a stride fails. The one place that computes them: exact, from the model's
+    variational equations (``ReducedMap.evaluate``), for every parameter but the energy,
+    whose ∂S/∂E is a forward difference."""
     from bslip_ros.model import ParameterError
 
     try:
@@ -268,14 +275,14 @@ def sensitivities(probe: _Probe, r: np.ndarray, value: float
         probe(r, value)  # names the failure
         probe.last_failure = probe.last_failure or "no_solution"
         return None
-    s0, jr, jp_all = out[0], out[1], out[2]
+    s0, jr, jp_all, run = out
     if columns:
-        return s0, jr, jp_all @ np.array(list(columns.values()))
+        return s0, jr, jp_all @ np.array(list(columns.values())), run
     hp = FD_P * probe.spec.pdef.scale
     sp = probe(r, value + hp)
     if sp is None:
         return None
-    return s0, jr, (sp - s0) / hp
+    return s0, jr, (sp - s0) / hp, run
 
 
 def _scaled_jacobian(jx: np.ndarray, jp: np.ndarray, scale: float) -> np.ndarray:
@@ -303,10 +310,12 @@ def _from_u(u: np.ndarray, scale: float) -> tuple[np.ndarray, float]:
 
 
 def correct(probe: _Probe, u_pred: np.ndarray, tangent: np.ndarray
-            ) -> tuple[np.ndarray, np.ndarray, int] | None:
+            ) -> tuple[np.ndarray, np.ndarray, int, tuple] | None:
     """Newton on the pseudo-arclength system from ``u_pred``; returns (u, new tangent,
-    iterations) or None (``probe.last_failure`` then says why a stride failed, if one did)."""
+    iterations, :func:`sensitivities` at u) or None (``probe.last_failure`` then says why a
+    stride failed, if one did)."""
     scale = probe.spec.pdef.scale
+    tol = probe.spec.corrector_tol
     u = u_pred.copy()
     probe.last_failure = None
     for it in range(CORRECTOR_MAX_ITER + 1):
@@ -314,12 +323,12 @@ def correct(probe: _Probe, u_pred: np.ndarray, tangent: np.ndarray
         sens = sensitivities(probe, x, value)
         if sens is None:
             return None
-        s0, jx, jp = sens
+        s0, jx, jp, _run = sens
         g = (s0 - x) / SIGMA_X
         res = float(np.max(np.abs(s0 - x)))
         jac45 = _scaled_jacobian(jx, jp, scale)
-        if res < CORRECTOR_TOL or (it == CORRECTOR_MAX_ITER and res < ACCEPT_TOL):
-            return u, _tangent(jac45, tangent, 1), it
+        if res < tol or (it == CORRECTOR_MAX_ITER and res < max(tol, ACCEPT_TOL)):
+            return u, _tangent(jac45, tangent, 1), it, sens
         if it == CORRECTOR_MAX_ITER:
             break
         big = np.vstack([jac45, tangent])
@@ -335,27 +344,20 @@ def correct(probe: _Probe, u_pred: np.ndarray, tangent: np.ndarray
     return None
 
 
-def _point(spec: BranchSpec, probe: _Probe, u: np.ndarray, s: float) -> BranchPoint | None:
-    """A BranchPoint with eigenvalues and metrics at a corrected u, or None when the gait
-    cannot be confirmed there (``probe.last_failure`` then names the stride's failure, or
-    "no_solution")."""
-    from bslip_ros.model import NoSolutionError, ParameterError, ReducedMap, solve_from
-    from bslip_ros.model import sensitivity as msens
+def _point(spec: BranchSpec, probe: _Probe, corrected: tuple, s: float
+           ) -> BranchPoint | None:
+    """A BranchPoint with eigenvalues and metrics from the corrector's result ``corrected``
+    (:func:`correct`: its last evaluation is at the converged u, so the exact Jacobian and
+    the stride there give the eigenvalues and metrics without another solve), or None when
+    the state is unreachable (``probe.last_failure`` says so)."""
+    from bslip_ros.model import NoSolutionError, solution_at
 
+    u, _tangent_, _it, (s0, jx, _jp, run) = corrected
     x, value = _from_u(u, spec.pdef.scale)
     try:
-        params = spec.walker(value)
-        xc = ReducedMap(params).xc(msens.regular_to_x4(x))
-        if xc is None:
-            probe.last_failure = "unreachable_state"
-            return None
-        return BranchPoint(value, solve_from(params, xc), s)
-    except ParameterError:
-        probe.last_failure = "invalid_parameter"
+        return BranchPoint(value, solution_at(probe.smap(value), x, s0, jx, run), s)
     except NoSolutionError:
-        probe.last_failure = None
-        probe(x, value)
-        probe.last_failure = probe.last_failure or "no_solution"
+        probe.last_failure = "unreachable_state"
     return None
 
 
@@ -403,8 +405,8 @@ def _walk(spec: BranchSpec, probe: _Probe, start: BranchPoint, u0: np.ndarray,
         res = correct(probe, u + hh * t, t)
         if res is None:
             return None
-        pt = _point(spec, probe, res[0], s + direction * hh)
-        return None if pt is None else (res, pt)
+        pt = _point(spec, probe, res, s + direction * hh)
+        return None if pt is None else (res[:3], pt)
 
     while True:
         if len(points) >= spec.max_points:
@@ -430,11 +432,27 @@ def _walk(spec: BranchSpec, probe: _Probe, start: BranchPoint, u0: np.ndarray,
         (u_new, t_new, iters), pt = got
         value = pt.value
         if not lo_b <= value <= hi_b:
+            located = False
+            if pt.stable != prev.stable:
+                # the stability changed along this step (e.g. over a fold just past the last
+                # point, the step coming back beyond the range): located within the range,
+                # that crossing is the end, as if the step had stayed inside
+                crossing = _locate_crossing(spec, probe, u, t, prev, pt, h, direction, s)
+                if lo_b <= crossing.value <= hi_b:
+                    located = True
+                    bifs.append(crossing)
+                    if prev.stable and stable_end is None:
+                        stable_end = crossing
+                        if spec.stop_at_instability:
+                            return points, bifs, stable_end, crossing
             bound = hi_b if value > hi_b else lo_b
             end_pt = _fixed_value(spec, prev, pt, bound)
             if end_pt is not None:
-                if end_pt.stable != prev.stable:
+                if end_pt.stable != prev.stable and not located:
+                    # e.g. a step over a fold that lands beyond the range on the other side
                     _record_crossing(spec, prev, end_pt, direction, bifs)
+                    if prev.stable and stable_end is None:
+                        stable_end = bifs[-1]
                 points.append(end_pt)
                 prev = end_pt
             end = BranchEnd(bound, "limit", prev.max_abs_eigenvalue if end_pt else None,
@@ -477,7 +495,7 @@ def _locate_crossing(spec: BranchSpec, probe: _Probe, u: np.ndarray, t: np.ndarr
             break
         mid = 0.5 * (lo + hi)
         res = correct(probe, u + mid * t, t)
-        pt = _point(spec, probe, res[0], s + direction * mid) if res is not None else None
+        pt = _point(spec, probe, res, s + direction * mid) if res is not None else None
         if pt is None:  # the corrector failed inside: keep the bracket found so far
             break
         if pt.stable == a.stable:
@@ -498,10 +516,25 @@ def _fixed_value(spec: BranchSpec, a: BranchPoint, b: BranchPoint, value: float
     w = (value - a.value) / (b.value - a.value) if b.value != a.value else 0.0
     xc = (1 - w) * np.asarray(a.solution.xc) + w * np.asarray(b.solution.xc)
     try:
-        return BranchPoint(value, solve_from(spec.walker(value), xc),
+        return BranchPoint(value, solve_from(spec.walker(value), xc, rtol=spec.rtol,
+                                             atol=0.1 * spec.rtol),
                            a.s + w * (b.s - a.s))
     except (NoSolutionError, ParameterError):
         return None
+
+
+def _start_solution(spec: BranchSpec, p0: float, start_xc: np.ndarray | None):
+    """The gait at the start value: Newton from ``start_xc`` at the spec's integration
+    tolerance, else (or without a guess) :func:`~bslip_ros.model.find_periodic`."""
+    from bslip_ros.model import NoSolutionError, find_periodic, solve_from
+
+    params = spec.walker(p0)
+    if start_xc is not None:
+        try:
+            return solve_from(params, start_xc, rtol=spec.rtol, atol=0.1 * spec.rtol)
+        except NoSolutionError:
+            pass
+    return find_periodic(params)
 
 
 def continue_branch(spec: BranchSpec, directions: tuple[int, ...] = (-1, +1),
@@ -509,7 +542,7 @@ def continue_branch(spec: BranchSpec, directions: tuple[int, ...] = (-1, +1),
     """Follow the branch through the base walker's periodic gait in both directions of the
     parameter (see module doc); ``start_xc``: a guess for that gait (default: continued from
     the built-in reference). Raises NoSolutionError when the start has no gait."""
-    from bslip_ros.model import NoSolutionError, find_periodic, reduced
+    from bslip_ros.model import NoSolutionError, reduced
     from bslip_ros.model import sensitivity as msens
 
     probe = _Probe(spec)
@@ -518,7 +551,7 @@ def continue_branch(spec: BranchSpec, directions: tuple[int, ...] = (-1, +1),
     if not lo_b <= p0 <= hi_b:
         raise ValueError(f"the start value {p0:g} of {spec.param} lies outside the requested "
                          f"range [{lo_b:g}, {hi_b:g}] (SI units)")
-    start_sol = find_periodic(spec.walker(p0), guess=start_xc)
+    start_sol = _start_solution(spec, p0, start_xc)
     start = BranchPoint(p0, start_sol, 0.0)
     scale = spec.pdef.scale
     x0 = msens.x4_to_regular(reduced(start_sol.xc))

@@ -20,6 +20,7 @@ from .periodic import (
     newton,
     periodic_sensitivity,
     reference_solution,
+    solution_at,
     solve_from,
     solve_from_mirror,
 )
@@ -50,7 +51,8 @@ __all__ = [
     "curvature_from_sections", "energy", "find_periodic", "full_state_eigenvalues", "gait_metrics",
     "heading", "heading_direction", "leg_direction", "leg_forces", "mirror_section", "mirrored",
     "newton", "periodic_sensitivity", "policy_from_name", "radius_from_curvature", "reduced",
-    "reference_solution", "reference_walker", "simulate", "solve_from", "solve_from_mirror",
+    "reference_solution", "reference_walker", "simulate", "solution_at", "solve_from",
+    "solve_from_mirror",
     "stability_6d", "state_to_xc", "stride", "stride_sensitivity", "validate_placement",
     "wo_transfer", "wrap_angle", "xc_from_reduced", "xc_to_state",
 ]

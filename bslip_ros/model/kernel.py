@@ -324,6 +324,22 @@ def _locate(kind, code, y_old, F, h, t, xa, xb, ga, gb, feet, l0, td_height, tmp
     return xb
 
 
+@njit(cache=True, inline="always")
+def _may_fire(code, g_old, g_new, r_old, r_new):
+    """Whether :func:`_step_root` needs the dense output of the step: the event function
+    changes sign the firing way, or its rate changes sign towards an interior extremum that
+    could hold a root pair (the same tests as :func:`_step_root`, without the dense output)."""
+    d = _event_direction(code)
+    qo = d * g_old
+    qn = d * g_new
+    if qo < 0.0 and qn >= 0.0:
+        return True
+    ro = d * r_old
+    rn = d * r_new
+    return (qo < 0.0 and qn < 0.0 and ro > 0.0 and rn < 0.0) or (
+        qo >= 0.0 and qn >= 0.0 and ro < 0.0 and rn > 0.0)
+
+
 @njit(cache=True)
 def _step_root(code, y_old, F, h, t, g_old, g_new, r_old, r_new, feet, l0, td_height, tmp):
     """Fraction in (0, 1] of the last step at which event ``code`` fires, or 2.0.
@@ -373,6 +389,8 @@ def _integrate(Y0, t0, feet, active, k, l0, m, g, nc, pf, dpar, codes, td_height
     F = np.empty((7, n))
     g_old = np.empty(n_codes)
     r_old = np.empty(n_codes)
+    g_new = np.empty(n_codes)
+    r_new = np.empty(n_codes)
     n_rhs = 0
     cap = ts.shape[0]
     next_sample = 0.0
@@ -420,24 +438,31 @@ def _integrate(Y0, t0, feet, active, k, l0, m, g, nc, pf, dpar, codes, td_height
             h *= max(MIN_FACTOR, SAFETY * err**ERR_EXPONENT)
             step_rejected = True
             continue
-        # dense output of the state (events, samples); the seeds' only at an event
-        for s in range(N_STAGES + 1, 16):
-            _stage(s, y, h, K, tmp, feet, active, k, l0, m, g, 0, pf, dpar)
-        n_rhs += 3
-        _dense_coefficients(y, y_new, K, h, F, 0, 6)
+        # dense output of the state, only for a step that holds a sample or may hold an
+        # event (:func:`_may_fire`: a sign change or an interior extremum of an event
+        # function); the seeds' dense output only at an event
+        dense = dt_out > 0.0 and next_sample < t + h
+        for c in range(n_codes):
+            g_new[c] = event_value(codes[c], y_new, feet, l0, td_height)
+            r_new[c] = event_rate(codes[c], y_new, feet)
+            if _may_fire(codes[c], g_old[c], g_new[c], r_old[c], r_new[c]):
+                dense = True
         best_x = 2.0
         best_c = -1
+        if dense:
+            for s in range(N_STAGES + 1, 16):
+                _stage(s, y, h, K, tmp, feet, active, k, l0, m, g, 0, pf, dpar)
+            n_rhs += 3
+            _dense_coefficients(y, y_new, K, h, F, 0, 6)
+            for c in range(n_codes):
+                x_root = _step_root(codes[c], y, F, h, t, g_old[c], g_new[c], r_old[c],
+                                    r_new[c], feet, l0, td_height, tmp)
+                if x_root < best_x:
+                    best_x = x_root
+                    best_c = c
         for c in range(n_codes):
-            code = codes[c]
-            g_new = event_value(code, y_new, feet, l0, td_height)
-            r_new = event_rate(code, y_new, feet)
-            x_root = _step_root(code, y, F, h, t, g_old[c], g_new, r_old[c], r_new, feet, l0,
-                                td_height, tmp)
-            if x_root < best_x:
-                best_x = x_root
-                best_c = c
-            g_old[c] = g_new
-            r_old[c] = r_new
+            g_old[c] = g_new[c]
+            r_old[c] = r_new[c]
         t_stop = t + h
         if best_c >= 0:
             t_stop = t + best_x * h

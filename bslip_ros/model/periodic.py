@@ -288,6 +288,20 @@ def _solution(smap: ReducedMap, x4: np.ndarray, residual: float, iterations: int
                             smap.policy)
 
 
+def solution_at(smap: ReducedMap, r4: Sequence[float], s4: Sequence[float], jac: np.ndarray,
+                run: SeededStride, iterations: int = 0) -> PeriodicSolution:
+    """The PeriodicSolution at a point ``r4`` of the regular chart that a solver has already
+    converged (e.g. a continuation's corrector), from its last evaluation there: S(R) =
+    ``s4``, the exact dS/dR ``jac`` and the seeded stride ``run`` (no further stride). The
+    residual is max|S(x) - x| in x4. Raises NoSolutionError when E cannot reach the state."""
+    r = np.asarray(r4, dtype=float)
+    x4 = sens.regular_to_x4(r)
+    if smap.xc(x4) is None:
+        raise NoSolutionError("the state is unreachable at the walker's energy")
+    residual = float(sens._x4_residual(r, np.asarray(s4, dtype=float)))
+    return _solution(smap, x4, residual, iterations, jac, run)
+
+
 def solve_from(params: WalkerParams, guess_xc: Sequence[float], policy: BO | WO | None = None,
                tol: float = NEWTON_TOL, rtol: float = RTOL, atol: float = ATOL,
                max_iter: int = NEWTON_MAX_ITER, min_lambda: float = MIN_LAMBDA
@@ -454,5 +468,5 @@ def reference_solution(config: str = "A", beta0: float = 0.05,
 __all__ = [
     "BETA0_VALUES", "NoSolutionError", "PeriodicSensitivity", "PeriodicSolution",
     "ReducedMap", "continue_to", "find_periodic", "newton", "periodic_sensitivity",
-    "reference_solution", "solve_from", "solve_from_mirror",
+    "reference_solution", "solution_at", "solve_from", "solve_from_mirror",
 ]
