@@ -91,3 +91,23 @@ def test_c005_dk_branch_end_exists_on_both_sides():
         b = find_periodic(reference_walker("C", 0.05, dk=-dk))
         assert a.max_abs_eigenvalue == pytest.approx(b.max_abs_eigenvalue, abs=1e-6)
         assert a.metrics.heading_change == pytest.approx(-b.metrics.heading_change, rel=1e-6)
+
+
+@pytest.mark.slow
+def test_the_full_default_a005_map_is_point_symmetric():
+    """The whole default A(0.05) map (0.1° x 50 N/m, ~30 000 points, the issue's Figure 3):
+    every point and its leg-swapped mirror have the same status and cause, |λ|max to 1e-6
+    and the opposite curvature."""
+    with engine_context(workers=2) as engine:
+        points = compute_map(MapSpec(), engine, progress=False)
+    by = {(p["ia"], p["ik"]): p for p in points}
+    assert len(by) > 25000
+    for (ia, ik), p in by.items():
+        q = by.get((-ia, -ik))
+        assert q is not None, f"({ia}, {ik}) has no mirror point"
+        assert (p["status"], p["cause"]) == (q["status"], q["cause"]), (ia, ik)
+        if p["status"] in ("stable", "unstable"):
+            assert p["max_abs_eig"] == pytest.approx(q["max_abs_eig"], abs=1e-6), (ia, ik)
+            assert p["curvature"] == pytest.approx(-q["curvature"], rel=1e-3, abs=1e-9)
+    ias = [ia for (ia, _ik), p in by.items() if p["stable"]]
+    assert max(ias) == -min(ias)

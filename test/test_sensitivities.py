@@ -174,3 +174,27 @@ def test_compiled_wrap_is_wrap_angle():
               -2 * math.pi, math.nextafter(math.pi, 4.0), math.nextafter(-math.pi, -4.0)]
     for a in values:
         assert msens._wrap(a) == wrap_angle(a), a
+
+
+@pytest.mark.parametrize("quality", ["neighbour", "poor", "singular"])
+def test_chord_newton_reaches_the_same_gait_with_any_jacobian_guess(gait, quality):
+    """solve_from's chord start (a plain stride and a guessed dS/dR) converges to the gait
+    Newton finds, with a Jacobian guess from a neighbouring walker, a poor one (the
+    identity: chord steps stall, Newton takes over) or a singular one (I: no chord step)."""
+    params = gait.params
+    guess = np.asarray(gait.xc) + np.array([2e-6, -3e-6, 0.0, 1e-6, 2e-6])
+    ref = solve_from(params, guess, tol=1e-10, rtol=1e-10, atol=1e-11)
+    if quality == "neighbour":
+        near = solve_from(params.replace(k1=params.k1 + 25.0, k2=params.k2 - 25.0), gait.xc)
+        jac = near.jacobian
+    else:
+        jac = 0.5 * np.eye(4) if quality == "poor" else np.eye(4)
+    sol = solve_from(params, guess, tol=1e-10, rtol=1e-10, atol=1e-11, jac_guess=jac)
+    assert sol.residual < 1e-10
+    assert np.max(np.abs(np.asarray(sol.xc) - np.asarray(ref.xc))) < 1e-9
+    assert sol.max_abs_eigenvalue == pytest.approx(ref.max_abs_eigenvalue, abs=1e-7)
+    # the solution carries the exact Jacobian at its own point, the eigenvalues' matrix
+    exact = ReducedMap(params, rtol=1e-10, atol=1e-11).regular_jacobian(reduced(sol.xc))
+    assert np.max(np.abs(sol.jacobian - exact)) < 1e-6
+    assert np.allclose(np.sort(np.abs(np.linalg.eigvals(sol.jacobian))),
+                       np.sort(np.abs(sol.eigenvalues)))

@@ -153,7 +153,8 @@ def no_solution_cause(params, seeds: list[np.ndarray] | None) -> str:
 
 
 def solve_seeded(params, seeds: list[np.ndarray] | None, mirror_seeds=None,
-                 tol: float = MAP_NEWTON_TOL, rtol: float = MAP_RTOL):
+                 tol: float = MAP_NEWTON_TOL, rtol: float = MAP_RTOL,
+                 jac_guess: np.ndarray | None = None):
     """The periodic gait of ``params``, or None when none is found.
 
     ``seeds``: starting guesses (x_c) tried in order, each by Newton alone
@@ -162,7 +163,9 @@ def solve_seeded(params, seeds: list[np.ndarray] | None, mirror_seeds=None,
     callable giving guesses at the mirror-image walker's section, tried after ``seeds`` with
     :func:`~bslip_ros.model.solve_from_mirror` (what the mirrored grid point tries first: the
     search is then the same for a point and its leg-swapped mirror). ``tol``, ``rtol``: the
-    Newton residual and integration tolerance of the seeded solves (:data:`MAP_RTOL`)."""
+    Newton residual and integration tolerance of the seeded solves (:data:`MAP_RTOL`).
+    ``jac_guess``: an estimate of dS/dR (regular chart) for the first seed's chord step
+    (:func:`~bslip_ros.model.solve_from`)."""
     from bslip_ros.model import NoSolutionError, find_periodic, solve_from, solve_from_mirror
 
     tols = {"tol": tol, "rtol": rtol, "atol": 0.1 * rtol, "max_iter": MAP_NEWTON_MAX_ITER,
@@ -171,9 +174,10 @@ def solve_seeded(params, seeds: list[np.ndarray] | None, mirror_seeds=None,
     try:
         if seeds is None:
             return find_periodic(params)
-        for seed in seeds:
+        for i, seed in enumerate(seeds):
             try:
-                return solve_from(params, np.asarray(seed), **tols)
+                return solve_from(params, np.asarray(seed), **tols,
+                                  jac_guess=jac_guess if i == 0 else None)
             except NoSolutionError:
                 continue
         for seed in mirror_seeds() if mirror_seeds is not None else ():
@@ -206,27 +210,39 @@ def solve_point(spec: MapSpec, ia: int, ik: int, seeds: list[np.ndarray] | None,
     (:func:`~bslip_ros.model.solve_from`); None: :func:`~bslip_ros.model.find_periodic`
     without a guess (continuation from the built-in reference gait, used for the origin).
     """
+    return _solve_point(spec, ia, ik, seeds, mirror_seeds)[0]
+
+
+def _solve_point(spec: MapSpec, ia: int, ik: int, seeds: list[np.ndarray] | None,
+                 mirror_seeds=None, jac_guess: np.ndarray | None = None
+                 ) -> tuple[dict[str, Any], np.ndarray | None]:
+    """:func:`solve_point` and the solution's exact dS/dR (regular chart; None without a
+    solution); ``jac_guess`` for the first seed's chord step."""
     from bslip_ros.model import ParameterError
 
     try:
         params = spec.params(ia, ik)
     except ParameterError:
-        return _nan_point(spec, ia, ik, "invalid", "invalid_parameter")
-    sol = solve_seeded(params, seeds, mirror_seeds, spec.newton_tol, spec.rtol)
+        return _nan_point(spec, ia, ik, "invalid", "invalid_parameter"), None
+    sol = solve_seeded(params, seeds, mirror_seeds, spec.newton_tol, spec.rtol, jac_guess)
     if sol is None:
-        return _nan_point(spec, ia, ik, "no_solution", no_solution_cause(params, seeds))
+        return _nan_point(spec, ia, ik, "no_solution", no_solution_cause(params, seeds)), None
     return solution_row(sol, ia=ia, ik=ik, dalpha_deg=ia * spec.dalpha_step_deg,
-                        dk=ik * spec.dk_step)
+                        dk=ik * spec.dk_step), sol.jacobian
 
 
 def predictor_seeds(history: list[np.ndarray]) -> list[np.ndarray]:
     """Guesses for the next point of a continuation from the last solutions ``history``
-    (most recent first, equally spaced in the parameter), three at most: from four points
-    the cubic extrapolation 4 x1 - 6 x2 + 4 x3 - x4, then the quadratic, then x1; from
-    three the quadratic 3 x1 - 3 x2 + x3, the secant 2 x1 - x2, x1; from two the secant
-    and x1. (The cubic first: 9 % fewer Newton iterations on the full A(0.05) map, the
-    same statuses.)"""
+    (most recent first, equally spaced in the parameter), four at most: from six points the
+    quintic extrapolation 6 x1 - 15 x2 + 20 x3 - 15 x4 + 6 x5 - x6, then (from four) the
+    cubic 4 x1 - 6 x2 + 4 x3 - x4, then the quadratic, then x1; from three the quadratic
+    3 x1 - 3 x2 + x3, the secant 2 x1 - x2, x1; from two the secant and x1. (The higher
+    orders first: on the full A(0.05) map the quintic's median error is 4e-10 against the
+    cubic's 1.3e-8, so the chord step of the first Newton iteration converges more often.)"""
     seeds = []
+    if len(history) >= 6:
+        x1, x2, x3, x4, x5, x6 = history[:6]
+        seeds.append(6.0 * x1 - 15.0 * x2 + 20.0 * x3 - 15.0 * x4 + 6.0 * x5 - x6)
     if len(history) >= 4:
         seeds.append(4.0 * history[0] - 6.0 * history[1] + 4.0 * history[2] - history[3])
     if len(history) >= 3:
@@ -272,39 +288,79 @@ def half_row_task(spec: MapSpec, ia: int, direction: int, start: dict[str, Any] 
     ``candidates`` ((ik, seeds) in order) whose solution is stable; if none is, the first
     candidate's result is the row's only point. Candidates are always solved afresh (never
     read from ``known``), so a resumed run picks the same start.
-    ``known``: points of this row already computed (resume), used instead of re-solving.
+    ``known``: points of this row already computed (resume): used instead of re-solving
+    when they hold this whole half-row (up to its last point), else the half-row is solved
+    afresh (its chord steps need the Jacobians of the points before, which the file does
+    not keep), so a resumed map equals an uninterrupted one exactly.
     Each further point is seeded by :func:`predictor_seeds` from the previous four points
-    of the half-row. Returns the points in walking order; the start point is included only for
-    direction +1.
+    of the half-row, and its first Newton step is a chord step with the Jacobian
+    extrapolated from the previous two (:func:`jacobian_guess`). Returns the points in
+    walking order; the start point is included only for direction +1.
     """
+    start_jac = None
     if start is None:
         first = None
         for ik, seeds, rows in candidates:
-            point = solve_point(spec, ia, ik, seeds, mirror_seeds_of(spec, rows))
+            point, jac = _solve_point(spec, ia, ik, seeds, mirror_seeds_of(spec, rows))
             first = first or point
             if point["stable"]:
-                start = point
+                start, start_jac = point, jac
                 break
         if start is None:
             return [first] if direction > 0 and first is not None else []
     out = [start] if direction > 0 else []
+    done = _known_half_row(spec, start, direction, known)
+    if done is not None:
+        return out + done
     history = [start]  # most recent first
+    jacs = [start_jac]
     prev = start
     ik = start["ik"] + direction
-    while prev["stable"] and abs(ik * spec.dk_step) <= spec.dk_max * (1 + 1e-12):
-        point = known.get(ik) or solve_point(spec, ia, ik,
-                                             predictor_seeds([row_xc(r) for r in history]),
-                                             mirror_seeds_of(spec, history))
+    while prev["stable"] and _inside(spec, ik):
+        point, jac = _solve_point(spec, ia, ik, predictor_seeds([row_xc(r) for r in history]),
+                                  mirror_seeds_of(spec, history), jacobian_guess(jacs))
         out.append(point)
         prev = point
-        history = [point, *history[:3]]
+        history = [point, *history[:5]]
+        jacs = [jac, *jacs[:1]]
         ik += direction
     if out and prev is out[-1] and prev["stable"] and not prev.get("cause"):
         out[-1] = dict(prev, cause="limit")  # the walk was stopped by |Δk| > dk_max
-    elif len(out) >= 2 and prev is out[-1] and prev["status"] == "no_solution" \
-            and out[-2]["stable"]:
-        out[-1] = dict(prev, cause=continued_cause(spec, out[-2], prev, direction))
+    elif len(history) >= 2 and prev["status"] == "no_solution" and history[1]["stable"]:
+        # (history[1] is the start when the first step failed, in either direction)
+        out[-1] = dict(prev, cause=continued_cause(spec, history[1], prev, direction))
     return out
+
+
+def _inside(spec: MapSpec, ik: int) -> bool:
+    """Whether Δk = ik * dk_step is within the map's cap dk_max."""
+    return abs(ik * spec.dk_step) <= spec.dk_max * (1 + 1e-12)
+
+
+def _known_half_row(spec: MapSpec, start: dict[str, Any], direction: int,
+                    known: dict[int, dict[str, Any]]) -> list[dict[str, Any]] | None:
+    """The points after ``start`` in ``direction`` when ``known`` holds the whole half-row
+    (each point up to the first that is not stable, or to the cap), else None."""
+    points = []
+    ik = start["ik"] + direction
+    prev = start
+    while prev["stable"] and _inside(spec, ik):
+        prev = known.get(ik)
+        if prev is None:
+            return None
+        points.append(prev)
+        ik += direction
+    return points if points else None
+
+
+def jacobian_guess(jacs: list[np.ndarray | None]) -> np.ndarray | None:
+    """dS/dR at the next point of a half-row from the last two solutions' (most recent
+    first): the linear extrapolation 2 J1 - J2, or J1 alone; None if J1 is unknown."""
+    if not jacs or jacs[0] is None:
+        return None
+    if len(jacs) >= 2 and jacs[1] is not None:
+        return 2.0 * jacs[0] - jacs[1]
+    return jacs[0]
 
 
 def continued_cause(spec: MapSpec, good: dict[str, Any], bad: dict[str, Any],

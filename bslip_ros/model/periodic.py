@@ -73,7 +73,9 @@ class PeriodicSolution:
 
     ``xc`` [z, ż, |v|, l1, ζ] at the section; ``residual`` max|S(x) - x| on the 4 free
     coordinates; ``eigenvalues`` (4,) of the reduced map; ``metrics`` of one stride;
-    ``iterations`` of the final Newton solve."""
+    ``iterations`` of the final Newton solve; ``jacobian`` the exact dS/dR (4, 4) of the
+    reduced map in the regular chart at the solution (:mod:`.sensitivity`), whose
+    eigenvalues these are."""
 
     params: WalkerParams
     xc: np.ndarray
@@ -82,6 +84,7 @@ class PeriodicSolution:
     metrics: GaitMetrics
     iterations: int = 0
     policy: object = dataclasses.field(default_factory=BO)
+    jacobian: np.ndarray | None = dataclasses.field(default=None, repr=False, compare=False)
 
     @property
     def max_abs_eigenvalue(self) -> float:
@@ -248,15 +251,21 @@ def _sorted_eigenvalues(jac: np.ndarray) -> np.ndarray:
 
 
 def _newton(smap: ReducedMap, guess: Sequence[float], tol: float, max_iter: int,
-            min_lambda: float = MIN_LAMBDA):
+            min_lambda: float = MIN_LAMBDA, jac_guess: np.ndarray | None = None):
     """Newton in the regular chart from the x4 ``guess``: (x4, residual, iterations,
     Jacobian dS/dR at the solution, the SeededStride there). Residuals are max|S(x) - x|
-    in x4. The loop is compiled (:func:`~.sensitivity.newton_regular`)."""
+    in x4. The loop is compiled (:func:`~.sensitivity.newton_regular`); with ``jac_guess``
+    (an estimate of dS/dR near the guess) the first step is a chord step on a plain stride
+    (:func:`~.sensitivity.newton_chord`)."""
     r = sens.x4_to_regular(np.asarray(guess, dtype=float))
     p = smap.params
-    outcome, r, res, it, jac, raw, y0, dy0 = sens.newton_regular(
-        r, p.energy, smap._k, smap._l0, smap._alpha, smap._beta, p.m, p.g, smap._frame,
-        smap.policy.psi0, smap.rtol, smap.atol, tol, max_iter, MAX_STEP, min_lambda)
+    args = (p.energy, smap._k, smap._l0, smap._alpha, smap._beta, p.m, p.g, smap._frame,
+            smap.policy.psi0, smap.rtol, smap.atol, tol, max_iter, MAX_STEP, min_lambda)
+    if jac_guess is None:
+        outcome, r, res, it, jac, raw, y0, dy0 = sens.newton_regular(r, *args)
+    else:
+        outcome, r, res, it, jac, raw, y0, dy0 = sens.newton_chord(
+            r, np.ascontiguousarray(jac_guess, dtype=float), *args)
     if outcome == sens.NEWTON_START_FAILS:
         raise NoSolutionError("the stride from the starting guess fails (no walk)")
     if outcome == sens.NEWTON_CONVERGED or res < ACCEPT_TOL:
@@ -285,7 +294,7 @@ def _solution(smap: ReducedMap, x4: np.ndarray, residual: float, iterations: int
     footholds = [np.zeros(3), ev_p[0], ev_p[2]]
     metrics = gait_metrics(run.y0, y1, footholds, t)
     return PeriodicSolution(smap.params, smap.xc(x4), residual, eig, metrics, iterations,
-                            smap.policy)
+                            smap.policy, jac)
 
 
 def solution_at(smap: ReducedMap, r4: Sequence[float], s4: Sequence[float], jac: np.ndarray,
@@ -304,13 +313,17 @@ def solution_at(smap: ReducedMap, r4: Sequence[float], s4: Sequence[float], jac:
 
 def solve_from(params: WalkerParams, guess_xc: Sequence[float], policy: BO | WO | None = None,
                tol: float = NEWTON_TOL, rtol: float = RTOL, atol: float = ATOL,
-               max_iter: int = NEWTON_MAX_ITER, min_lambda: float = MIN_LAMBDA
-               ) -> PeriodicSolution:
+               max_iter: int = NEWTON_MAX_ITER, min_lambda: float = MIN_LAMBDA,
+               jac_guess: np.ndarray | None = None) -> PeriodicSolution:
     """Newton from a starting x_c (5 numbers; |v| is ignored and recomputed from E), to the
     residual ``tol`` in at most ``max_iter`` iterations, line search down to ``min_lambda``
-    (1: full steps only), integration tolerances ``rtol``/``atol`` (defaults: Table 1's)."""
+    (1: full steps only), integration tolerances ``rtol``/``atol`` (defaults: Table 1's).
+    ``jac_guess``: an estimate (4, 4) of dS/dR in the regular chart near the guess (e.g.
+    extrapolated from neighbouring solutions' ``jacobian``): the first step is then a chord
+    step on a plain stride, about half the cost of an exact-Jacobian step."""
     smap = ReducedMap(params, policy, rtol, atol)
-    x4, res, it, jac, run = _newton(smap, reduced(guess_xc), tol, max_iter, min_lambda)
+    x4, res, it, jac, run = _newton(smap, reduced(guess_xc), tol, max_iter, min_lambda,
+                                    jac_guess)
     return _solution(smap, x4, res, it, jac, run)
 
 

@@ -272,6 +272,83 @@ def newton_regular(r, energy, k, l0, alpha, beta, m, g, frame, psi0, rtol, atol,
     return NEWTON_STOPPED, r, res, it, jac, raw, y0, dy0
 
 
+@njit(cache=True)
+def regular_value(r4, energy, k, l0, alpha, beta, m, g, frame, psi0, rtol, atol):
+    """S(R) in the regular chart by a plain compiled stride (no sensitivities): (ok, S)."""
+    ok, y0, _jac, _jp = _chart_regular(r4, energy, k[0], l0[0], m, g)
+    if not ok:
+        return False, np.zeros(4)
+    out = kn.stride_kernel(y0, np.zeros(3), k, l0, alpha, beta, m, g, frame, psi0, rtol, atol,
+                           kn.H_MAX, kn.T_PHASE_MAX, np.zeros((6, 0)), np.zeros((3, 0)),
+                           np.zeros((kn.N_PAR, 0)))
+    if out[0] != kn.OK:
+        return False, np.zeros(4)
+    return True, _section_regular(out[2], out[3])[0]
+
+
+#: chord steps of :func:`newton_chord` at most, the residual reduction each must achieve,
+#: and the contraction expected of one (a step from a residual below tol / CHORD_EXPECTED
+#: is taken to converge: the next evaluation is Newton's, with sensitivities). Chosen on the
+#: default A(0.05) map: 1.67 strides-with-sensitivities per point against Newton's 2.17
+#: (a plain stride counted as 0.4).
+CHORD_MAX_STEPS = 2
+CHORD_CONTRACTION = 0.1
+CHORD_EXPECTED = 1e-3
+
+
+@njit(cache=True)
+def newton_chord(r, jac_guess, energy, k, l0, alpha, beta, m, g, frame, psi0, rtol, atol, tol,
+                 max_iter, max_step, min_lambda):
+    """:func:`newton_regular` preceded by chord steps with ``jac_guess``, an estimate of
+    dS/dR (e.g. extrapolated from the neighbouring solutions of a continuation), on plain
+    strides (no sensitivities, ~40 % of the cost): from the residual at ``r``, a chord
+    step; if the residual was small enough for it to converge (< tol / CHORD_EXPECTED) or
+    CHORD_MAX_STEPS are taken, Newton with exact Jacobians runs from the new point (its
+    first evaluation gives the eigenvalues' Jacobian when the chord has converged), else the
+    new point is evaluated plainly and kept if it reduced the residual by
+    CHORD_CONTRACTION. Falls back to :func:`newton_regular` from ``r`` when the guess
+    already has the residual ``tol``, a stride fails, or the Newton run after the chord
+    steps does not converge. Same returns as :func:`newton_regular`; the iterations count
+    the chord steps."""
+    ok, s = regular_value(r, energy, k, l0, alpha, beta, m, g, frame, psi0, rtol, atol)
+    res = _x4_residual(r, s) if ok else np.inf
+    shifted = jac_guess - np.eye(4)
+    cur = r
+    kept = False
+    steps = 0
+    while ok and tol <= res < np.inf and steps < CHORD_MAX_STEPS:
+        try:
+            dx = -np.linalg.solve(shifted, s - cur)
+        except Exception:  # noqa: BLE001 (singular: Numba raises a plain exception)
+            break
+        big = np.max(np.abs(dx))
+        if not np.isfinite(big):
+            break
+        r_try = cur + (min(1.0, max_step / big) if big > 0 else 1.0) * dx
+        steps += 1
+        if res * CHORD_EXPECTED < tol or steps == CHORD_MAX_STEPS:
+            out = newton_regular(r_try, energy, k, l0, alpha, beta, m, g, frame, psi0, rtol,
+                                 atol, tol, max(max_iter - steps, 1), max_step, min_lambda)
+            if out[0] == NEWTON_CONVERGED:
+                return out[0], out[1], out[2], out[3] + steps, out[4], out[5], out[6], out[7]
+            break
+        ok, s_try = regular_value(r_try, energy, k, l0, alpha, beta, m, g, frame, psi0, rtol,
+                                  atol)
+        if not ok:
+            break
+        res_try = _x4_residual(r_try, s_try)
+        if not res_try < CHORD_CONTRACTION * res:
+            break
+        cur, s, res, kept = r_try, s_try, res_try, True
+    if kept:  # Newton from the last kept chord point, else from the guess
+        out = newton_regular(cur, energy, k, l0, alpha, beta, m, g, frame, psi0, rtol, atol,
+                             tol, max(max_iter - steps, 1), max_step, min_lambda)
+        if out[0] == NEWTON_CONVERGED:
+            return out[0], out[1], out[2], out[3] + steps, out[4], out[5], out[6], out[7]
+    return newton_regular(r, energy, k, l0, alpha, beta, m, g, frame, psi0, rtol, atol, tol,
+                          max_iter, max_step, min_lambda)
+
+
 def x4_to_regular(x4: Sequence[float]) -> np.ndarray:
     """The same section state (heading 0, foot at the origin) in the regular chart. A guess
     with l1 < z (e.g. extrapolated across the chart's singularity) maps to the CoM above the
