@@ -86,7 +86,9 @@ class BranchSpec:
     [``lo``, ``hi``] (SI; None = the parameter's default range). ``h0``, ``h_max``,
     ``h_min``: arclength steps; ``tol``: bisection tolerance in the parameter (SI; None:
     1e-4 x scale); ``max_points`` per direction; ``stop_at_instability``: end a direction at
-    the first loss of stability (``bslip ranges``) instead of following the branch on.
+    the first loss of stability (``bslip ranges``) instead of following the branch on;
+    ``locate``: bisect a stability change to ``tol`` (else it is recorded between the two
+    points that bracket it, classified at the unstable one: enough for a cause).
     ``rtol``: relative integration tolerance (absolute: rtol / 10; default the model's,
     Table 1's) and ``corrector_tol``: the corrector's residual max|S(R) - R| (m, m/s); the
     map's boundary causes use its looser ones (:data:`~bslip_ros.figures.radius_map.MAP_RTOL`)."""
@@ -109,6 +111,7 @@ class BranchSpec:
     stop_at_instability: bool = False
     rtol: float = 1e-11
     corrector_tol: float = CORRECTOR_TOL
+    locate: bool = True
 
     def __post_init__(self) -> None:
         if self.param not in PARAMETERS:
@@ -437,6 +440,7 @@ def _walk(spec: BranchSpec, probe: _Probe, start: BranchPoint, u0: np.ndarray,
                 # the stability changed along this step (e.g. over a fold just past the last
                 # point, the step coming back beyond the range): located within the range,
                 # that crossing is the end, as if the step had stayed inside
+                # (located even without spec.locate: the step's end lies outside the range)
                 crossing = _locate_crossing(spec, probe, u, t, prev, pt, h, direction, s)
                 if lo_b <= crossing.value <= hi_b:
                     located = True
@@ -461,7 +465,7 @@ def _walk(spec: BranchSpec, probe: _Probe, start: BranchPoint, u0: np.ndarray,
                 stable_end = end
             return points, bifs, stable_end, end
         if pt.stable != prev.stable:
-            crossing = _locate_crossing(spec, probe, u, t, prev, pt, h, direction, s)
+            crossing = _crossing(spec, probe, u, t, prev, pt, h, direction, s)
             bifs.append(crossing)
             if prev.stable and stable_end is None:
                 stable_end = crossing
@@ -476,10 +480,25 @@ def _walk(spec: BranchSpec, probe: _Probe, start: BranchPoint, u0: np.ndarray,
 
 def _record_crossing(spec: BranchSpec, a: BranchPoint, b: BranchPoint, direction: int,
                      bifs: list[BranchEnd]) -> None:
+    bifs.append(_bracket(a, b, direction))
+
+
+def _bracket(a: BranchPoint, b: BranchPoint, direction: int) -> BranchEnd:
+    """A stability change between a and b, not refined: at b, classified at the unstable
+    one of the two."""
     unstable = b if a.stable else a
-    bifs.append(BranchEnd(b.value, _critical_cause(unstable.solution),
-                          b.max_abs_eigenvalue, abs(b.value - a.value), direction,
-                          "stability changes within this interval (not refined)"))
+    return BranchEnd(b.value, _critical_cause(unstable.solution), b.max_abs_eigenvalue,
+                     abs(b.value - a.value), direction,
+                     "stability changes within this interval (not refined)")
+
+
+def _crossing(spec: BranchSpec, probe: _Probe, u: np.ndarray, t: np.ndarray, a: BranchPoint,
+              b: BranchPoint, h: float, direction: int, s: float) -> BranchEnd:
+    """The stability change between a and b: located (:func:`_locate_crossing`) or, without
+    ``spec.locate``, bracketed."""
+    if spec.locate:
+        return _locate_crossing(spec, probe, u, t, a, b, h, direction, s)
+    return _bracket(a, b, direction)
 
 
 def _locate_crossing(spec: BranchSpec, probe: _Probe, u: np.ndarray, t: np.ndarray,

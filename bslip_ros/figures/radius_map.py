@@ -379,9 +379,10 @@ def continued_cause(spec: MapSpec, good: dict[str, Any], bad: dict[str, Any],
         config=spec.config, beta0=spec.beta0, energy=spec.energy, dk=good["dk"],
         dalpha=math.radians(good["dalpha_deg"]), dbeta=math.radians(spec.dbeta_deg),
         dl0=spec.dl0, param="dk", lo=lo, hi=hi, stop_at_instability=True, max_points=60,
-        # the map needs the cause, not the boundary to 1e-4 of the scale: a tenth of its step,
-        # at the map's own tolerances
-        tol=0.1 * spec.dk_step, rtol=spec.rtol, corrector_tol=spec.newton_tol)
+        # the map needs the cause, not where the stability ends: a loss of stability is
+        # classified where it is found (not bisected), at the map's own tolerances (the
+        # default arclength steps: steps sized to the 50 N/m interval took more strides)
+        tol=0.1 * spec.dk_step, rtol=spec.rtol, corrector_tol=spec.newton_tol, locate=False)
     try:
         branch = continue_branch(branch_spec, directions=(direction,), start_xc=row_xc(good))
     except (NoSolutionError, ValueError):
