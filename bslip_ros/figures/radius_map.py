@@ -214,10 +214,11 @@ def solve_point(spec: MapSpec, ia: int, ik: int, seeds: list[np.ndarray] | None,
 
 
 def _solve_point(spec: MapSpec, ia: int, ik: int, seeds: list[np.ndarray] | None,
-                 mirror_seeds=None, jac_guess: np.ndarray | None = None
+                 mirror_seeds=None, jac_guess: np.ndarray | None = None, explain: bool = True
                  ) -> tuple[dict[str, Any], np.ndarray | None]:
     """:func:`solve_point` and the solution's exact dS/dR (regular chart; None without a
-    solution); ``jac_guess`` for the first seed's chord step."""
+    solution); ``jac_guess`` for the first seed's chord step. ``explain=False``: a point
+    without a solution gets an empty cause (the caller names it)."""
     from bslip_ros.model import ParameterError
 
     try:
@@ -226,7 +227,8 @@ def _solve_point(spec: MapSpec, ia: int, ik: int, seeds: list[np.ndarray] | None
         return _nan_point(spec, ia, ik, "invalid", "invalid_parameter"), None
     sol = solve_seeded(params, seeds, mirror_seeds, spec.newton_tol, spec.rtol, jac_guess)
     if sol is None:
-        return _nan_point(spec, ia, ik, "no_solution", no_solution_cause(params, seeds)), None
+        cause = no_solution_cause(params, seeds) if explain else ""
+        return _nan_point(spec, ia, ik, "no_solution", cause), None
     return solution_row(sol, ia=ia, ik=ik, dalpha_deg=ia * spec.dalpha_step_deg,
                         dk=ik * spec.dk_step), sol.jacobian
 
@@ -316,9 +318,11 @@ def half_row_task(spec: MapSpec, ia: int, direction: int, start: dict[str, Any] 
     jacs = [start_jac]
     prev = start
     ik = start["ik"] + direction
+    seeds: list[np.ndarray] = []
     while prev["stable"] and _inside(spec, ik):
-        point, jac = _solve_point(spec, ia, ik, predictor_seeds([row_xc(r) for r in history]),
-                                  mirror_seeds_of(spec, history), jacobian_guess(jacs))
+        seeds = predictor_seeds([row_xc(r) for r in history])
+        point, jac = _solve_point(spec, ia, ik, seeds, mirror_seeds_of(spec, history),
+                                  jacobian_guess(jacs), explain=False)
         out.append(point)
         prev = point
         history = [point, *history[:5]]
@@ -326,9 +330,12 @@ def half_row_task(spec: MapSpec, ia: int, direction: int, start: dict[str, Any] 
         ik += direction
     if out and prev is out[-1] and prev["stable"] and not prev.get("cause"):
         out[-1] = dict(prev, cause="limit")  # the walk was stopped by |Δk| > dk_max
-    elif len(history) >= 2 and prev["status"] == "no_solution" and history[1]["stable"]:
-        # (history[1] is the start when the first step failed, in either direction)
-        out[-1] = dict(prev, cause=continued_cause(spec, history[1], prev, direction))
+    elif prev["status"] == "no_solution":  # after a stable point: history[1]
+        # (the start when the first step failed, in either direction); the strides' own
+        # failure when the continuation cannot start
+        cause = continued_cause(spec, history[1], prev, direction) or no_solution_cause(
+            spec.params(ia, prev["ik"]), seeds)
+        out[-1] = dict(prev, cause=cause)
     return out
 
 
@@ -369,8 +376,8 @@ def continued_cause(spec: MapSpec, good: dict[str, Any], bad: dict[str, Any],
     of the pseudo-arclength continuation in Δk from ``good`` towards ``bad``
     (:mod:`bslip_ros.analysis.continuation`): the loss of stability or the existence
     boundary met in between, or "no_convergence" when the branch reaches ``bad`` (a gait
-    exists there; Newton from the neighbours' seeds missed it). Keeps ``bad``'s own cause if
-    the continuation cannot start."""
+    exists there; Newton from the neighbours' seeds missed it). Keeps ``bad``'s own cause
+    (empty if not named yet) if the continuation cannot start."""
     from bslip_ros.analysis.continuation import BranchSpec, continue_branch
     from bslip_ros.model import NoSolutionError
 
