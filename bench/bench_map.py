@@ -48,11 +48,13 @@ _REPLAY: dict[tuple[int, int], dict] = {}
 REPLAY_LATENCY_S = 0.0015
 
 
-def _replay_point(spec, ia, ik, seeds, mirror_seeds=None):
-    """Stand-in for solve_point: the computed map's answer after a fixed sleep (no CPU)."""
+def _replay_point(spec, ia, ik, seeds, mirror_seeds=None, jac_guess=None, explain=True):
+    """Stand-in for the map's point solve: the computed map's answer after a fixed sleep (no
+    CPU), without a Jacobian."""
     time.sleep(REPLAY_LATENCY_S)
     # a start candidate that failed is not in the data: it was not stable
-    return _REPLAY.get((ia, ik)) or radius_map._nan_point(spec, ia, ik, "no_solution")
+    return _REPLAY.get((ia, ik)) or radius_map._nan_point(spec, ia, ik, "no_solution",
+                                                           "no_solution"), None
 
 
 def scheme_speedup(spec: MapSpec, points: list[dict]) -> tuple[float, float]:
@@ -60,8 +62,8 @@ def scheme_speedup(spec: MapSpec, points: list[dict]) -> tuple[float, float]:
     the solve: the speed-up the scheme allows with 2 processes, whatever else loads the
     machine. Returns (t_1, t_2) in s."""
     _REPLAY.update({(p["ia"], p["ik"]): p for p in points})
-    real = radius_map.solve_point
-    radius_map.solve_point = _replay_point  # inherited by the forked workers
+    real = radius_map._solve_point
+    radius_map._solve_point = _replay_point  # inherited by the forked workers
     try:
         out = []
         for workers in (1, 2):
@@ -72,7 +74,7 @@ def scheme_speedup(spec: MapSpec, points: list[dict]) -> tuple[float, float]:
             if len(replayed) != len(points):
                 print(f"(replay visited {len(replayed)} points, the map {len(points)})")
     finally:
-        radius_map.solve_point = real
+        radius_map._solve_point = real
     return out[0], out[1]
 
 

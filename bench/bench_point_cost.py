@@ -22,15 +22,17 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from bslip_ros.figures.radius_map import MapSpec, compute_map  # noqa: E402
+from bslip_ros.figures.radius_map import MAP_RTOL, MapSpec, compute_map  # noqa: E402
 from bslip_ros.model import ReducedMap, find_periodic, reduced, reference_walker  # noqa: E402
 from bslip_ros.sweep.engine import SerialEngine  # noqa: E402
 
 
 def fd_jacobian_cost(repeats: int = 200) -> tuple[float, float]:
-    """(wall s, CPU s) of one 4x4 central-difference Jacobian of the compiled stride."""
+    """(wall s, CPU s) of one 4x4 central-difference Jacobian of the compiled stride, at the
+    map's integration tolerance (MAP_RTOL, the tolerance a map point is solved at)."""
     sol = find_periodic(reference_walker("A", 0.05, dk=500.0))
-    smap, x4 = ReducedMap(sol.params), reduced(sol.xc)
+    smap = ReducedMap(sol.params, rtol=MAP_RTOL, atol=0.1 * MAP_RTOL)
+    x4 = reduced(sol.xc)
     smap.jacobian(x4, h=1e-5)
     w0, c0 = time.perf_counter(), time.process_time()
     for _ in range(repeats):

@@ -90,8 +90,9 @@ class BranchSpec:
     ``locate``: bisect a stability change to ``tol`` (else it is recorded between the two
     points that bracket it, classified at the unstable one: enough for a cause).
     ``rtol``: relative integration tolerance (absolute: rtol / 10; default the model's,
-    Table 1's) and ``corrector_tol``: the corrector's residual max|S(R) - R| (m, m/s); the
-    map's boundary causes use its looser ones (:data:`~bslip_ros.figures.radius_map.MAP_RTOL`)."""
+    Table 1's), ``corrector_tol``: the corrector's residual max|S(R) - R| (m, m/s), and
+    ``corrector_max_iter`` its iterations before the step is halved; the map's boundary causes
+    use looser ones (:data:`~bslip_ros.figures.radius_map.MAP_RTOL`)."""
 
     config: str = "A"
     beta0: float = 0.05
@@ -111,6 +112,7 @@ class BranchSpec:
     stop_at_instability: bool = False
     rtol: float = 1e-11
     corrector_tol: float = CORRECTOR_TOL
+    corrector_max_iter: int = CORRECTOR_MAX_ITER
     locate: bool = True
 
     def __post_init__(self) -> None:
@@ -321,7 +323,8 @@ def correct(probe: _Probe, u_pred: np.ndarray, tangent: np.ndarray
     tol = probe.spec.corrector_tol
     u = u_pred.copy()
     probe.last_failure = None
-    for it in range(CORRECTOR_MAX_ITER + 1):
+    max_iter = probe.spec.corrector_max_iter
+    for it in range(max_iter + 1):
         x, value = _from_u(u, scale)
         sens = sensitivities(probe, x, value)
         if sens is None:
@@ -330,9 +333,9 @@ def correct(probe: _Probe, u_pred: np.ndarray, tangent: np.ndarray
         g = (s0 - x) / SIGMA_X
         res = float(np.max(np.abs(s0 - x)))
         jac45 = _scaled_jacobian(jx, jp, scale)
-        if res < tol or (it == CORRECTOR_MAX_ITER and res < max(tol, ACCEPT_TOL)):
+        if res < tol or (it == max_iter and res < max(tol, ACCEPT_TOL)):
             return u, _tangent(jac45, tangent, 1), it, sens
-        if it == CORRECTOR_MAX_ITER:
+        if it == max_iter:
             break
         big = np.vstack([jac45, tangent])
         rhs = np.append(g, tangent @ (u - u_pred))

@@ -389,7 +389,8 @@ def continued_cause(spec: MapSpec, good: dict[str, Any], bad: dict[str, Any],
         # the map needs the cause, not where the stability ends: a loss of stability is
         # classified where it is found (not bisected), at the map's own tolerances (the
         # default arclength steps: steps sized to the 50 N/m interval took more strides)
-        tol=0.1 * spec.dk_step, rtol=spec.rtol, corrector_tol=spec.newton_tol, locate=False)
+        tol=0.1 * spec.dk_step, rtol=spec.rtol, corrector_tol=spec.newton_tol,
+        corrector_max_iter=4, locate=False)
     try:
         branch = continue_branch(branch_spec, directions=(direction,), start_xc=row_xc(good))
     except (NoSolutionError, ValueError):
