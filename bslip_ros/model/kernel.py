@@ -167,9 +167,11 @@ def _rhs_state(Y, feet, active, k, l0, m, g, out):
     out[5] = az
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _rhs_sensitivities(Y, feet, active, k, l0, m, nc, pf, dpar, out):
-    """The variational equations: d/dt of the seed columns Y[6 + 6c : 12 + 6c]."""
+    """The variational equations: d/dt of the seed columns Y[6 + 6c : 12 + 6c]. (Inlined
+    into the stages: as a call it cost 30 % of a stride with four seed columns; the same
+    numbers to the bit, ~5 s more to compile.)"""
     for c in range(nc):
         b = 6 + 6 * c
         out[b] = Y[b + 3]
