@@ -270,3 +270,28 @@ def test_root_pairs_inside_one_step_minimum_and_maximum(gap):
     ok, t = _integrate_to_event([0.0, 0.0, z0, 1.0, 0.0, vz], np.zeros((2, 3)), [1.0, 1.0], g,
                                 kn.EV_TOUCHDOWN, height)
     assert ok and t == pytest.approx((vz + math.sqrt(2 * g * gap)) / g, abs=1e-10)
+
+
+def test_numba_caches_are_dropped_when_the_kernel_sources_change(tmp_path):
+    """Numba invalidates a cache entry only when the function's own file changes; the
+    sensitivity functions compile in the kernel's, so an edit of kernel.py must drop both."""
+    from bslip_ros.model.jit_cache import drop_stale_caches
+
+    (tmp_path / "kernel.py").write_text("x = 1\n")
+    (tmp_path / "sensitivity.py").write_text("y = 2\n")
+    cache = tmp_path / "__pycache__"
+    cache.mkdir()
+    stale = [cache / "kernel.stride_kernel-665.py311.nbi",
+             cache / "sensitivity.newton_chord-299.py311.1.nbc"]
+    other = cache / "walker.py311.pyc"
+    for path in [*stale, other]:
+        path.write_bytes(b"old")
+    assert drop_stale_caches(tmp_path)  # no digest recorded yet: drop
+    assert not any(p.exists() for p in stale) and other.exists()
+    for path in stale:
+        path.write_bytes(b"compiled from the current sources")
+    assert not drop_stale_caches(tmp_path)  # same sources: keep
+    assert all(p.exists() for p in stale)
+    (tmp_path / "kernel.py").write_text("x = 3\n")  # the kernel is edited
+    assert drop_stale_caches(tmp_path)
+    assert not any(p.exists() for p in stale)

@@ -43,6 +43,10 @@ import numpy as np
 import scipy
 from numba import njit
 
+from .jit_cache import drop_stale_caches
+
+drop_stale_caches()  # before anything compiles: no stale sensitivity code after a kernel edit
+
 
 def _load_dop853_coefficients():
     """SciPy's DOP853 tableau module, loaded by path: it needs only NumPy, and importing it
