@@ -39,6 +39,8 @@ $(STAMP): requirements.txt setup.py setup.cfg package.xml
 	$(BIN)/python -m pip install -qq -r requirements.txt
 	$(BIN)/python -m pip install -qq --no-deps -e .
 	@test -x $(BIN)/bslip || { echo "error: 'pip install -e .' put no console scripts into $(BIN)"; exit 1; }
+	@echo "compiling the numerical kernel once (Numba, cached; about 1 min when new)"
+	$(BIN)/python -m bslip_ros.warmup
 	@touch $@
 
 run: $(STAMP)
