@@ -12,13 +12,14 @@ Deterministic scheme (identical results serially, on processes or on Dask):
    ik_s±1, ik_s±2, ..., each point seeded from its neighbour towards ik_s, until the first point
    that is not stable (no solution, or max|λ| >= 1; that point is recorded) or |Δk| > dk_max.
    The two half-rows are independent tasks (each finds the same start point, step 3).
-   Seeds (:func:`predictor_seeds`): the cubic extrapolation from the four previous points
-   of the half-row, then the quadratic from three, then the previous point itself (the
-   secant from two while fewer are known), each tried if Newton fails from the one before;
-   Newton alone
-   (:func:`~bslip_ros.model.solve_from`), no continuation from the reference, so a point
-   without a periodic solution near its neighbour's is "no_solution" (and costs ~4 ms: see
-   MAP_MIN_LAMBDA).
+   Seeds (:func:`predictor_seeds`): the quintic extrapolation from the six previous points
+   of the half-row, then the cubic from four, the quadratic from three, then the previous
+   point itself (the secant from two while fewer are known), each tried if Newton fails
+   from the one before; Newton alone (:func:`~bslip_ros.model.solve_from`), no continuation
+   from the reference, so a point without a periodic solution near its neighbour's is
+   "no_solution" (and costs ~4 ms: see MAP_MIN_LAMBDA). The first seed's Newton starts with
+   chord steps on plain strides, with the Jacobian extrapolated from the half-row's last two
+   solutions (:func:`jacobian_guess`; exact Newton takes over when they do not converge).
 3. Row ia+s (s = +1 for Δα > 0, -1 for Δα < 0; row 0 feeds both) starts at the first
    stable one of up to MAX_START_TRIES candidates: the points of row ia's stable run
    [lo, hi] ordered by distance from its middle trunc((lo + hi) / 2) (rounded towards 0, ties
@@ -30,8 +31,9 @@ Deterministic scheme (identical results serially, on processes or on Dask):
 A task's inputs depend only on finished rows, so the two Δα halves and the two Δk
 half-rows of every row run in parallel (up to four chains), and the output never depends on
 timing. Results go to a :class:`~bslip_ros.sweep.store.ResultsFile` as each half-row returns;
-``resume`` reuses every point already in the file (exact, floats round-trip) and computes
-the rest. Data columns: see :data:`COLUMNS`.
+``resume`` reuses every complete half-row already in the file (exact, floats round-trip) and
+computes the rest (a half-row cut off is computed again from its start, so the result is the
+same as an uninterrupted run's). Data columns: see :data:`COLUMNS`.
 """
 
 from __future__ import annotations
