@@ -86,3 +86,15 @@ CONTROLLER_TOPICS: dict[str, str] = {placement_topic(leg): VECTOR for leg in LEG
 
 #: every topic of a walker (what a recorder subscribes to) -> type
 WALKER_TOPICS: dict[str, str] = {**SIMULATOR_TOPICS, **CONTROLLER_TOPICS}
+
+#: the placement contract's topics (swing requests and placements): their writers are
+#: TRANSIENT_LOCAL, so a subscriber that matches late (a recorder, a restarted controller)
+#: still gets what was sent before (docs/placement.md "QoS"); every other topic is VOLATILE
+TRANSIENT_LOCAL_TOPICS: frozenset[str] = frozenset(
+    {*(swing_topic(leg) for leg in LEGS), *(placement_topic(leg) for leg in LEGS)})
+
+
+def is_transient_local(name: str) -> bool:
+    """Is the topic ``name`` (relative, absolute or in a namespace: ``/robot1/leg1/swing``)
+    one of :data:`TRANSIENT_LOCAL_TOPICS`?"""
+    return "/".join(name.strip("/").split("/")[-2:]) in TRANSIENT_LOCAL_TOPICS

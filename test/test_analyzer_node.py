@@ -288,15 +288,10 @@ def test_end_to_end_simulator_controller_analyzer(launch, ros_node, tmp_path):
     assert _wait_text(analyzer, "recording"), node_output(analyzer)
     controller = launch(["bslip-controller", "--ros-args", "--params-file", str(CIRCLE)],
                         "controller")
-    # the simulator's hold waits for its own topics' subscribers only: let the recorder
-    # match the controller's placement writers too before the walk starts (CI once lost
-    # the first 3 of 8 placements to that discovery race), then let the matching settle
-    graph = ros_node.node
-    assert spin_until(ros_node.executor, lambda: all(
-        graph.count_publishers(f"/leg{leg}/placement") >= 1
-        and graph.count_subscribers(f"/leg{leg}/placement") >= 1 for leg in (1, 2)),
-        30.0), node_output(controller)
-    time.sleep(1.0)
+    # no wait for the recorder to match the controller: the simulator's hold covers only its
+    # own topics, but placements are TRANSIENT_LOCAL (docs/placement.md), so a recorder that
+    # matches the controller late still records the first ones (CI once lost the first 3 of
+    # 8 placements to that discovery race when they were VOLATILE)
     # the file's node block would win over -p: write the run's settings into a copy
     cfg = yaml.safe_load(CIRCLE.read_text())
     cfg["bslip_simulator"]["ros__parameters"].update(

@@ -150,6 +150,56 @@ def test_a_users_controller_is_one_function(ros_node):
         node.destroy_node()
 
 
+def test_a_late_recorder_still_gets_the_placements_already_sent(ros_node, tmp_path):
+    """Placements (and swing requests) are TRANSIENT_LOCAL: a recorder (the analyzer node)
+    that matches the controller only after it answered still records every placement with
+    its request's stamp. A VOLATILE reader matched as late (the simulator's kind) gets none
+    of them: a (re)started simulator is never handed old answers."""
+    from bag_checks import check_bag, read_ros2_messages
+    from rclpy.parameter import Parameter
+
+    from bslip_ros.nodes.analyzer import AnalyzerNode
+
+    node = ControllerNode(controller=lambda leg, state: ((0.0, 0.0, -1.0), "heading"),
+                          context=ros_node.context)
+    ros_node.executor.add_node(node)
+    analyzer = None
+    try:
+        requester = _Requester(ros_node)
+        assert spin_until(ros_node.executor, requester.matched, 20.0)
+        stamps = requester.exchange(_states()[:3], 6_000_000_000)
+        assert node.answers == {1: 3, 2: 3}
+        # only now: a VOLATILE reader and a recorder
+        late = {leg: [] for leg in io.LEGS}
+        subs = [ros_node.node.create_subscription(Vector3Stamped, io.placement_topic(leg),
+                                                  late[leg].append, ANSWERS)
+                for leg in io.LEGS]
+        analyzer = AnalyzerNode(context=ros_node.context, parameter_overrides=[
+            Parameter("output_dir", value=str(tmp_path)), Parameter("bag_name", value="late")])
+        ros_node.executor.add_node(analyzer)
+        topics = [f"/leg{leg}/{kind}" for leg in io.LEGS for kind in ("placement", "swing")]
+        assert spin_until(ros_node.executor, lambda: all(
+            analyzer.received[t] >= 3 for t in topics), 20.0), analyzer.received
+        assert spin_until(ros_node.executor, lambda: all(
+            sub.get_publisher_count() >= 1 for sub in subs), 20.0)
+        spin_until(ros_node.executor, lambda: False, 0.3)
+        assert late == {1: [], 2: []}
+        ok, info = analyzer.stop_recording()
+        assert ok, info
+    finally:
+        for n in (analyzer, node):
+            if n is not None:
+                ros_node.executor.remove_node(n)
+                n.destroy_node()
+    counts = check_bag(tmp_path / "late")
+    assert all(counts[t] == 3 for t in topics), counts
+    recorded: dict[str, list[int]] = {}
+    for _schema, channel, _message, decoded in read_ros2_messages(
+            str(next((tmp_path / "late").glob("*.mcap")))):
+        recorded.setdefault(channel.topic, []).append(ns(decoded.header.stamp))
+    assert all(sorted(recorded[t]) == stamps for t in topics), recorded
+
+
 def test_placements_are_recorded_without_loss_through_a_recorder_stall(launch, tmp_path):
     """Issue 14: the controller's topics meet the simulator's zero-loss rule. Simulator
     (1 kHz, real time, lockstep) + controller + analyzer; the analyzer is stopped (SIGSTOP)

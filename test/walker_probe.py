@@ -21,12 +21,13 @@ from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.msg import ParameterType, ParameterValue
 from rcl_interfaces.srv import DescribeParameters, GetParameters, SetParameters
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from ros_helpers import RosTestNode, call_service, spin_until
 from visualization_msgs.msg import MarkerArray
 
 from bslip_ros import interfaces as io
 from bslip_ros.model import state_to_xc
+from bslip_ros.nodes.topic_qos import contract_qos
 
 CONFIG = Path(__file__).resolve().parents[1] / "config"
 SIM = "bslip_simulator"
@@ -112,13 +113,16 @@ class WalkerProbe:
         subscribe(DiagnosticArray, "diagnostics", self.diagnostics)
         for leg in io.LEGS:
             subscribe(Odometry, io.swing_topic(leg), self.swing[leg])
-            # not the simulator's: kept out of ``received`` (see receive_all)
+            # not the simulator's: kept out of ``received`` (see receive_all); read as a
+            # recorder does (TRANSIENT_LOCAL, bslip_ros.nodes.topic_qos)
             self._placement_subs.append(node.create_subscription(
-                Vector3Stamped, io.placement_topic(leg), self.placement[leg].append, qos))
+                Vector3Stamped, io.placement_topic(leg), self.placement[leg].append,
+                contract_qos(depth)))
 
     def sees_a_controller(self, timeout: float = 30.0) -> bool:
         """Spin until both placement subscriptions matched a controller's publisher
-        (placements are VOLATILE: answers sent before that are not received)."""
+        (placements are TRANSIENT_LOCAL: answers sent before that are received too, but a
+        controller that is not yet seen cannot be waited for)."""
         return self.spin_until(lambda: all(sub.get_publisher_count() >= 1
                                            for sub in self._placement_subs), timeout)
 
@@ -206,14 +210,12 @@ class ProbeController:
         node = handle.node
         self.answer = answer
         self.requests: dict[int, list[Odometry]] = {1: [], 2: []}
-        answers = QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE)
-        requests = QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE,
-                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self.pub = {leg: node.create_publisher(Vector3Stamped, io.placement_topic(leg), answers)
+        qos = contract_qos(depth)  # as the controller node's (TRANSIENT_LOCAL both ways)
+        self.pub = {leg: node.create_publisher(Vector3Stamped, io.placement_topic(leg), qos)
                     for leg in io.LEGS}
         for leg in io.LEGS:
             node.create_subscription(Odometry, io.swing_topic(leg),
-                                     lambda msg, leg=leg: self._on_request(leg, msg), requests)
+                                     lambda msg, leg=leg: self._on_request(leg, msg), qos)
 
     def _on_request(self, leg: int, msg: Odometry) -> None:
         self.requests[leg].append(msg)

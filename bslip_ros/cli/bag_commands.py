@@ -5,10 +5,12 @@
   RELIABLE, KEEP_LAST 5000; rclpy's best-effort /clock subscription matches it) at every
   recorded stamp, so nodes with ``use_sim_time`` follow the replayed run. A recorded
   ``/clock`` is not replayed (it is regenerated), nor ``/bslip/walker`` unless asked for with
-  ``--topics``. Data topics: RELIABLE, KEEP_LAST 5000 (VOLATILE: a subscriber that matches late
-  misses the start, hence ``--wait-subscribers N``, which counts ``/clock`` too (M there with
-  ``--wait-clock-subscribers M``), and ``--delay``); before exiting it waits (<= 30 s) until
-  every subscriber has acknowledged every message.
+  ``--topics``. Data topics: RELIABLE, KEEP_LAST 5000, with the live durability: VOLATILE (a
+  subscriber that matches late misses the start, hence ``--wait-subscribers N``, which counts
+  ``/clock`` too (M there with ``--wait-clock-subscribers M``), and ``--delay``), but
+  TRANSIENT_LOCAL for ``leg{N}/swing`` and ``leg{N}/placement`` as live
+  (:mod:`bslip_ros.nodes.topic_qos`); before exiting it waits (<= 30 s) until every
+  subscriber has acknowledged every message.
 - ``analyze-bag BAG [--json] [--plot DIR] [--allow-corrupt]``: offline gait report, no ROS
   graph (:func:`bslip_ros.bags.analysis.analyze`); PNGs of the top-view path and the leg
   forces. The .mcap is checked first (CRCs, structure): a damaged bag exits 2 naming the
@@ -223,10 +225,10 @@ def _replay(reader, args: argparse.Namespace) -> int:  # noqa: ANN001
     import rclpy
     from builtin_interfaces.msg import Time
     from rclpy.executors import ExternalShutdownException
-    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
 
     from bslip_ros.bags.recorder import WALKER_INFO_TOPIC
+    from bslip_ros.nodes.topic_qos import stream_qos, topic_qos
 
     topics = sorted({c.topic for c in reader.connections if c.topic != "/clock"})
     if args.topics is None:  # the recorder's own metadata topic is replayed only on request
@@ -236,18 +238,16 @@ def _replay(reader, args: argparse.Namespace) -> int:  # noqa: ANN001
 
     rclpy.init(args=[sys.argv[0]])
     node = rclpy.create_node("bslip_replay")
-    # KEEP_LAST REPLAY_DEPTH: a reliable writer can resend only what its history still holds
-    data_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=REPLAY_DEPTH,
-                          reliability=ReliabilityPolicy.RELIABLE)
-    clock_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=REPLAY_DEPTH,
-                           reliability=ReliabilityPolicy.RELIABLE)
+    # KEEP_LAST REPLAY_DEPTH: a reliable writer can resend only what its history still holds;
+    # each topic with its live durability (the recorder reads swing/placement TRANSIENT_LOCAL)
     pubs = {}
     for c in conns:
         if c.topic not in pubs:
             pkg, kind, name = c.msgtype.split("/")
             cls = getattr(importlib.import_module(f"{pkg}.{kind}"), name)
-            pubs[c.topic] = node.create_publisher(cls, c.topic, data_qos)
-    clock_pub = None if args.no_clock else node.create_publisher(Clock, "/clock", clock_qos)
+            pubs[c.topic] = node.create_publisher(cls, c.topic, topic_qos(c.topic, REPLAY_DEPTH))
+    clock_pub = None if args.no_clock else node.create_publisher(Clock, "/clock",
+                                                                stream_qos(REPLAY_DEPTH))
     waited = dict(pubs) if clock_pub is None else {**pubs, "/clock": clock_pub}
     count = 0
     try:

@@ -6,7 +6,11 @@ Recording
     v9 directory ``output_dir/<bag_name or UTC start time>/`` (metadata.yaml + .mcap) with the
     message's header stamp (sim time) as bag timestamp (:mod:`bslip_ros.bags.recorder`).
     All topics, ``/clock`` included, use RELIABLE, KEEP_LAST ``qos_depth`` (default 5000 = 5 s
-    of slack per topic at 1 kHz; 1000 lost samples in a 10-min soak on a loaded machine).
+    of slack per topic at 1 kHz; 1000 lost samples in a 10-min soak on a loaded machine);
+    VOLATILE, except the placement contract's ``leg{N}/swing`` and ``leg{N}/placement``:
+    TRANSIENT_LOCAL, so requests and placements sent before the recorder matched their
+    writers are recorded too (:mod:`bslip_ros.nodes.topic_qos`; such a reader does not match
+    a VOLATILE writer of those topics).
     Messages are written in the subscription callback (a pre-serialized write costs ~10 us);
     each callback also drains its subscription's queue
     (SingleThreadedExecutor), lossless to ~2.4 kHz per topic on the five streaming topics
@@ -82,6 +86,7 @@ from bslip_ros.nodes.parameters import NodeParameterError, declare_node_paramete
 from bslip_ros.nodes.request_worker import BoundedWorker, Busy, Pending
 from bslip_ros.nodes.runner import preflight
 from bslip_ros.nodes.service_qos import service_qos
+from bslip_ros.nodes.topic_qos import topic_qos
 from bslip_ros.nodes.walker_params import (
     policy_from_values,
     walker_from_values,
@@ -169,9 +174,9 @@ class AnalyzerNode(Node):
         self._solve_lock = threading.Lock()  # one solve at a time (service and background)
 
         depth = int(self.values["qos_depth"])
-        data_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
-                              reliability=ReliabilityPolicy.RELIABLE,
-                              durability=DurabilityPolicy.VOLATILE)
+        # topic_qos: the placement contract's topics (swing requests, placements) are read
+        # TRANSIENT_LOCAL, so a recorder that matches their writers late still records what
+        # they sent before (up to qos_depth per topic); every other topic VOLATILE
         # /clock too is recorded RELIABLE (the simulator and `bslip replay` publish it
         # reliably), so it is covered by the zero-loss guarantee like every other topic. A
         # best-effort /clock publisher does not match: set clock_best_effort for one.
@@ -182,7 +187,7 @@ class AnalyzerNode(Node):
         self.subs = []
         self.topic_types: dict[str, str] = {}
         for name, msgtype in self.topic_specs:
-            qos = clock_qos if msgtype == "rosgraph_msgs/msg/Clock" else data_qos
+            qos = clock_qos if msgtype == "rosgraph_msgs/msg/Clock" else topic_qos(name, depth)
             topic = self.resolve_topic_name(name)
             is_stride = name.lstrip("/").endswith("stride") and msgtype.endswith("PoseStamped")
             holder: list = []

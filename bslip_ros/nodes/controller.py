@@ -27,8 +27,10 @@ leg's alpha_i, beta_i; ``policy: wo`` in the ``world`` frame relative to ``psi0_
 Parameters: the shared walker parameters (:mod:`bslip_ros.nodes.walker_params`: config,
 beta0, the differences or per-leg overrides, policy, psi0_deg; the simulator's file) and
 ``qos_depth``. Updates are validated (refused with a reason) and take effect at once. Every
-topic is reliable KEEP_LAST ``qos_depth``; the requests are also TRANSIENT_LOCAL, so a
-controller (re)started while the simulator holds gets the open request.
+topic is reliable KEEP_LAST ``qos_depth`` and TRANSIENT_LOCAL
+(:func:`bslip_ros.nodes.topic_qos.contract_qos`): a controller (re)started while the
+simulator holds gets the open request, and a recorder that matches late still gets the
+placements already sent (the last ``qos_depth`` per leg).
 """
 
 from __future__ import annotations
@@ -42,13 +44,13 @@ from geometry_msgs.msg import Vector3Stamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from bslip_ros import interfaces as io
 from bslip_ros.model import WalkerParams
 from bslip_ros.nodes import messages as m
 from bslip_ros.nodes.parameters import Value, declare_node_parameters
 from bslip_ros.nodes.runner import run_nodes
+from bslip_ros.nodes.topic_qos import contract_qos
 from bslip_ros.nodes.walker_params import policy_from_values, walker_from_values, walker_values
 from bslip_ros.session import SwingRequest, frame_name
 
@@ -131,18 +133,14 @@ class ControllerNode(Node):
         self.requests = {1: 0, 2: 0}
         self.answers = {1: 0, 2: 0}
 
-        depth = int(self.cfg["qos_depth"])
-        answers = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
-                             reliability=ReliabilityPolicy.RELIABLE)
-        requests = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
-                              reliability=ReliabilityPolicy.RELIABLE,
-                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        # requests and answers alike: reliable, KEEP_LAST qos_depth, TRANSIENT_LOCAL
+        qos = contract_qos(int(self.cfg["qos_depth"]))
         self.pub_placement = {leg: self.create_publisher(Vector3Stamped,
-                                                         io.placement_topic(leg), answers)
+                                                         io.placement_topic(leg), qos)
                               for leg in io.LEGS}
         for leg in io.LEGS:
             self.create_subscription(Odometry, io.swing_topic(leg),
-                                     lambda msg, leg=leg: self._on_request(leg, msg), requests)
+                                     lambda msg, leg=leg: self._on_request(leg, msg), qos)
         self.get_logger().info(f"controller ready: {self.controller!r}")
 
     def _on_request(self, leg: int, msg: Odometry) -> None:

@@ -57,7 +57,6 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.publisher import Publisher
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
@@ -75,6 +74,7 @@ from bslip_ros.nodes import messages as m
 from bslip_ros.nodes.parameters import Value, current, declare_node_parameters
 from bslip_ros.nodes.runner import StartupError, run_nodes
 from bslip_ros.nodes.service_qos import service_qos
+from bslip_ros.nodes.topic_qos import stream_qos, topic_qos
 from bslip_ros.nodes.walker_params import WALKER_SPECS, walker_from_values
 from bslip_ros.session import (
     EventKind,
@@ -166,8 +166,11 @@ class SimulatorNode(Node):
         self.frame = str(self.cfg["frame_id"])
         self._msgs = m.StateMessages(self.frame)
         self._make_publishers()
-        place_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=int(self.cfg["qos_depth"]),
-                               reliability=ReliabilityPolicy.RELIABLE)
+        # VOLATILE on purpose, although the controller writes TRANSIENT_LOCAL: a simulator
+        # (re)started next to a running controller must not be handed its old answers (out
+        # of lockstep it takes the latest one received); it gets only answers sent after it
+        # matched, i.e. to its own requests
+        place_qos = stream_qos(int(self.cfg["qos_depth"]))
         for leg in io.LEGS:
             self.create_subscription(Vector3Stamped, io.placement_topic(leg),
                                      lambda msg, leg=leg: self._on_placement(leg, msg),
@@ -252,23 +255,16 @@ class SimulatorNode(Node):
     # --- configuration ----------------------------------------------------------------------
     def _make_publishers(self) -> None:
         depth = int(self.cfg["qos_depth"])
-        stream = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
-                            reliability=ReliabilityPolicy.RELIABLE,
-                            durability=DurabilityPolicy.VOLATILE)
-        # swing requests: also for a controller that (re)starts during a hold
-        requests = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
-                              reliability=ReliabilityPolicy.RELIABLE,
-                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        # markers (~11 KB each) at most MARKERS_DEPTH deep (docs/reliability.md)
-        markers = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=min(depth, MARKERS_DEPTH),
-                             reliability=ReliabilityPolicy.RELIABLE)
-        # events, strides, diagnostics and /clock use ``stream`` too (the writer's history
-        # is its repair window); /clock stays compatible with rclpy's best-effort
-        # depth-1 time-source subscriber
-        swing = {io.swing_topic(leg) for leg in io.LEGS}
+        # topic_qos: swing requests TRANSIENT_LOCAL (for a controller that (re)starts during
+        # a hold, and a recorder that matches late), the rest VOLATILE; markers (~11 KB
+        # each) at most MARKERS_DEPTH deep (docs/reliability.md). Events, strides,
+        # diagnostics and /clock keep ``depth`` too (the writer's history is its repair
+        # window); /clock stays compatible with rclpy's best-effort depth-1 time-source
+        # subscriber
+        markers = stream_qos(min(depth, MARKERS_DEPTH))
         self._pubs: dict[str, Publisher] = {}
         for topic, kind in io.SIMULATOR_TOPICS.items():
-            qos = markers if topic == io.MARKERS else requests if topic in swing else stream
+            qos = markers if topic == io.MARKERS else topic_qos(topic, depth)
             pub = self.create_publisher(MESSAGE_CLASSES[kind], topic, qos)
             self._pubs[topic] = pub
             self.published[pub.topic_name] = 0
