@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from geometry_msgs.msg import Vector3Stamped
 from nav_msgs.msg import Odometry
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from ros_helpers import node_output, spin_until, stop
 from walker_probe import CTRL, get_parameters, node_args, ns, set_parameters, xyz
 
@@ -20,12 +20,17 @@ from bslip_ros import interfaces as io
 from bslip_ros.model import BO, WO, find_periodic, reference_walker, xc_to_state
 from bslip_ros.nodes import messages as m
 from bslip_ros.nodes.controller import ControllerNode
+from bslip_ros.nodes.topic_qos import contract_qos
 
 pytestmark = pytest.mark.ros
 
-REQUESTS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
-ANSWERS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+#: as the simulator's requests; the answers are read as a recorder reads them: a reader
+#: that matched the controller's writer only after its first answers still gets them (the
+#: graph's count_publishers does not say that this reader matched; a VOLATILE one lost the
+#: first answers once)
+REQUESTS = ANSWERS = contract_qos(1000)
+#: the simulator's kind of placement reader
+VOLATILE = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 
 
 def _states() -> list[np.ndarray]:
@@ -172,7 +177,7 @@ def test_a_late_recorder_still_gets_the_placements_already_sent(ros_node, tmp_pa
         # only now: a VOLATILE reader and a recorder
         late = {leg: [] for leg in io.LEGS}
         subs = [ros_node.node.create_subscription(Vector3Stamped, io.placement_topic(leg),
-                                                  late[leg].append, ANSWERS)
+                                                  late[leg].append, VOLATILE)
                 for leg in io.LEGS]
         analyzer = AnalyzerNode(context=ros_node.context, parameter_overrides=[
             Parameter("output_dir", value=str(tmp_path)), Parameter("bag_name", value="late")])
@@ -196,7 +201,8 @@ def test_a_late_recorder_still_gets_the_placements_already_sent(ros_node, tmp_pa
     recorded: dict[str, list[int]] = {}
     for _schema, channel, _message, decoded in read_ros2_messages(
             str(next((tmp_path / "late").glob("*.mcap")))):
-        recorded.setdefault(channel.topic, []).append(ns(decoded.header.stamp))
+        if channel.topic in topics:
+            recorded.setdefault(channel.topic, []).append(ns(decoded.header.stamp))
     assert all(sorted(recorded[t]) == stamps for t in topics), recorded
 
 
