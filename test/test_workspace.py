@@ -173,9 +173,36 @@ def _ignore(_dir: str, names: list[str]) -> list[str]:
     return [n for n in names if n in ("__pycache__", ".pytest_cache") or n.endswith(".egg-info")]
 
 
+def seed_numba_cache(ws: Path, source: Path = REPO / "bslip_ros") -> int:
+    """Copy the source tree's compiled kernels (Numba's cache files, ``__pycache__/*.nbi``
+    and ``*.nbc`` next to the modules) to every copy of the package under ``ws`` (src, build,
+    install); returns the number of files copied.
+
+    Numba (0.68) keys an in-tree cache entry by the SHA-256 of the module's source text (not
+    its path or mtime), the function's bytecode, its signature and the CPU, so a byte-identical
+    copy of the module loads them instead of compiling the kernel again (~15-20 s per
+    process); a module that differs, or an entry that does not fit, is compiled as before.
+    The source tree's cache is warm once any test has walked (in the full suite: all before
+    this module); cold, the installed copy compiles as before, just slower."""
+    cached = [p for p in source.rglob("__pycache__/*") if p.suffix in (".nbi", ".nbc")]
+    copies = [p.parent.parent for p in ws.rglob("bslip_ros/model/kernel.py")]
+    n = 0
+    for root in copies:
+        for path in cached:
+            rel = path.relative_to(source)
+            module = root / rel.parent.parent / (path.name.split(".")[0] + ".py")
+            target = root / rel
+            if module.is_file():
+                target.parent.mkdir(exist_ok=True)
+                shutil.copy2(path, target)
+                n += 1
+    return n
+
+
 @pytest.fixture(scope="module")
 def workspace(tmp_path_factory) -> Path:
-    """A colcon workspace with a copy of the package in src/, built (``colcon build``)."""
+    """A colcon workspace with a copy of the package in src/, built (``colcon build``), with
+    the source tree's compiled kernels seeded into every copy (:func:`seed_numba_cache`)."""
     colcon = tool("colcon")
     ws = tmp_path_factory.mktemp("ws")
     src = ws / "src" / "bslip_ros"
@@ -187,6 +214,7 @@ def workspace(tmp_path_factory) -> Path:
             shutil.copy2(REPO / item, src / item)
     env = {**os.environ, "COLCON_HOME": str(ws / ".colcon")}
     run([colcon, "build", "--packages-select", "bslip_ros"], cwd=ws, env=env)
+    seed_numba_cache(ws)
     return ws
 
 
