@@ -33,7 +33,7 @@ import subprocess
 import sys
 import time
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import pytest
@@ -135,6 +135,8 @@ class RosTestNode:
     context: Context
     node: Node
     executor: SingleThreadedExecutor
+    #: service clients kept for reuse by :func:`call_service` (``reuse``), by (type, name)
+    clients: dict = field(default_factory=dict)
 
 
 @contextlib.contextmanager
@@ -182,29 +184,54 @@ SERVICE_SETTLE_SECONDS = 0.5
 
 
 def call_service(handle: RosTestNode, srv_type, name: str, request, timeout: float = 20.0,
-                 idempotent: bool = False, answer_timeout: float = 5.0):
+                 idempotent: bool = False, answer_timeout: float = 5.0,
+                 reuse: bool | None = None):
     """Call service ``name`` from the test node and return its response.
 
     Waits until the service is ready, settles (SERVICE_SETTLE_SECONDS), calls, and waits up to
     ``timeout`` s for the answer. An ``idempotent`` request (parameters, queries) is re-sent
     every ``answer_timeout`` s without an answer, which recovers from a response lost in the
-    discovery race above; others are sent once."""
-    client = handle.node.create_client(srv_type, name)
+    discovery race above; others are sent once.
+
+    ``reuse`` (default: ``idempotent``) keeps the client in ``handle.clients``: the next call
+    of the same service, while it is still ready, skips the wait and the settle (the server
+    matched this client's response reader already). Only a server restarted under the same
+    name could miss a reused client's first request: the idempotent retry covers that, so a
+    caller passes ``reuse=True`` for another request only while its server stays the same."""
+    reuse = idempotent if reuse is None else reuse
+    key = (srv_type, name)
+    client = handle.clients.pop(key, None) if reuse else None
+    if client is not None and client.service_is_ready():
+        handle.clients[key] = client
+        return _call(handle, client, name, request, timeout, idempotent, answer_timeout)
+    client = client or handle.node.create_client(srv_type, name)
+    kept = False
     try:
         assert spin_until(handle.executor, client.service_is_ready, timeout), \
             f"service {name} not available within {timeout} s"
         spin_until(handle.executor, lambda: False, SERVICE_SETTLE_SECONDS)
-        deadline = time.monotonic() + timeout
-        while True:
-            future = client.call_async(request)
-            wait = min(answer_timeout if idempotent else timeout,
-                       max(deadline - time.monotonic(), 0.1))
-            if spin_until(handle.executor, future.done, wait):
-                return future.result()
-            client.remove_pending_request(future)
-            assert idempotent and time.monotonic() < deadline, f"{name}: no answer in {timeout} s"
+        response = _call(handle, client, name, request, timeout, idempotent, answer_timeout)
+        if reuse:
+            handle.clients[key] = client
+            kept = True
+        return response
     finally:
-        handle.node.destroy_client(client)
+        if not kept:
+            handle.node.destroy_client(client)
+
+
+def _call(handle: RosTestNode, client, name: str, request, timeout: float, idempotent: bool,
+          answer_timeout: float):
+    """Send ``request`` on a ready ``client``; its answer (see :func:`call_service`)."""
+    deadline = time.monotonic() + timeout
+    while True:
+        future = client.call_async(request)
+        wait = min(answer_timeout if idempotent else timeout,
+                   max(deadline - time.monotonic(), 0.1))
+        if spin_until(handle.executor, future.done, wait):
+            return future.result()
+        client.remove_pending_request(future)
+        assert idempotent and time.monotonic() < deadline, f"{name}: no answer in {timeout} s"
 
 
 @pytest.fixture

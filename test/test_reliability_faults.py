@@ -57,8 +57,12 @@ def _bag_messages(bag: Path, topic: str) -> list[tuple[int, object]]:
                 for c, t, raw in reader.messages(connections=conns)]
 
 
-def _trigger(ros_node, node: str, service: str, timeout: float = 30.0) -> Trigger.Response:
-    return call(ros_node, Trigger, f"/{node}/{service}", Trigger.Request(), timeout=timeout)
+def _trigger(ros_node, node: str, service: str, timeout: float = 30.0,
+             reuse: bool = False) -> Trigger.Response:
+    """``reuse``: keep the client for the next call (only while the node is not restarted:
+    ros_helpers.call_service)."""
+    return call(ros_node, Trigger, f"/{node}/{service}", Trigger.Request(), timeout=timeout,
+                reuse=reuse)
 
 
 # ------------------------------------------------------------------------------------------
@@ -197,10 +201,10 @@ def test_no_service_or_parameter_writes_outside_output_dir(launch, ros_node, tmp
             assert "/" not in name and ".." not in name, name
         else:
             assert "bag_name" in r.reason, (name, r.reason)
-        a = _trigger(ros_node, ANA, "start_recording")
+        a = _trigger(ros_node, ANA, "start_recording", reuse=True)  # (one analyzer throughout)
         assert a.success, a.message
         assert Path(json.loads(a.message)["bag"]).parent == out.resolve(), a.message
-        assert _trigger(ros_node, ANA, "stop_recording").success
+        assert _trigger(ros_node, ANA, "stop_recording", reuse=True).success
     (r,) = set_parameters(ros_node, ANA, bag_name="trap")  # the symlinked name is taken
     assert r.successful
     a = _trigger(ros_node, ANA, "start_recording")

@@ -243,9 +243,10 @@ def parameter_value(value: object) -> ParameterValue:
 
 
 def call(handle: RosTestNode, srv_type, name: str, request, timeout: float = 10.0,
-         idempotent: bool = False):
+         idempotent: bool = False, reuse: bool | None = None):
     """A service call from the test node (see ros_helpers.call_service)."""
-    return call_service(handle, srv_type, name, request, timeout, idempotent=idempotent)
+    return call_service(handle, srv_type, name, request, timeout, idempotent=idempotent,
+                        reuse=reuse)
 
 
 def set_parameters(handle: RosTestNode, node: str, **values: object):
