@@ -293,9 +293,12 @@ def test_a_failed_walk_under_shutdown_on_done_exits_with_the_walk_failed_status(
 def test_wo_drifts_away_and_the_fall_is_reported(launch, ros_node):
     """WO on the straight gait carried over from BO (config/wo.yaml): x_c leaves the
     periodic solution (BO keeps it, see the first test) until the walker fails; the failure
-    is reported with reason and model time, and the node stays up."""
+    is reported with reason and model time, and the node stays up. (100 Hz, not the file's
+    500: the ~15 strides to the fall are 5x fewer samples for the probe to take; x_c is read
+    at the stride sections, which are published at their exact instants at any rate.)"""
     probe = WalkerProbe(ros_node)
-    sim = launch(_sim("wo.yaml", leg_placement="wo", wait_for_subscribers=1, **FREE), "sim")
+    sim = launch(_sim("wo.yaml", leg_placement="wo", wait_for_subscribers=1, publish_rate=100.0,
+                      **FREE), "sim")
 
     def failed() -> bool:
         return any(s.level == s.ERROR and "walker failed" in s.message
