@@ -1,4 +1,5 @@
-"""Every executable's ``--help``: exits 0 within 2 s, lists its parameters, touches no DDS.
+"""Every executable's ``--help``: exits 0 within 2 s (idle machine; scaled by the load, see
+``import_seconds``), lists its parameters, touches no DDS.
 
 "No DDS" is proven with a bogus ``RMW_IMPLEMENTATION``: loading rclpy (librcl) with it
 aborts the process with status 102, so a help that exits 0 never loaded rclpy.
@@ -19,15 +20,31 @@ from bslip_ros.spec.nodes import EXECUTABLES, node_params
 BIN = Path(sys.executable).parent
 
 
-@pytest.mark.parametrize("exe", sorted(EXECUTABLES))
-def test_help_lists_the_parameters_without_ros(exe, tmp_path):
-    env = {**os.environ, "RMW_IMPLEMENTATION": "rmw_bogus_for_help_cpp"}
+def _seconds(argv: list[str], **kwargs) -> tuple[float, subprocess.CompletedProcess]:
     start = time.monotonic()
-    proc = subprocess.run([str(BIN / exe), "--help"], capture_output=True, text=True,
-                          timeout=30, env=env, cwd=tmp_path, stdin=subprocess.DEVNULL)
-    elapsed = time.monotonic() - start
+    proc = subprocess.run(argv, capture_output=True, text=True, timeout=30,
+                          stdin=subprocess.DEVNULL, **kwargs)
+    return time.monotonic() - start, proc
+
+
+@pytest.fixture(scope="module")
+def import_seconds() -> float:
+    """Wall time, measured now, of an interpreter that imports what every help needs
+    (``bslip_ros.spec.help``: the parameter spec and the core it validates with): the
+    machine's load at this moment, as a baseline for the 2 s limit."""
+    return min(_seconds([sys.executable, "-c", "import bslip_ros.spec.help"])[0]
+               for _ in range(2))
+
+
+@pytest.mark.parametrize("exe", sorted(EXECUTABLES))
+def test_help_lists_the_parameters_without_ros(exe, tmp_path, import_seconds):
+    env = {**os.environ, "RMW_IMPLEMENTATION": "rmw_bogus_for_help_cpp"}
+    elapsed, proc = _seconds([str(BIN / exe), "--help"], env=env, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
-    assert elapsed < 2.0, f"{exe} --help took {elapsed:.2f} s"
+    # 2 s on an idle machine (~0.4 s measured); on a loaded one, as long as 2.5 imports of
+    # the spec measured just before (idle ~0.5 s: the limit stays 2 s there)
+    limit = max(2.0, 2.5 * import_seconds)
+    assert elapsed < limit, f"{exe} --help took {elapsed:.2f} s (limit {limit:.2f} s)"
     out = proc.stdout
     assert out.startswith(f"usage: {exe}"), out[:200]
     for node in EXECUTABLES[exe]:
