@@ -304,8 +304,10 @@ def test_end_to_end_simulator_controller_analyzer(launch, ros_node, tmp_path):
     published = published_per_topic(sim)
     # the simulator exited only after the recorder had acknowledged every sample
     assert "all acknowledged: true" in sim.stderr_path.read_text(), node_output(sim)
+    # the controller first: its exit waits until the recorder acknowledged its placements
+    # (the simulator's waited for its own topics only)
+    assert stop(controller) == 0, node_output(controller)
     assert stop(analyzer, signal.SIGINT) == 0, node_output(analyzer)
-    stop(controller)
 
     bag = out / "circle"
     counts = check_bag(bag, ALL_TYPES)

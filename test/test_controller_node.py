@@ -242,8 +242,12 @@ def test_placements_are_recorded_without_loss_through_a_recorder_stall(launch, t
     assert sim.wait(timeout=120) == 0, node_output(sim)
     published = published_per_topic(sim)
     assert "all acknowledged: true" in sim.stderr_path.read_text(), node_output(sim)
-    assert stop(analyzer, signal.SIGINT) == 0, node_output(analyzer)
+    # the controller first: the simulator's exit waited only for its own topics' acks; the
+    # controller's placements sent during the stall may still be under repair, and its exit
+    # (SIGINT) waits until the recorder acknowledged them (runner.linger). Closing the bag
+    # first lost 5 of 6 placements once (1 in ~12 runs).
     assert stop(controller) == 0, node_output(controller)
+    assert stop(analyzer, signal.SIGINT) == 0, node_output(analyzer)
 
     counts = check_bag(out / "stall")
     for leg in io.LEGS:
