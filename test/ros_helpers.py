@@ -108,6 +108,20 @@ def stop(proc: subprocess.Popen, sig: int = signal.SIGINT, timeout: float = 10.0
     return proc.returncode
 
 
+def stop_all(procs, sig: int = signal.SIGINT, timeout: float = 10.0) -> list[int]:
+    """:func:`stop` for several processes at once: ``sig`` goes to all of them first, then
+    each is waited for (``timeout`` s each, then SIGKILL). A node's exit waits (<= 3 s,
+    runner.linger) until its reliable subscribers acknowledged its last samples, which
+    FastDDS's readers do at the writer's next heartbeat (every 3 s): in parallel those waits
+    overlap. Returns the exit codes in order."""
+    procs = list(procs)
+    for proc in procs:
+        if proc.poll() is None:
+            with contextlib.suppress(ProcessLookupError):
+                proc.send_signal(sig)
+    return [stop(proc, sig, timeout) for proc in procs]
+
+
 def node_output(proc: subprocess.Popen) -> str:
     """The child's exit status, stdout and stderr as one string (for assertion messages)."""
     parts = [f"--- {getattr(proc, 'name', proc.args)}: exit status {proc.poll()}"]
@@ -256,8 +270,7 @@ def launch(request: pytest.FixtureRequest, tmp_path: Path):
         return proc
 
     yield _launch
-    for proc in procs:
-        stop(proc)
+    stop_all(procs)
     report = getattr(request.node, "rep_call", None)
     if report is None or report.failed:
         for proc in procs:

@@ -31,7 +31,7 @@ import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
-from ros_helpers import node_output, spin_until, stop
+from ros_helpers import node_output, spin_until, stop, stop_all
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 from std_srvs.srv import Trigger
@@ -214,7 +214,8 @@ def test_no_service_or_parameter_writes_outside_output_dir(launch, ros_node, tmp
     assert _trigger(ros_node, SIM, "reset").success
     for proc in (sim, ctrl, ana):
         assert proc.poll() is None, node_output(proc)
-        assert stop(proc) == 0, node_output(proc)
+    for proc, status in zip((sim, ctrl, ana), stop_all((sim, ctrl, ana)), strict=True):
+        assert status == 0, node_output(proc)
 
     assert list(outside.iterdir()) == [] and not absolute.exists()
     assert {p.name for p in tmp_path.iterdir()} == {"work", "outside", "nodes"}  # nodes: logs

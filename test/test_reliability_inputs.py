@@ -34,7 +34,7 @@ import pytest
 from geometry_msgs.msg import Vector3Stamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import ParameterType
-from ros_helpers import node_output, spin_until, stop
+from ros_helpers import node_output, spin_until, stop_all
 from std_srvs.srv import Trigger
 from walker_probe import call, get_parameters, node_args, set_parameters
 
@@ -385,8 +385,7 @@ def running_nodes(tmp_path_factory):
                         root / "logs"),
     }
     yield procs, work
-    for proc in procs.values():
-        stop(proc)
+    stop_all(procs.values())
 
 
 @pytest.mark.ros
@@ -461,7 +460,8 @@ def test_unanswerable_service_requests_say_why(running_nodes, ros_node):
     time.sleep(0.5)
     for proc in procs.values():
         assert proc.poll() is None, node_output(proc)
-    for proc in procs.values():
-        assert stop(proc, signal.SIGINT) == 0, node_output(proc)
+    for proc, status in zip(procs.values(), stop_all(procs.values(), signal.SIGINT),
+                            strict=True):
+        assert status == 0, node_output(proc)
         text = proc.stderr_path.read_text() + proc.stdout_path.read_text()
         assert "Traceback" not in text, node_output(proc)
