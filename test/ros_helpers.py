@@ -33,7 +33,7 @@ import subprocess
 import sys
 import time
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import pytest
@@ -108,6 +108,20 @@ def stop(proc: subprocess.Popen, sig: int = signal.SIGINT, timeout: float = 10.0
     return proc.returncode
 
 
+def stop_all(procs, sig: int = signal.SIGINT, timeout: float = 10.0) -> list[int]:
+    """:func:`stop` for several processes at once: ``sig`` goes to all of them first, then
+    each is waited for (``timeout`` s each, then SIGKILL). A node's exit waits (<= 3 s,
+    runner.linger) until its reliable subscribers acknowledged its last samples, which
+    FastDDS's readers do at the writer's next heartbeat (every 3 s): in parallel those waits
+    overlap. Returns the exit codes in order."""
+    procs = list(procs)
+    for proc in procs:
+        if proc.poll() is None:
+            with contextlib.suppress(ProcessLookupError):
+                proc.send_signal(sig)
+    return [stop(proc, sig, timeout) for proc in procs]
+
+
 def node_output(proc: subprocess.Popen) -> str:
     """The child's exit status, stdout and stderr as one string (for assertion messages)."""
     parts = [f"--- {getattr(proc, 'name', proc.args)}: exit status {proc.poll()}"]
@@ -135,6 +149,8 @@ class RosTestNode:
     context: Context
     node: Node
     executor: SingleThreadedExecutor
+    #: service clients kept for reuse by :func:`call_service` (``reuse``), by (type, name)
+    clients: dict = field(default_factory=dict)
 
 
 @contextlib.contextmanager
@@ -182,29 +198,54 @@ SERVICE_SETTLE_SECONDS = 0.5
 
 
 def call_service(handle: RosTestNode, srv_type, name: str, request, timeout: float = 20.0,
-                 idempotent: bool = False, answer_timeout: float = 5.0):
+                 idempotent: bool = False, answer_timeout: float = 5.0,
+                 reuse: bool | None = None):
     """Call service ``name`` from the test node and return its response.
 
     Waits until the service is ready, settles (SERVICE_SETTLE_SECONDS), calls, and waits up to
     ``timeout`` s for the answer. An ``idempotent`` request (parameters, queries) is re-sent
     every ``answer_timeout`` s without an answer, which recovers from a response lost in the
-    discovery race above; others are sent once."""
-    client = handle.node.create_client(srv_type, name)
+    discovery race above; others are sent once.
+
+    ``reuse`` (default: ``idempotent``) keeps the client in ``handle.clients``: the next call
+    of the same service, while it is still ready, skips the wait and the settle (the server
+    matched this client's response reader already). Only a server restarted under the same
+    name could miss a reused client's first request: the idempotent retry covers that, so a
+    caller passes ``reuse=True`` for another request only while its server stays the same."""
+    reuse = idempotent if reuse is None else reuse
+    key = (srv_type, name)
+    client = handle.clients.pop(key, None) if reuse else None
+    if client is not None and client.service_is_ready():
+        handle.clients[key] = client
+        return _call(handle, client, name, request, timeout, idempotent, answer_timeout)
+    client = client or handle.node.create_client(srv_type, name)
+    kept = False
     try:
         assert spin_until(handle.executor, client.service_is_ready, timeout), \
             f"service {name} not available within {timeout} s"
         spin_until(handle.executor, lambda: False, SERVICE_SETTLE_SECONDS)
-        deadline = time.monotonic() + timeout
-        while True:
-            future = client.call_async(request)
-            wait = min(answer_timeout if idempotent else timeout,
-                       max(deadline - time.monotonic(), 0.1))
-            if spin_until(handle.executor, future.done, wait):
-                return future.result()
-            client.remove_pending_request(future)
-            assert idempotent and time.monotonic() < deadline, f"{name}: no answer in {timeout} s"
+        response = _call(handle, client, name, request, timeout, idempotent, answer_timeout)
+        if reuse:
+            handle.clients[key] = client
+            kept = True
+        return response
     finally:
-        handle.node.destroy_client(client)
+        if not kept:
+            handle.node.destroy_client(client)
+
+
+def _call(handle: RosTestNode, client, name: str, request, timeout: float, idempotent: bool,
+          answer_timeout: float):
+    """Send ``request`` on a ready ``client``; its answer (see :func:`call_service`)."""
+    deadline = time.monotonic() + timeout
+    while True:
+        future = client.call_async(request)
+        wait = min(answer_timeout if idempotent else timeout,
+                   max(deadline - time.monotonic(), 0.1))
+        if spin_until(handle.executor, future.done, wait):
+            return future.result()
+        client.remove_pending_request(future)
+        assert idempotent and time.monotonic() < deadline, f"{name}: no answer in {timeout} s"
 
 
 @pytest.fixture
@@ -229,8 +270,7 @@ def launch(request: pytest.FixtureRequest, tmp_path: Path):
         return proc
 
     yield _launch
-    for proc in procs:
-        stop(proc)
+    stop_all(procs)
     report = getattr(request.node, "rep_call", None)
     if report is None or report.failed:
         for proc in procs:

@@ -31,7 +31,7 @@ import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
-from ros_helpers import node_output, spin_until, stop
+from ros_helpers import node_output, spin_until, stop, stop_all
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 from std_srvs.srv import Trigger
@@ -57,8 +57,12 @@ def _bag_messages(bag: Path, topic: str) -> list[tuple[int, object]]:
                 for c, t, raw in reader.messages(connections=conns)]
 
 
-def _trigger(ros_node, node: str, service: str, timeout: float = 30.0) -> Trigger.Response:
-    return call(ros_node, Trigger, f"/{node}/{service}", Trigger.Request(), timeout=timeout)
+def _trigger(ros_node, node: str, service: str, timeout: float = 30.0,
+             reuse: bool = False) -> Trigger.Response:
+    """``reuse``: keep the client for the next call (only while the node is not restarted:
+    ros_helpers.call_service)."""
+    return call(ros_node, Trigger, f"/{node}/{service}", Trigger.Request(), timeout=timeout,
+                reuse=reuse)
 
 
 # ------------------------------------------------------------------------------------------
@@ -197,10 +201,10 @@ def test_no_service_or_parameter_writes_outside_output_dir(launch, ros_node, tmp
             assert "/" not in name and ".." not in name, name
         else:
             assert "bag_name" in r.reason, (name, r.reason)
-        a = _trigger(ros_node, ANA, "start_recording")
+        a = _trigger(ros_node, ANA, "start_recording", reuse=True)  # (one analyzer throughout)
         assert a.success, a.message
         assert Path(json.loads(a.message)["bag"]).parent == out.resolve(), a.message
-        assert _trigger(ros_node, ANA, "stop_recording").success
+        assert _trigger(ros_node, ANA, "stop_recording", reuse=True).success
     (r,) = set_parameters(ros_node, ANA, bag_name="trap")  # the symlinked name is taken
     assert r.successful
     a = _trigger(ros_node, ANA, "start_recording")
@@ -210,7 +214,8 @@ def test_no_service_or_parameter_writes_outside_output_dir(launch, ros_node, tmp
     assert _trigger(ros_node, SIM, "reset").success
     for proc in (sim, ctrl, ana):
         assert proc.poll() is None, node_output(proc)
-        assert stop(proc) == 0, node_output(proc)
+    for proc, status in zip((sim, ctrl, ana), stop_all((sim, ctrl, ana)), strict=True):
+        assert status == 0, node_output(proc)
 
     assert list(outside.iterdir()) == [] and not absolute.exists()
     assert {p.name for p in tmp_path.iterdir()} == {"work", "outside", "nodes"}  # nodes: logs
