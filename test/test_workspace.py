@@ -33,6 +33,8 @@ from pathlib import Path
 import pytest
 import yaml
 
+from bslip_ros.model.jit_cache import STAMP as JIT_STAMP
+
 REPO = Path(__file__).resolve().parents[1]
 VENV_BIN = Path(sys.executable).parent
 VENDORED = REPO / "test" / "data" / "rosdistro"
@@ -184,13 +186,17 @@ def seed_numba_cache(ws: Path, source: Path = REPO / "bslip_ros") -> int:
     process); a module that differs, or an entry that does not fit, is compiled as before.
     The source tree's cache is warm once any test has walked (in the full suite: all before
     this module); cold, the installed copy compiles as before, just slower."""
-    cached = [p for p in source.rglob("__pycache__/*") if p.suffix in (".nbi", ".nbc")]
+    cached = [p for p in source.rglob("__pycache__/*")
+              if p.suffix in (".nbi", ".nbc") or p.name == JIT_STAMP]
     copies = [p.parent.parent for p in ws.rglob("bslip_ros/model/kernel.py")]
     n = 0
     for root in copies:
         for path in cached:
             rel = path.relative_to(source)
-            module = root / rel.parent.parent / (path.name.split(".")[0] + ".py")
+            # the digest of the kernel's sources (model/jit_cache.py) goes with the caches, or
+            # the copy drops them as stale
+            stem = "kernel" if path.name == JIT_STAMP else path.name.split(".")[0]
+            module = root / rel.parent.parent / (stem + ".py")
             target = root / rel
             if module.is_file():
                 target.parent.mkdir(exist_ok=True)
