@@ -206,6 +206,54 @@ def test_a_late_recorder_still_gets_the_placements_already_sent(ros_node, tmp_pa
     assert all(sorted(recorded[t]) == stamps for t in topics), recorded
 
 
+def test_a_users_volatile_placement_writer_is_recorded_once(ros_node, tmp_path):
+    """A user's own controller that publishes placements VOLATILE (rclpy's default) is still
+    recorded: the analyzer reads the contract topics VOLATILE too, next to TRANSIENT_LOCAL,
+    and keeps each message once (a TRANSIENT_LOCAL writer reaches both readers)."""
+    from bag_checks import check_bag, read_ros2_messages
+    from rclpy.parameter import Parameter
+
+    from bslip_ros.nodes.analyzer import AnalyzerNode
+
+    analyzer = AnalyzerNode(context=ros_node.context, parameter_overrides=[
+        Parameter("output_dir", value=str(tmp_path)), Parameter("bag_name", value="user")])
+    ros_node.executor.add_node(analyzer)
+    topics = {io.placement_topic(1): VOLATILE, io.placement_topic(2): contract_qos(100)}
+    pubs = {t: ros_node.node.create_publisher(Vector3Stamped, t, q) for t, q in topics.items()}
+    try:
+        assert spin_until(ros_node.executor, lambda: all(
+            p.get_subscription_count() >= 1 for p in pubs.values()), 20.0)
+        spin_until(ros_node.executor, lambda: False, 0.5)  # both readers of each topic
+        stamps = [1_000_000_000 * (i + 1) for i in range(4)]
+        for stamp in stamps:
+            for pub in pubs.values():
+                msg = Vector3Stamped()
+                msg.header.stamp.sec = stamp // 1_000_000_000
+                msg.header.frame_id = "heading"
+                msg.vector.z = -1.0
+                pub.publish(msg)
+        names = [f"/{t}" for t in topics]
+        assert spin_until(ros_node.executor, lambda: all(
+            analyzer.received[t] >= len(stamps) for t in names), 20.0), analyzer.received
+        spin_until(ros_node.executor, lambda: False, 0.5)  # a late duplicate would show now
+        assert all(analyzer.received[t] == len(stamps) for t in names), analyzer.received
+        ok, info = analyzer.stop_recording()
+        assert ok, info
+    finally:
+        for pub in pubs.values():
+            ros_node.node.destroy_publisher(pub)
+        ros_node.executor.remove_node(analyzer)
+        analyzer.destroy_node()
+    counts = check_bag(tmp_path / "user")
+    assert all(counts[t] == len(stamps) for t in names), counts
+    recorded: dict[str, list[int]] = {}
+    for _schema, channel, _message, decoded in read_ros2_messages(
+            str(next((tmp_path / "user").glob("*.mcap")))):
+        if channel.topic in names:
+            recorded.setdefault(channel.topic, []).append(ns(decoded.header.stamp))
+    assert all(sorted(recorded[t]) == stamps for t in names), recorded
+
+
 def test_placements_are_recorded_without_loss_through_a_recorder_stall(launch, tmp_path):
     """Issue 14: the controller's topics meet the simulator's zero-loss rule. Simulator
     (1 kHz, real time, lockstep) + controller + analyzer; the analyzer is stopped (SIGSTOP)

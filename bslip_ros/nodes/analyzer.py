@@ -8,9 +8,11 @@ Recording
     All topics, ``/clock`` included, use RELIABLE, KEEP_LAST ``qos_depth`` (default 5000 = 5 s
     of slack per topic at 1 kHz; 1000 lost samples in a 10-min soak on a loaded machine);
     VOLATILE, except the placement contract's ``leg{N}/swing`` and ``leg{N}/placement``:
-    TRANSIENT_LOCAL, so requests and placements sent before the recorder matched their
-    writers are recorded too (:mod:`bslip_ros.nodes.topic_qos`; such a reader does not match
-    a VOLATILE writer of those topics).
+    each is read twice, TRANSIENT_LOCAL (requests and placements that a TRANSIENT_LOCAL
+    writer such as our simulator and controller sent before the recorder matched it are
+    recorded too) and VOLATILE (a user's VOLATILE writer, which a TRANSIENT_LOCAL reader
+    cannot match), each message recorded once (:class:`RecentMessages`;
+    :mod:`bslip_ros.nodes.topic_qos`).
     Messages are written in the subscription callback (a pre-serialized write costs ~10 us);
     each callback also drains its subscription's queue
     (SingleThreadedExecutor), lossless to ~2.4 kHz per topic on the five streaming topics
@@ -60,6 +62,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -82,11 +85,12 @@ from bslip_ros.bags.recorder import (
     default_bag_name,
     header_stamp_ns,
 )
+from bslip_ros.interfaces import is_transient_local
 from bslip_ros.nodes.parameters import NodeParameterError, declare_node_parameters
 from bslip_ros.nodes.request_worker import BoundedWorker, Busy, Pending
 from bslip_ros.nodes.runner import preflight
 from bslip_ros.nodes.service_qos import service_qos
-from bslip_ros.nodes.topic_qos import topic_qos
+from bslip_ros.nodes.topic_qos import contract_qos, stream_qos
 from bslip_ros.nodes.walker_params import (
     policy_from_values,
     walker_from_values,
@@ -147,6 +151,30 @@ def _finite_or_none(x: float) -> float | None:
     return float(x) if math.isfinite(x) else None
 
 
+class RecentMessages:
+    """The last ``size`` messages (serialized bytes) of one topic that has two readers (a
+    TRANSIENT_LOCAL and a VOLATILE one): a TRANSIENT_LOCAL writer reaches both, and its
+    message is recorded only the first time. (An exact repeat of a message within the last
+    ``size`` is recorded once too.) Thread-safe."""
+
+    def __init__(self, size: int = 4096) -> None:
+        self._order: deque[bytes] = deque()
+        self._set: set[bytes] = set()
+        self._size = size
+        self._lock = threading.Lock()
+
+    def first(self, data: bytes) -> bool:
+        """Whether ``data`` is new (and remember it)."""
+        with self._lock:
+            if data in self._set:
+                return False
+            self._set.add(data)
+            self._order.append(data)
+            if len(self._order) > self._size:
+                self._set.discard(self._order.popleft())
+            return True
+
+
 class AnalyzerNode(Node):
     """Records the walker topics and serves periodic-solution and walking-radius requests."""
 
@@ -174,9 +202,10 @@ class AnalyzerNode(Node):
         self._solve_lock = threading.Lock()  # one solve at a time (service and background)
 
         depth = int(self.values["qos_depth"])
-        # topic_qos: the placement contract's topics (swing requests, placements) are read
-        # TRANSIENT_LOCAL, so a recorder that matches their writers late still records what
-        # they sent before (up to qos_depth per topic); every other topic VOLATILE
+        # the placement contract's topics (swing requests, placements) are read both
+        # TRANSIENT_LOCAL (a recorder that matches their writers late still records what they
+        # sent before, up to qos_depth per topic) and VOLATILE (writers that offer only that),
+        # each message once; every other topic VOLATILE
         # /clock too is recorded RELIABLE (the simulator and `bslip replay` publish it
         # reliably), so it is covered by the zero-loss guarantee like every other topic. A
         # best-effort /clock publisher does not match: set clock_best_effort for one.
@@ -186,17 +215,27 @@ class AnalyzerNode(Node):
                                else ReliabilityPolicy.RELIABLE)
         self.subs = []
         self.topic_types: dict[str, str] = {}
+        # the TRANSIENT_LOCAL reader of a contract topic expects VOLATILE writers it cannot
+        # match (its VOLATILE twin records those): no incompatible-QoS warning for them
+        quiet = SubscriptionEventCallbacks(incompatible_qos=lambda _status: None)
         for name, msgtype in self.topic_specs:
-            qos = clock_qos if msgtype == "rosgraph_msgs/msg/Clock" else topic_qos(name, depth)
+            if msgtype == "rosgraph_msgs/msg/Clock":
+                readers = [(clock_qos, None)]
+            elif is_transient_local(name):
+                readers = [(contract_qos(depth), quiet), (stream_qos(depth), None)]
+            else:
+                readers = [(stream_qos(depth), None)]
             topic = self.resolve_topic_name(name)
             is_stride = name.lstrip("/").endswith("stride") and msgtype.endswith("PoseStamped")
-            holder: list = []
-            sub = self.create_subscription(_msg_class(msgtype), name,
-                                           self._make_callback(topic, msgtype, is_stride,
-                                                               holder),
-                                           qos, raw=True)
-            holder.append(sub)
-            self.subs.append(sub)
+            recent = RecentMessages() if len(readers) > 1 else None
+            for qos, events in readers:
+                holder: list = []
+                sub = self.create_subscription(
+                    _msg_class(msgtype), name,
+                    self._make_callback(topic, msgtype, is_stride, holder, recent), qos,
+                    raw=True, event_callbacks=events)
+                holder.append(sub)
+                self.subs.append(sub)
             self.topic_types[topic] = msgtype
             self.received[topic] = 0
 
@@ -246,8 +285,9 @@ class AnalyzerNode(Node):
 
     # -- recording -----------------------------------------------------------------------------
     def _make_callback(self, topic: str, msgtype: str, is_stride: bool,
-                       holder: list):  # noqa: ANN202
-        """The raw-bytes callback of ``topic``: record with the header stamp.
+                       holder: list, recent: RecentMessages | None = None):  # noqa: ANN202
+        """The raw-bytes callback of ``topic``: record with the header stamp (with
+        ``recent``, shared by a topic's two readers: only a message not recorded yet).
 
         With ``self.drain`` (the SingleThreadedExecutor of :func:`main`) the callback also
         takes up to :data:`DRAIN_BATCH` further queued messages of its subscription
@@ -257,6 +297,8 @@ class AnalyzerNode(Node):
         cls = _msg_class(msgtype)
 
         def record(data: bytes) -> None:
+            if recent is not None and not recent.first(data):
+                return
             counts[topic] += 1
             stamp = header_stamp_ns(msgtype, data)
             if stamp is None:
