@@ -160,7 +160,6 @@ def test_a_late_recorder_still_gets_the_placements_already_sent(ros_node, tmp_pa
     that matches the controller only after it answered still records every placement with
     its request's stamp. A VOLATILE reader matched as late (the simulator's kind) gets none
     of them: a (re)started simulator is never handed old answers."""
-    from bag_checks import check_bag, read_ros2_messages
     from rclpy.parameter import Parameter
 
     from bslip_ros.nodes.analyzer import AnalyzerNode
@@ -196,11 +195,19 @@ def test_a_late_recorder_still_gets_the_placements_already_sent(ros_node, tmp_pa
             if n is not None:
                 ros_node.executor.remove_node(n)
                 n.destroy_node()
-    counts = check_bag(tmp_path / "late")
-    assert all(counts[t] == 3 for t in topics), counts
+    assert_recorded_once(tmp_path / "late", topics, stamps)
+
+
+def assert_recorded_once(bag, topics: list[str], stamps: list[int]) -> None:
+    """The bag (checked by both independent readers) holds each of ``topics`` exactly once
+    per header stamp in ``stamps``."""
+    from bag_checks import check_bag, read_ros2_messages
+
+    counts = check_bag(bag)
+    assert all(counts[t] == len(stamps) for t in topics), counts
     recorded: dict[str, list[int]] = {}
     for _schema, channel, _message, decoded in read_ros2_messages(
-            str(next((tmp_path / "late").glob("*.mcap")))):
+            str(next(bag.glob("*.mcap")))):
         if channel.topic in topics:
             recorded.setdefault(channel.topic, []).append(ns(decoded.header.stamp))
     assert all(sorted(recorded[t]) == stamps for t in topics), recorded
@@ -210,7 +217,6 @@ def test_a_users_volatile_placement_writer_is_recorded_once(ros_node, tmp_path):
     """A user's own controller that publishes placements VOLATILE (rclpy's default) is still
     recorded: the analyzer reads the contract topics VOLATILE too, next to TRANSIENT_LOCAL,
     and keeps each message once (a TRANSIENT_LOCAL writer reaches both readers)."""
-    from bag_checks import check_bag, read_ros2_messages
     from rclpy.parameter import Parameter
 
     from bslip_ros.nodes.analyzer import AnalyzerNode
@@ -244,14 +250,7 @@ def test_a_users_volatile_placement_writer_is_recorded_once(ros_node, tmp_path):
             ros_node.node.destroy_publisher(pub)
         ros_node.executor.remove_node(analyzer)
         analyzer.destroy_node()
-    counts = check_bag(tmp_path / "user")
-    assert all(counts[t] == len(stamps) for t in names), counts
-    recorded: dict[str, list[int]] = {}
-    for _schema, channel, _message, decoded in read_ros2_messages(
-            str(next((tmp_path / "user").glob("*.mcap")))):
-        if channel.topic in names:
-            recorded.setdefault(channel.topic, []).append(ns(decoded.header.stamp))
-    assert all(sorted(recorded[t]) == stamps for t in names), recorded
+    assert_recorded_once(tmp_path / "user", names, stamps)
 
 
 def test_placements_are_recorded_without_loss_through_a_recorder_stall(launch, tmp_path):
