@@ -151,6 +151,10 @@ def _finite_or_none(x: float) -> float | None:
     return float(x) if math.isfinite(x) else None
 
 
+#: period (s, wall) of the storage failure's diagnostics status while it lasts
+FAILURE_PERIOD_S = 1.0
+
+
 class RecentMessages:
     """The last ``size`` messages (serialized bytes) of one topic that has two readers (a
     TRANSIENT_LOCAL and a VOLATILE one): a TRANSIENT_LOCAL writer reaches both, and its
@@ -247,6 +251,11 @@ class AnalyzerNode(Node):
         #: storage failures (ERROR) are reported here, next to the simulator's diagnostics
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, "diagnostics", 100)
         self.recording_failure: str | None = None
+        #: the last storage failure's status, republished every FAILURE_PERIOD_S (diagnostics
+        #: are periodic: a monitor that subscribes late, or matched late, still sees it) until
+        #: a new bag opens
+        self._failure_status: DiagnosticStatus | None = None
+        self._failure_due = 0.0
         qos = service_qos()
         self.create_service(Trigger, "~/start_recording", self._srv_start, qos_profile=qos)
         self.create_service(Trigger, "~/stop_recording", self._srv_stop, qos_profile=qos)
@@ -372,6 +381,7 @@ class AnalyzerNode(Node):
                                f"{str(self.values['output_dir'])!r}): {kind}{exc}")
             path = rec.path
             self.recorder = rec
+            self._failure_status = None  # recording again: the failure is no longer current
             self._walker_pending = True
             self.last_bag = path
         self.get_logger().info(f"recording {len(self.topic_types)} topics into {path}")
@@ -441,6 +451,8 @@ class AnalyzerNode(Node):
         return True, json.dumps(info)
 
     def _tick(self) -> None:
+        if self._failure_status is not None and time.monotonic() >= self._failure_due:
+            self._publish_failure()
         rec = self.recorder
         if rec is not None:
             try:
@@ -471,6 +483,16 @@ class AnalyzerNode(Node):
         status.values = [KeyValue(key="bag", value=str(rec.path)),
                          KeyValue(key="reason", value=str(exc)),
                          KeyValue(key="messages written", value=str(n))]
+        self._failure_status = status
+        self._publish_failure()
+
+    def _publish_failure(self) -> None:
+        """Publish the current storage failure on ``diagnostics`` (now, then every
+        FAILURE_PERIOD_S from :meth:`_tick`)."""
+        status = self._failure_status
+        if status is None:
+            return
+        self._failure_due = time.monotonic() + FAILURE_PERIOD_S
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = self.get_clock().now().to_msg()
         with contextlib.suppress(Exception):  # never let reporting crash the node
