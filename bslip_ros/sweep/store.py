@@ -21,11 +21,16 @@ import io
 import json
 import math
 import os
+import time
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
 MAGIC = "# bslip-sweep "
+#: appended rows are flushed to the OS at once (a killed process loses nothing) and fsync'ed
+#: at most this often (s) and on close: a power loss loses at most this much. (One fsync
+#: per map half-row cost the map's parent process 2.5 s of waiting.)
+SYNC_INTERVAL_S = 1.0
 
 
 class ResumeMismatchError(ValueError):
@@ -63,6 +68,7 @@ class ResultsFile:
         self.columns = list(columns)
         self.meta = json.loads(json.dumps(meta))  # normalised (tuples -> lists)
         self._handle: io.TextIOBase | None = None
+        self._synced = 0.0  # time.monotonic() of the last fsync
 
     # -- reading -------------------------------------------------------------------------
     def read_rows(self) -> list[dict[str, Any]]:
@@ -106,12 +112,16 @@ class ResultsFile:
         return ",".join(_format(row[name]) for name, _ in self.columns) + "\n"
 
     def append(self, rows: Iterable[dict[str, Any]]) -> None:
-        """Write rows and flush them to disk now."""
+        """Write rows and flush them to the OS now (fsync: at most every SYNC_INTERVAL_S,
+        and on close)."""
         if self._handle is None:
             raise RuntimeError("ResultsFile.append before open()")
         self._handle.write("".join(self._line(row) for row in rows))
         self._handle.flush()
-        os.fsync(self._handle.fileno())
+        now = time.monotonic()
+        if now - self._synced >= SYNC_INTERVAL_S:
+            os.fsync(self._handle.fileno())
+            self._synced = now
 
     def rewrite(self, rows: Iterable[dict[str, Any]]) -> None:
         """Replace the file's rows by ``rows`` (atomically), e.g. sorted once a sweep is done;
@@ -127,6 +137,8 @@ class ResultsFile:
 
     def close(self) -> None:
         if self._handle is not None:
+            self._handle.flush()
+            os.fsync(self._handle.fileno())
             self._handle.close()
             self._handle = None
 
