@@ -156,6 +156,26 @@ def wait_radius(ros_node, n_strides: int, node: str = "/bslip_analyzer",
         time.sleep(0.2)
 
 
+def add_gait_topics(rec, k1: float, k2: float, m: float, g: float,  # noqa: ANN001
+                    extra: tuple[tuple[str, str], ...] = ()) -> None:
+    """Declare a gait bag's topics (odom, both wrenches, stride poses, then ``extra`` (topic,
+    type) pairs, /bslip/walker) in the open BagRecorder ``rec`` and write the walker JSON
+    (k1, k2 in N/m, m in kg, g in m/s²) that analyze-bag reads, at stamp 0."""
+    from rclpy.serialization import serialize_message
+    from std_msgs.msg import String
+
+    from bslip_ros.bags.recorder import WALKER_INFO_TOPIC
+
+    for topic, msgtype in (("/odom", "nav_msgs/msg/Odometry"),
+                           ("/leg1/wrench", "geometry_msgs/msg/WrenchStamped"),
+                           ("/leg2/wrench", "geometry_msgs/msg/WrenchStamped"),
+                           ("/stride", "geometry_msgs/msg/PoseStamped"), *extra,
+                           (WALKER_INFO_TOPIC, "std_msgs/msg/String")):
+        rec.add_topic(topic, msgtype)
+    walker = {"walker": {"k1": k1, "k2": k2, "m": m, "g": g}}
+    rec.write(WALKER_INFO_TOPIC, 0, serialize_message(String(data=json.dumps(walker))))
+
+
 def write_circle_bag(path: Path, n: int = 1200, chunk_bytes: int = 4096,
                      radius: float = 9.0, stride_every: int = 100) -> dict:
     """A synthetic walk on a circle of ``radius`` (odom, two wrenches, stride poses every
@@ -166,9 +186,8 @@ def write_circle_bag(path: Path, n: int = 1200, chunk_bytes: int = 4096,
     from geometry_msgs.msg import PoseStamped, WrenchStamped
     from nav_msgs.msg import Odometry
     from rclpy.serialization import serialize_message
-    from std_msgs.msg import String
 
-    from bslip_ros.bags.recorder import WALKER_INFO_TOPIC, BagRecorder
+    from bslip_ros.bags.recorder import BagRecorder
 
     def stamp(m, ns: int):  # noqa: ANN001, ANN202
         m.header.stamp.sec, m.header.stamp.nanosec = divmod(ns, 1_000_000_000)
@@ -176,14 +195,7 @@ def write_circle_bag(path: Path, n: int = 1200, chunk_bytes: int = 4096,
 
     strides = 0
     with BagRecorder(path, chunk_bytes=chunk_bytes) as rec:
-        for topic, msgtype in (("/odom", "nav_msgs/msg/Odometry"),
-                               ("/leg1/wrench", "geometry_msgs/msg/WrenchStamped"),
-                               ("/leg2/wrench", "geometry_msgs/msg/WrenchStamped"),
-                               ("/stride", "geometry_msgs/msg/PoseStamped"),
-                               (WALKER_INFO_TOPIC, "std_msgs/msg/String")):
-            rec.add_topic(topic, msgtype)
-        walker = {"walker": {"k1": 14000.0, "k2": 14000.0, "m": 80.0, "g": 9.81}}
-        rec.write(WALKER_INFO_TOPIC, 0, serialize_message(String(data=json.dumps(walker))))
+        add_gait_topics(rec, 14000.0, 14000.0, 80.0, 9.81)
         for i in range(n):
             ns = i * 1_000_000
             phi = i / stride_every * 0.1

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from bag_checks import add_gait_topics
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped, PoseStamped, Vector3Stamped, WrenchStamped
@@ -29,7 +30,6 @@ from bslip_ros.bags.analysis import analyze, step_widths, stride_radii, summariz
 from bslip_ros.bags.reader import read_walker_bag
 from bslip_ros.bags.recorder import (
     TYPESTORE,
-    WALKER_INFO_TOPIC,
     WALKER_TOPIC_TYPES,
     BagNameError,
     BagRecorder,
@@ -227,16 +227,9 @@ def test_analyze_bag_of_a_known_walk(tmp_path):
     bag = tmp_path / "walk"
     radius, k, m, g = 12.0, 14000.0, 80.0, 9.81
     with BagRecorder(bag) as rec:
-        for topic, msgtype in (("/odom", "nav_msgs/msg/Odometry"),
-                               ("/leg1/wrench", "geometry_msgs/msg/WrenchStamped"),
-                               ("/leg2/wrench", "geometry_msgs/msg/WrenchStamped"),
-                               ("/stride", "geometry_msgs/msg/PoseStamped"),
-                               ("/leg1/touchdown", "geometry_msgs/msg/PointStamped"),
-                               ("/leg2/touchdown", "geometry_msgs/msg/PointStamped"),
-                               (WALKER_INFO_TOPIC, "std_msgs/msg/String")):
-            rec.add_topic(topic, msgtype)
-        walker = {"walker": {"k1": k, "k2": k, "m": m, "g": g}}
-        rec.write(WALKER_INFO_TOPIC, 0, serialize_message(String(data=json.dumps(walker))))
+        add_gait_topics(rec, k, k, m, g, extra=(
+            ("/leg1/touchdown", "geometry_msgs/msg/PointStamped"),
+            ("/leg2/touchdown", "geometry_msgs/msg/PointStamped")))
         e0 = 800.0
         for i in range(2001):  # vertical oscillation: KE + PE + spring energy = e0 exactly
             ns = i * 1_000_000

@@ -15,10 +15,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from bag_checks import add_gait_topics
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.serialization import serialize_message
-from std_msgs.msg import String
 
 from bslip_ros.bags.analysis import (
     STRAIGHT_SIGMAS,
@@ -28,7 +28,7 @@ from bslip_ros.bags.analysis import (
     summarize_radii,
 )
 from bslip_ros.bags.reader import read_walker_bag
-from bslip_ros.bags.recorder import WALKER_INFO_TOPIC, BagRecorder
+from bslip_ros.bags.recorder import BagRecorder
 from bslip_ros.cli.bag_commands import format_report
 from bslip_ros.cli.main import main
 from bslip_ros.figures.gait_panels import simulate_gait
@@ -46,14 +46,7 @@ def write_gait_bag(path, run) -> None:
     """odom, both legs' wrenches, stride poses and /bslip/walker of a simulated gait."""
     p = run.params
     with BagRecorder(path) as rec:
-        for topic, msgtype in (("/odom", "nav_msgs/msg/Odometry"),
-                               ("/leg1/wrench", "geometry_msgs/msg/WrenchStamped"),
-                               ("/leg2/wrench", "geometry_msgs/msg/WrenchStamped"),
-                               ("/stride", "geometry_msgs/msg/PoseStamped"),
-                               (WALKER_INFO_TOPIC, "std_msgs/msg/String")):
-            rec.add_topic(topic, msgtype)
-        walker = {"walker": {"k1": p.k[0], "k2": p.k[1], "m": p.m, "g": p.g}}
-        rec.write(WALKER_INFO_TOPIC, 0, serialize_message(String(data=json.dumps(walker))))
+        add_gait_topics(rec, p.k[0], p.k[1], p.m, p.g)
         keep = np.r_[np.diff(run.t) > 0, True]  # one sample per instant (phases share ends)
         for t, y, f in zip(run.t[keep], run.y[keep], run.forces[keep], strict=True):
             o = Odometry()
