@@ -457,7 +457,7 @@ def _walk(spec: BranchSpec, probe: _Probe, start: BranchPoint, u0: np.ndarray,
             if end_pt is not None:
                 if end_pt.stable != prev.stable and not located:
                     # e.g. a step over a fold that lands beyond the range on the other side
-                    _record_crossing(spec, prev, end_pt, direction, bifs)
+                    bifs.append(_bracket(prev, end_pt, direction))
                     if prev.stable and stable_end is None:
                         stable_end = bifs[-1]
                 points.append(end_pt)
@@ -479,11 +479,6 @@ def _walk(spec: BranchSpec, probe: _Probe, start: BranchPoint, u0: np.ndarray,
         u, t, prev, s = u_new, t_new, pt, pt.s
         h = min(h * 1.5, spec.h_max) if iters <= 2 else (0.7 * h if iters >= 5 else h)
         h = max(h, spec.h_min)
-
-
-def _record_crossing(spec: BranchSpec, a: BranchPoint, b: BranchPoint, direction: int,
-                     bifs: list[BranchEnd]) -> None:
-    bifs.append(_bracket(a, b, direction))
 
 
 def _bracket(a: BranchPoint, b: BranchPoint, direction: int) -> BranchEnd:

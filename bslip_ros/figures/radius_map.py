@@ -86,6 +86,10 @@ MAP_NEWTON_MAX_ITER = 6
 #: Smallest line-search factor of a map solve: every converging solve of the full A(0.05)
 #: map takes full Newton steps only, so a seed whose step is not accepted whole is given up.
 MAP_MIN_LAMBDA = 1.0
+#: corrector iterations of the continuation that names a row end's cause
+#: (:func:`continued_cause`) before it halves its step: in the rows traced, converging
+#: correctors took <= 3; the default 8 spent 9 strides on each one that failed
+MAP_CORRECTOR_MAX_ITER = 4
 
 
 @dataclass(frozen=True)
@@ -296,7 +300,7 @@ def half_row_task(spec: MapSpec, ia: int, direction: int, start: dict[str, Any] 
     when they hold this whole half-row (up to its last point), else the half-row is solved
     afresh (its chord steps need the Jacobians of the points before, which the file does
     not keep), so a resumed map equals an uninterrupted one exactly.
-    Each further point is seeded by :func:`predictor_seeds` from the previous four points
+    Each further point is seeded by :func:`predictor_seeds` from the previous six points
     of the half-row, and its first Newton step is a chord step with the Jacobian
     extrapolated from the previous two (:func:`jacobian_guess`). Returns the points in
     walking order; the start point is included only for direction +1.
@@ -359,6 +363,7 @@ def _known_half_row(spec: MapSpec, start: dict[str, Any], direction: int,
             return None
         points.append(prev)
         ik += direction
+    # nothing after the start (it is the last point inside the cap): the walk marks it
     return points if points else None
 
 
@@ -392,7 +397,7 @@ def continued_cause(spec: MapSpec, good: dict[str, Any], bad: dict[str, Any],
         # classified where it is found (not bisected), at the map's own tolerances (the
         # default arclength steps: steps sized to the 50 N/m interval took more strides)
         tol=0.1 * spec.dk_step, rtol=spec.rtol, corrector_tol=spec.newton_tol,
-        corrector_max_iter=4, locate=False)
+        corrector_max_iter=MAP_CORRECTOR_MAX_ITER, locate=False)
     try:
         branch = continue_branch(branch_spec, directions=(direction,), start_xc=row_xc(good))
     except (NoSolutionError, ValueError):

@@ -330,20 +330,31 @@ def _locate(kind, code, y_old, F, h, t, xa, xb, ga, gb, feet, l0, td_height, tmp
     return xb
 
 
+#: what the ends of a step say about an event function q = direction * g in it
+_NO_ROOT = 0  # no sign change, no extremum that could hold a root pair
+_CROSSING = 1  # q rises through 0 between the step's ends
+_MAXIMUM = 2  # both ends q < 0, q's rate falls through 0: an interior maximum
+_MINIMUM = 3  # both ends q >= 0, q's rate rises through 0: an interior minimum
+
+
 @njit(cache=True, inline="always")
-def _may_fire(code, g_old, g_new, r_old, r_new):
-    """Whether :func:`_step_root` needs the dense output of the step: the event function
-    changes sign the firing way, or its rate changes sign towards an interior extremum that
-    could hold a root pair (the same tests as :func:`_step_root`, without the dense output)."""
+def _root_kind(code, g_old, g_new, r_old, r_new):
+    """:data:`_NO_ROOT`, :data:`_CROSSING`, :data:`_MAXIMUM` or :data:`_MINIMUM` for event
+    ``code`` from its values and rates at the ends of a step (no dense output needed): the
+    one test of whether a step may hold the event (:func:`_integrate` computes the dense
+    output only then) and of where :func:`_step_root` looks for it."""
     d = _event_direction(code)
     qo = d * g_old
     qn = d * g_new
     if qo < 0.0 and qn >= 0.0:
-        return True
+        return _CROSSING
     ro = d * r_old
     rn = d * r_new
-    return (qo < 0.0 and qn < 0.0 and ro > 0.0 and rn < 0.0) or (
-        qo >= 0.0 and qn >= 0.0 and ro < 0.0 and rn > 0.0)
+    if qo < 0.0 and qn < 0.0 and ro > 0.0 and rn < 0.0:
+        return _MAXIMUM
+    if qo >= 0.0 and qn >= 0.0 and ro < 0.0 and rn > 0.0:
+        return _MINIMUM
+    return _NO_ROOT
 
 
 @njit(cache=True)
@@ -357,22 +368,17 @@ def _step_root(code, y_old, F, h, t, g_old, g_new, r_old, r_new, feet, l0, td_he
     event is then the rising root before the maximum, or the one after the minimum. (A
     grazing touchdown: the CoM rises through the touchdown height and falls back within
     one step; a leg that reaches its rest length and recompresses.)"""
-    d = _event_direction(code)
-    qo = d * g_old
-    qn = d * g_new
-    if qo < 0.0 and qn >= 0.0:
+    kind = _root_kind(code, g_old, g_new, r_old, r_new)
+    if kind == _CROSSING:
         return _locate(0, code, y_old, F, h, t, 0.0, 1.0, g_old, g_new, feet, l0, td_height, tmp)
-    ro = d * r_old
-    rn = d * r_new
-    maximum = qo < 0.0 and qn < 0.0 and ro > 0.0 and rn < 0.0
-    minimum = qo >= 0.0 and qn >= 0.0 and ro < 0.0 and rn > 0.0
-    if not (maximum or minimum):
+    if kind == _NO_ROOT:
         return 2.0
+    d = _event_direction(code)
     xs = _locate(1, code, y_old, F, h, t, 0.0, 1.0, r_old, r_new, feet, l0, td_height, tmp)
     gs = _dense_event(0, code, y_old, F, xs, feet, l0, td_height, tmp)
-    if maximum and d * gs >= 0.0:
+    if kind == _MAXIMUM and d * gs >= 0.0:
         return _locate(0, code, y_old, F, h, t, 0.0, xs, g_old, gs, feet, l0, td_height, tmp)
-    if minimum and d * gs < 0.0:
+    if kind == _MINIMUM and d * gs < 0.0:
         return _locate(0, code, y_old, F, h, t, xs, 1.0, gs, g_new, feet, l0, td_height, tmp)
     return 2.0
 
@@ -445,13 +451,13 @@ def _integrate(Y0, t0, feet, active, k, l0, m, g, nc, pf, dpar, codes, td_height
             step_rejected = True
             continue
         # dense output of the state, only for a step that holds a sample or may hold an
-        # event (:func:`_may_fire`: a sign change or an interior extremum of an event
+        # event (:func:`_root_kind`: a sign change or an interior extremum of an event
         # function); the seeds' dense output only at an event
         dense = dt_out > 0.0 and next_sample < t + h
         for c in range(n_codes):
             g_new[c] = event_value(codes[c], y_new, feet, l0, td_height)
             r_new[c] = event_rate(codes[c], y_new, feet)
-            if _may_fire(codes[c], g_old[c], g_new[c], r_old[c], r_new[c]):
+            if _root_kind(codes[c], g_old[c], g_new[c], r_old[c], r_new[c]) != _NO_ROOT:
                 dense = True
         best_x = 2.0
         best_c = -1
