@@ -12,16 +12,16 @@ from setuptools import find_packages, setup
 
 PACKAGE = "bslip_ros"
 
-#: (function, console-script names). The nodes' entries (bslip_ros.spec.entry) answer --help
+#: (function, console-script names). The nodes' entries (bslip_ros.parameters.entry) answer --help
 #: before importing rclpy. Each node gets a ``bslip-*`` name for the venv's PATH
 #: and a short name for ``ros2 run bslip_ros <name>``.
 ENTRY_POINTS = {
     "bslip_ros.cli.main:main": ["bslip"],
-    "bslip_ros.spec.entry:simulator": ["bslip-simulator", "simulator"],
-    "bslip_ros.spec.entry:controller": ["bslip-controller", "controller"],
-    "bslip_ros.spec.entry:analyzer": ["bslip-analyzer", "analyzer"],
-    "bslip_ros.spec.entry:bringup": ["bslip-bringup", "bringup"],
-    "bslip_ros.spec.entry:heartbeat": ["bslip-heartbeat", "heartbeat"],
+    "bslip_ros.parameters.entry:simulator": ["bslip-simulator", "simulator"],
+    "bslip_ros.parameters.entry:controller": ["bslip-controller", "controller"],
+    "bslip_ros.parameters.entry:analyzer": ["bslip-analyzer", "analyzer"],
+    "bslip_ros.parameters.entry:bringup": ["bslip-bringup", "bringup"],
+    "bslip_ros.parameters.entry:heartbeat": ["bslip-heartbeat", "heartbeat"],
 }
 
 setup(

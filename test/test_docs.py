@@ -16,7 +16,7 @@ parameter spec), not against a list kept here:
   launch file exists;
 - relative links (``[x](nodes.md)``) outside HTML comments point at existing files;
 - ROS parameters: every ``-p [node:]name:=value`` names a parameter of that node (the spec,
-  ``bslip_ros.spec.nodes``), and a backticked snake_case word that is not a parameter but
+  ``bslip_ros.parameters.nodes``), and a backticked snake_case word that is not a parameter but
   within a typo of one (``max_stides``) is reported with the parameter it resembles.
 """
 
@@ -225,7 +225,7 @@ def console_scripts() -> frozenset[str]:
 def executable_help(name: str) -> str | None:
     """``name --help`` (None before the spec's ``--help``, which exits without starting DDS:
     the executables would start their nodes instead)."""
-    if importlib.util.find_spec("bslip_ros.spec") is None:
+    if importlib.util.find_spec("bslip_ros.parameters") is None:
         return None
     result = subprocess.run([str(VENV_BIN / name), "--help"], capture_output=True, text=True,
                             timeout=60, stdin=subprocess.DEVNULL)
@@ -271,9 +271,9 @@ def bad_command_lines(text: str) -> list[str]:
 def parameter_spec() -> dict[str, set[str]]:
     """``{node: the parameter names it accepts}`` from the spec (skip until it exists)."""
     try:
-        from bslip_ros.spec.nodes import NODES, known_names
+        from bslip_ros.parameters.nodes import NODES, known_names
     except ImportError:
-        pytest.skip("the parameter spec (bslip_ros.spec.nodes) is not in this tree")
+        pytest.skip("the parameter spec (bslip_ros.parameters.nodes) is not in this tree")
     return {node: known_names(node) for node in NODES}
 
 

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from bslip_ros.spec.nodes import EXECUTABLES, node_params
+from bslip_ros.parameters.nodes import EXECUTABLES, node_params
 
 BIN = Path(sys.executable).parent
 
@@ -30,9 +30,9 @@ def _seconds(argv: list[str], **kwargs) -> tuple[float, subprocess.CompletedProc
 @pytest.fixture(scope="module")
 def import_seconds() -> float:
     """Wall time, measured now, of an interpreter that imports what every help needs
-    (``bslip_ros.spec.help``: the parameter spec and the core it validates with): the
+    (``bslip_ros.parameters.help``: the parameter spec and the core it validates with): the
     machine's load at this moment, as a baseline for the 2 s limit."""
-    return min(_seconds([sys.executable, "-c", "import bslip_ros.spec.help"])[0]
+    return min(_seconds([sys.executable, "-c", "import bslip_ros.parameters.help"])[0]
                for _ in range(2))
 
 
@@ -63,7 +63,7 @@ def test_help_lists_the_parameters_without_ros(exe, tmp_path, import_seconds):
 
 def test_help_after_ros_args_is_not_ours():
     """``--help`` belongs to us only before ``--ros-args`` (after it, it is a ROS argument)."""
-    from bslip_ros.spec.help import wants_help
+    from bslip_ros.parameters.help import wants_help
 
     assert wants_help(["x", "--help"]) and wants_help(["x", "-h", "--ros-args"])
     assert not wants_help(["x", "--ros-args", "--help"])

@@ -13,8 +13,8 @@ from rclpy.signals import SignalHandlerOptions
 from bslip_ros.model import BO, WO, reference_walker
 from bslip_ros.nodes.parameters import NodeParameterError, declare_node_parameters
 from bslip_ros.nodes.walker_params import walker_from_parameters
-from bslip_ros.spec import Param as ParamSpec
-from bslip_ros.spec.walker import check_walker_values, policy_from_values, walker_from_values
+from bslip_ros.parameters import Param as ParamSpec
+from bslip_ros.parameters.walker import check_walker_values, policy_from_values, walker_from_values
 
 
 def test_defaults_are_the_reference_walker():

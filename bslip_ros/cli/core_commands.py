@@ -27,8 +27,8 @@ from bslip_ros.model import (
     find_periodic,
     stability_6d,
 )
-from bslip_ros.spec import cli as spec_cli
-from bslip_ros.spec.cli import finite_float
+from bslip_ros.parameters import cli as spec_cli
+from bslip_ros.parameters.cli import finite_float
 
 
 def walker_from_args(args: argparse.Namespace) -> WalkerParams:

@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 
 from bslip_ros.cli.main import UsageError
-from bslip_ros.spec.cli import add_walker_options
+from bslip_ros.parameters.cli import add_walker_options
 
 
 def _finite(name: str, value: float, positive: bool = False, nonneg: bool = False) -> float:
@@ -80,7 +80,7 @@ def _out_dir(args: argparse.Namespace) -> Path:
 
 
 def _walker_args(p: argparse.ArgumentParser, diffs: bool = True) -> None:
-    """The walker options of the spec (:mod:`bslip_ros.spec.cli`); map sweeps dk, dalpha."""
+    """The walker options of the spec (:mod:`bslip_ros.parameters.cli`); map sweeps dk, dalpha."""
     names = ["config", "beta0", "dbeta_deg", "dl0"] + (["dk", "dalpha_deg"] if diffs else [])
     add_walker_options(p, names, overrides=False)
 

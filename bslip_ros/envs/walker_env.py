@@ -92,8 +92,8 @@ def load_walker(config: str | Path) -> WalkerParams:
     keys of its ``/**`` and ``bslip_simulator`` blocks, the later block in the file winning
     (as in ROS). Raises the spec's error for an unreadable file, the core's
     ``ParameterError`` for an invalid walker."""
-    from bslip_ros.spec.ros_args import load_params_file
-    from bslip_ros.spec.walker import WALKER_PARAMS, walker_from_values
+    from bslip_ros.parameters.ros_args import load_params_file
+    from bslip_ros.parameters.walker import WALKER_PARAMS, walker_from_values
 
     names = {p.name for p in WALKER_PARAMS}
     values: dict[str, Any] = {}

@@ -96,8 +96,8 @@ from bslip_ros.nodes.walker_params import (
     walker_from_values,
     walker_values,
 )
-from bslip_ros.spec.entry import EARLY_SIGNALS
-from bslip_ros.spec.nodes import ANALYZER_PARAMS
+from bslip_ros.parameters.entry import EARLY_SIGNALS
+from bslip_ros.parameters.nodes import ANALYZER_PARAMS
 
 #: Default recorded topics: every simulator and controller topic (relative names) and /clock.
 DEFAULT_TOPICS: tuple[str, ...] = tuple(WALKER_TOPIC_TYPES)
@@ -120,7 +120,7 @@ SOLUTION_FIELDS: tuple[str, ...] = (
     "stride_duration", "heading_change", "residual",
 )
 
-NODE_SPECS = ANALYZER_PARAMS  # declared in bslip_ros.spec.nodes (with DEFAULT_TOPICS)
+NODE_SPECS = ANALYZER_PARAMS  # declared in bslip_ros.parameters.nodes (with DEFAULT_TOPICS)
 
 
 def _msg_class(msgtype: str) -> type:

@@ -40,7 +40,7 @@ from bslip_ros.nodes.controller import ControllerNode
 from bslip_ros.nodes.controller_loader import ControllerLoadError, controller_factory
 from bslip_ros.nodes.runner import preflight, run_nodes
 from bslip_ros.nodes.simulator import SimulatorNode
-from bslip_ros.spec.entry import bringup_parser, options_text
+from bslip_ros.parameters.entry import bringup_parser, options_text
 
 PROG = "bslip-bringup"
 

@@ -2,7 +2,7 @@
 
 The smallest real node of the package. It proves that the package's executables start, take
 ``--ros-args`` and talk over DDS (test/test_ros_smoke.py), and it shows the pattern every node
-here follows: parameters from the spec (``rate``, ``frame_id``: :mod:`bslip_ros.spec.nodes`),
+here follows: parameters from the spec (``rate``, ``frame_id``: :mod:`bslip_ros.parameters.nodes`),
 validated at start-up and at run time by one callback, the process run by
 :func:`bslip_ros.nodes.runner.run_nodes`.
 

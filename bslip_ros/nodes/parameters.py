@@ -1,11 +1,11 @@
 """The ROS side of the parameter spec: declare a node's parameters, validate every change.
 
 :func:`declare_node_parameters` declares all parameters of one node of
-:data:`bslip_ros.spec.nodes.NODES` on an rclpy node and registers ONE on-set callback that
+:data:`bslip_ros.parameters.nodes.NODES` on an rclpy node and registers ONE on-set callback that
 validates both the start-up values (rclpy applies the params file and ``-p`` overrides while
 declaring, and calls the on-set callbacks) and every later update:
 
-1. per parameter: type, range and choices (:meth:`bslip_ros.spec.Param.coerce`); read-only
+1. per parameter: type, range and choices (:meth:`bslip_ros.parameters.Param.coerce`); read-only
    parameters only at start-up;
 2. the whole would-be set: a walker that the core refuses (``WalkerParams``: the last word on
    physics, e.g. "energy too low to walk"), then the node's own ``check``.
@@ -19,7 +19,7 @@ declared with ``dynamic_typing=True`` and the ranges are attached only after the
 values passed the callback, so a refusal says ``"dk = 'abc' refused: dk must be a finite
 number in [-40000, 40000] N/m"`` instead of rclpy's bare "Wrong parameter type". An integer
 given for a floating-point parameter (``dk: 400``, ``-p dk:=400``) is stored as a float.
-Unknown parameters are refused before ``rclpy.init`` by :mod:`bslip_ros.spec.ros_args`.
+Unknown parameters are refused before ``rclpy.init`` by :mod:`bslip_ros.parameters.ros_args`.
 """
 
 from __future__ import annotations
@@ -36,14 +36,14 @@ from rclpy.exceptions import InvalidParameterValueException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from bslip_ros.spec.nodes import node_params
-from bslip_ros.spec.params import NodeParameterError, Param, Value
-from bslip_ros.spec.walker import WALKER_PARAMS, check_walker_values
+from bslip_ros.parameters.nodes import node_params
+from bslip_ros.parameters.params import NodeParameterError, Param, Value
+from bslip_ros.parameters.walker import WALKER_PARAMS, check_walker_values
 
 __all__ = ["Check", "NodeParameterError", "Param", "ParamSpec", "Value", "current",
            "declare_node_parameters", "descriptor"]
 
-#: the former name of :class:`bslip_ros.spec.Param`
+#: the former name of :class:`bslip_ros.parameters.Param`
 ParamSpec = Param
 
 #: A node's whole-set check: (would-be values of all its parameters, the names being set,
@@ -82,7 +82,7 @@ def current(node: Node, params: Iterable[Param]) -> dict[str, Value]:
 
 def declare_node_parameters(node: Node, spec_node: str, check: Check | None = None
                             ) -> dict[str, Value]:
-    """Declare every parameter of ``spec_node`` (a :data:`~bslip_ros.spec.nodes.NODES`
+    """Declare every parameter of ``spec_node`` (a :data:`~bslip_ros.parameters.nodes.NODES`
     name) on ``node``; return the checked start-up values.
 
     Raises :class:`NodeParameterError` (naming the parameter and its allowed range, or the

@@ -6,7 +6,7 @@ builds the nodes, spins them in one executor until SIGINT / SIGTERM / external s
 or until a node says it is finished (``node.finished`` true), and destroys everything in
 ``finally``. Before ``rclpy.init`` (so without touching DDS), :func:`preflight` answers
 ``--help`` from the spec and refuses unknown parameters and bad params files
-(:mod:`bslip_ros.spec.ros_args`).
+(:mod:`bslip_ros.parameters.ros_args`).
 
 Exit status (:mod:`bslip_ros.exit_codes`): 0 on a normal stop, 2 with one line on stderr for
 a bad command line, parameter file or parameter value (never a traceback), 3 when a node
@@ -41,10 +41,10 @@ from rclpy.signals import SignalHandlerOptions
 
 from bslip_ros.exit_codes import EXIT_OK, EXIT_USAGE, EXIT_WALK_FAILED
 from bslip_ros.nodes.parameters import NodeParameterError
-from bslip_ros.spec.entry import EARLY_SIGNALS
-from bslip_ros.spec.help import handle_help
-from bslip_ros.spec.nodes import EXECUTABLES
-from bslip_ros.spec.ros_args import RosArgsError, check_ros_args
+from bslip_ros.parameters.entry import EARLY_SIGNALS
+from bslip_ros.parameters.help import handle_help
+from bslip_ros.parameters.nodes import EXECUTABLES
+from bslip_ros.parameters.ros_args import RosArgsError, check_ros_args
 
 #: The executor of every bslip executable: ``"single"`` (rclpy's SingleThreadedExecutor, the
 #: analyzer draining its subscription queues in its callbacks). Measured against the

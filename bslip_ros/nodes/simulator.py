@@ -88,11 +88,11 @@ from bslip_ros.session import (
     WalkSession,
 )
 from bslip_ros.session.inbox import Answer, PlacementInbox, seconds
-from bslip_ros.spec.nodes import NOISE_PARAMS, SIMULATOR_PARAMS
+from bslip_ros.parameters.nodes import NOISE_PARAMS, SIMULATOR_PARAMS
 
 PROG = "bslip-simulator"
 
-SIMULATOR_SPECS = SIMULATOR_PARAMS  # declared in bslip_ros.spec.nodes
+SIMULATOR_SPECS = SIMULATOR_PARAMS  # declared in bslip_ros.parameters.nodes
 
 #: wall seconds of work per timer tick when free-running (keeps services responsive)
 FREE_RUN_SLICE = 0.02

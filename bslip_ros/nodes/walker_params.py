@@ -1,7 +1,7 @@
 """The shared walker parameters of every bslip node, on an rclpy node.
 
 The parameters themselves (names, units, ranges, defaults) are declared once in
-:mod:`bslip_ros.spec.walker` and declared on a node with the rest of its parameters by
+:mod:`bslip_ros.parameters.walker` and declared on a node with the rest of its parameters by
 :func:`bslip_ros.nodes.parameters.declare_node_parameters`. This module reads them back:
 :func:`walker_values`, :func:`walker_from_parameters`, :func:`policy_from_parameters`.
 """
@@ -12,7 +12,7 @@ from rclpy.node import Node
 
 from bslip_ros.model import Policy, WalkerParams
 from bslip_ros.nodes.parameters import Value, current
-from bslip_ros.spec.walker import (
+from bslip_ros.parameters.walker import (
     WALKER_PARAMS,
     check_walker_values,
     policy_from_values,
@@ -23,7 +23,7 @@ __all__ = ["WALKER_PARAMS", "WALKER_SPECS", "check_walker_values", "policy_from_
            "policy_from_values", "walker_from_parameters", "walker_from_values",
            "walker_values"]
 
-#: the former name of :data:`bslip_ros.spec.walker.WALKER_PARAMS`
+#: the former name of :data:`bslip_ros.parameters.walker.WALKER_PARAMS`
 WALKER_SPECS = WALKER_PARAMS
 
 

@@ -1,6 +1,6 @@
 """The parameters of every bslip node and executable, declared once (ROS-free).
 
-Groups: the walker (:mod:`bslip_ros.spec.walker`), the simulator, the controller (the walker
+Groups: the walker (:mod:`bslip_ros.parameters.walker`), the simulator, the controller (the walker
 only), the analyzer and the heartbeat. :data:`NODES` maps each node name to its parameters;
 :data:`EXECUTABLES` maps each executable to the nodes it runs. The ROS adapter
 (:func:`bslip_ros.nodes.parameters.declare_node_parameters`) declares exactly these.
@@ -9,8 +9,8 @@ only), the analyzer and the heartbeat. :data:`NODES` maps each node name to its 
 from __future__ import annotations
 
 from bslip_ros.interfaces import WALKER_TOPICS
-from bslip_ros.spec.params import Param
-from bslip_ros.spec.walker import WALKER_PARAMS
+from bslip_ros.parameters.params import Param
+from bslip_ros.parameters.walker import WALKER_PARAMS
 
 SIMULATOR_PARAMS: tuple[Param, ...] = (
     Param("leg_placement", "bo", "who answers the swing requests: bo / wo (the kernel's "

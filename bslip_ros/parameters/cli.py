@@ -1,8 +1,8 @@
 """The ``bslip`` command line's walker options, built from the walker spec.
 
 ``bslip solve --dk 400 --dalpha 0.5 ...``: one option per walker parameter of
-:mod:`bslip_ros.spec.walker` (``--name`` without the ``_deg`` suffix; angles in degrees),
-checked by the same :meth:`~bslip_ros.spec.Param.coerce` as the nodes' parameters (type,
+:mod:`bslip_ros.parameters.walker` (``--name`` without the ``_deg`` suffix; angles in degrees),
+checked by the same :meth:`~bslip_ros.parameters.Param.coerce` as the nodes' parameters (type,
 finite, range), then by the core's ``WalkerParams`` (the last word on physics).
 """
 
@@ -13,8 +13,8 @@ import math
 from collections.abc import Iterable
 
 from bslip_ros.model import ParameterError, WalkerParams
-from bslip_ros.spec.params import NodeParameterError, Param
-from bslip_ros.spec.walker import (
+from bslip_ros.parameters.params import NodeParameterError, Param
+from bslip_ros.parameters.walker import (
     CORE_TO_SPEC,
     DIFFERENCE_PARAMS,
     OVERRIDE_PARAMS,

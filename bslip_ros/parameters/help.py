@@ -12,8 +12,8 @@ import sys
 import textwrap
 from collections.abc import Sequence
 
-from bslip_ros.spec.nodes import EXECUTABLES, NODES
-from bslip_ros.spec.params import Param
+from bslip_ros.parameters.nodes import EXECUTABLES, NODES
+from bslip_ros.parameters.params import Param
 
 COLUMNS = ("name", "type", "default", "range", "unit")
 

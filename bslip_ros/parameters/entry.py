@@ -32,7 +32,7 @@ if os.path.basename(sys.argv[0]) in _SCRIPTS:  # an executable starting (not a t
 import argparse  # noqa: E402
 import importlib  # noqa: E402
 
-from bslip_ros.spec.help import handle_help  # noqa: E402
+from bslip_ros.parameters.help import handle_help  # noqa: E402
 
 #: executable -> (module with main(), one-line description for --help)
 TARGETS = {

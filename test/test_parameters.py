@@ -20,11 +20,11 @@ import pytest
 from bslip_ros.cli.jsonout import dumps
 from bslip_ros.cli.main import main as bslip_main
 from bslip_ros.model import reference_walker
-from bslip_ros.spec import docs
-from bslip_ros.spec.cli import add_walker_options, walker_from_args
-from bslip_ros.spec.nodes import DEFAULT_TOPICS, EXECUTABLES, NODES, node_params
-from bslip_ros.spec.ros_args import RosArgsError, check_ros_args
-from bslip_ros.spec.walker import WALKER_PARAMS
+from bslip_ros.parameters import docs
+from bslip_ros.parameters.cli import add_walker_options, walker_from_args
+from bslip_ros.parameters.nodes import DEFAULT_TOPICS, EXECUTABLES, NODES, node_params
+from bslip_ros.parameters.ros_args import RosArgsError, check_ros_args
+from bslip_ros.parameters.walker import WALKER_PARAMS
 
 REPO = Path(__file__).resolve().parents[1]
 CONFIG = REPO / "config"
@@ -34,7 +34,7 @@ ALL = EXECUTABLES["bslip-bringup"]
 def test_committed_parameter_docs_are_current():
     committed = (REPO / "docs" / "parameters.md").read_text()
     assert committed == docs.markdown(), \
-        "docs/parameters.md is stale: python -m bslip_ros.spec.docs > docs/parameters.md"
+        "docs/parameters.md is stale: python -m bslip_ros.parameters.docs > docs/parameters.md"
     for node in NODES:
         for p in node_params(node):
             assert f"| `{p.name}` |" in committed
@@ -175,7 +175,7 @@ def test_the_spec_and_the_help_entry_never_import_rclpy():
     import subprocess
     import sys
 
-    code = ("import sys, bslip_ros.spec.entry, bslip_ros.spec.cli, bslip_ros.spec.ros_args, "
-            "bslip_ros.spec.docs, bslip_ros.cli.jsonout; "
+    code = ("import sys, bslip_ros.parameters.entry, bslip_ros.parameters.cli, bslip_ros.parameters.ros_args, "
+            "bslip_ros.parameters.docs, bslip_ros.cli.jsonout; "
             "assert 'rclpy' not in sys.modules, 'rclpy imported'")
     subprocess.run([sys.executable, "-c", code], check=True, timeout=60)

@@ -12,7 +12,7 @@ import math
 from collections.abc import Mapping
 
 from bslip_ros.model import BO, WO, ParameterError, Policy, WalkerParams, reference_walker
-from bslip_ros.spec.params import Param, Value
+from bslip_ros.parameters.params import Param, Value
 
 NAN = math.nan
 

@@ -28,7 +28,7 @@ from pathlib import Path
 
 import yaml
 
-from bslip_ros.spec.nodes import NODES, known_names
+from bslip_ros.parameters.nodes import NODES, known_names
 
 #: ROS options that take one argument (everything else after --ros-args is a flag)
 _WITH_ARGUMENT = {"-r", "--remap", "-p", "--param", "--params-file", "-e", "--enclave",
@@ -161,7 +161,7 @@ def load_params_file(path: str) -> list[tuple[str, dict]]:
 
 def check_ros_args(argv: Sequence[str], nodes: Sequence[str]) -> None:
     """Refuse (:class:`RosArgsError`) what ``argv`` gives the ``nodes`` (names from
-    :data:`~bslip_ros.spec.nodes.NODES`) that they cannot take (see module docstring)."""
+    :data:`~bslip_ros.parameters.nodes.NODES`) that they cannot take (see module docstring)."""
     ros = parse_ros_args(argv)
     fqns = {node: node_fqn(node, ros.remaps) for node in nodes}
     every_node = set().union(*(known_names(n) for n in NODES))

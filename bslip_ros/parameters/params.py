@@ -2,8 +2,8 @@
 
 ROS-free. The ROS adapter (:mod:`bslip_ros.nodes.parameters`) turns a ``Param`` into a
 ``ParameterDescriptor`` and validates through :meth:`Param.coerce`; the ``bslip`` command line
-(:mod:`bslip_ros.spec.cli`) builds its options from the same objects, and every node's
-``--help`` and ``docs/parameters.md`` are printed from them (:mod:`bslip_ros.spec.help`).
+(:mod:`bslip_ros.parameters.cli`) builds its options from the same objects, and every node's
+``--help`` and ``docs/parameters.md`` are printed from them (:mod:`bslip_ros.parameters.help`).
 """
 
 from __future__ import annotations
