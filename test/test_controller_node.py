@@ -162,7 +162,7 @@ def test_a_late_recorder_still_gets_the_placements_already_sent(ros_node, tmp_pa
     of them: a (re)started simulator is never handed old answers."""
     from rclpy.parameter import Parameter
 
-    from bslip_ros.nodes.analyzer import AnalyzerNode
+    from bslip_ros.nodes.recorder_node import RecorderNode
 
     node = ControllerNode(controller=lambda leg, state: ((0.0, 0.0, -1.0), "heading"),
                           context=ros_node.context)
@@ -178,7 +178,7 @@ def test_a_late_recorder_still_gets_the_placements_already_sent(ros_node, tmp_pa
         subs = [ros_node.node.create_subscription(Vector3Stamped, io.placement_topic(leg),
                                                   late[leg].append, VOLATILE)
                 for leg in io.LEGS]
-        analyzer = AnalyzerNode(context=ros_node.context, parameter_overrides=[
+        analyzer = RecorderNode(context=ros_node.context, parameter_overrides=[
             Parameter("output_dir", value=str(tmp_path)), Parameter("bag_name", value="late")])
         ros_node.executor.add_node(analyzer)
         topics = [f"/leg{leg}/{kind}" for leg in io.LEGS for kind in ("placement", "swing")]
@@ -219,9 +219,9 @@ def test_a_users_volatile_placement_writer_is_recorded_once(ros_node, tmp_path):
     and keeps each message once (a TRANSIENT_LOCAL writer reaches both readers)."""
     from rclpy.parameter import Parameter
 
-    from bslip_ros.nodes.analyzer import AnalyzerNode
+    from bslip_ros.nodes.recorder_node import RecorderNode
 
-    analyzer = AnalyzerNode(context=ros_node.context, parameter_overrides=[
+    analyzer = RecorderNode(context=ros_node.context, parameter_overrides=[
         Parameter("output_dir", value=str(tmp_path)), Parameter("bag_name", value="user")])
     ros_node.executor.add_node(analyzer)
     topics = {io.placement_topic(1): VOLATILE, io.placement_topic(2): contract_qos(100)}

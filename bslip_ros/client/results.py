@@ -12,8 +12,9 @@ Every call returns one of the dataclasses below. Each carries an :class:`Outcome
 The payload fields are filled only when ``ok``; otherwise they keep their defaults
 (``None``, NaN or empty). Units are SI (m, m/s, s, rad, 1/m), frames those of the nodes
 (``world``, REP 103); signs follow ROS (a counter-clockwise turn has positive curvature).
-The analyzer's JSON schema is documented in its module docstring
-(:mod:`bslip_ros.nodes.analyzer`); the parsers here are its one typed reader.
+The analyzer's JSON schema is documented in its modules' docstrings
+(:mod:`bslip_ros.nodes.gait_service`, :mod:`bslip_ros.nodes.recorder_node`); the parsers
+here are its one typed reader.
 """
 
 from __future__ import annotations

@@ -45,7 +45,7 @@ from bslip_ros.parameters.entry import bringup_parser, options_text
 PROG = "bslip-bringup"
 
 
-def _analyzer_factory() -> Callable[[], Node] | None:
+def _analyzer_factories() -> list[Callable[[], Node]]:
     try:
         module = importlib.import_module("bslip_ros.nodes.analyzer")
     except ModuleNotFoundError as exc:
@@ -53,8 +53,8 @@ def _analyzer_factory() -> Callable[[], Node] | None:
             raise
         print(f"{PROG}: warning: bslip_ros.nodes.analyzer not found; running without the "
               "analyzer", file=sys.stderr)
-        return None
-    return module.AnalyzerNode
+        return []
+    return module.analyzer_factories()
 
 
 def measured_radius(poses: list) -> tuple[float, int]:
@@ -77,9 +77,9 @@ def measured_radius(poses: list) -> tuple[float, int]:
 def recorded_vs_published(sim: SimulatorNode, counts: dict[str, int]) -> str:
     """``"published == recorded on all N topics"`` or the topics that differ."""
     differ = [f"{t} {n} published, {counts.get(t, 0)} recorded"
-              for t, n in sorted(sim.published.items()) if counts.get(t, 0) != n]
+              for t, n in sorted(sim.out.published.items()) if counts.get(t, 0) != n]
     if not differ:
-        return f"published == recorded on all {len(sim.published)} simulator topics"
+        return f"published == recorded on all {len(sim.out.published)} simulator topics"
     return "MISSING in the bag: " + "; ".join(differ)
 
 
@@ -98,10 +98,10 @@ def result_lines(nodes: list[Node], closed: dict[str, dict]) -> list[str]:
     for path, info in closed.items():
         lines.append(f"bag: {path} ({info.get('messages', 0)} messages; "
                      f"{recorded_vs_published(sim, info.get('counts', {}))})")
-    lines.append(f"simulator: {sim.state}{': ' + sim.reason if sim.reason else ''}")
-    if sim.section_xc:
-        xc = sim.section_xc[-1]
-        line = f"x_c after stride {len(sim.section_xc)} (from odom + touchdown points): " \
+    lines.append(f"simulator: {sim.walk.state}{': ' + sim.reason if sim.reason else ''}")
+    if sim.out.section_xc:
+        xc = sim.out.section_xc[-1]
+        line = f"x_c after stride {len(sim.out.section_xc)} (from odom + touchdown points): " \
                f"{np.array2string(xc, precision=10)}"
         if sim.periodic is not None:
             line += f"; max |x_c - periodic| = {np.max(np.abs(xc - sim.periodic.xc)):.2e}"
@@ -112,7 +112,7 @@ def result_lines(nodes: list[Node], closed: dict[str, dict]) -> list[str]:
                      f"{np.array2string(sol.xc, precision=10)}, max |eigenvalue| "
                      f"{sol.max_abs_eigenvalue:.4f} ({'stable' if sol.stable else 'unstable'})")
         lines.append(f"walking radius (core): {sol.metrics.radius:.6g} m")
-    r, n = measured_radius(list(sim.stride_poses))
+    r, n = measured_radius(list(sim.out.stride_poses))
     lines.append(f"walking radius measured from {n} stride poses: {r:.6g} m")
     return lines
 
@@ -181,9 +181,7 @@ def main(args: list[str] | None = None) -> int:
     # the recorder first and the simulator last, so the analyzer sees its first message
     factories: list[Callable[[], Node]] = []
     if not opts.no_analyzer:
-        analyzer = _analyzer_factory()
-        if analyzer is not None:
-            factories.append(analyzer)
+        factories += _analyzer_factories()
     if not opts.no_controller:
         factories.append(controller)
     factories.append(lambda: SimulatorNode(parameter_overrides=overrides))

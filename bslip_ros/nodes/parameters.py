@@ -36,12 +36,13 @@ from rclpy.exceptions import InvalidParameterValueException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from bslip_ros.model import ParameterError, WalkerParams
 from bslip_ros.parameters.nodes import node_params
 from bslip_ros.parameters.params import NodeParameterError, Param, Value
-from bslip_ros.parameters.walker import WALKER_PARAMS, check_walker_values
+from bslip_ros.parameters.walker import WALKER_PARAMS, walker_from_values
 
-__all__ = ["Check", "NodeParameterError", "Param", "ParamSpec", "Value", "current",
-           "declare_node_parameters", "descriptor"]
+__all__ = ["Check", "NodeParameterError", "Param", "ParamSpec", "Value", "checked_walker",
+           "current", "declare_node_parameters", "descriptor"]
 
 #: the former name of :class:`bslip_ros.parameters.Param`
 ParamSpec = Param
@@ -51,6 +52,12 @@ ParamSpec = Param
 Check = Callable[[Mapping[str, Value], frozenset, bool], "str | None"]
 
 _WALKER_NAMES = frozenset(p.name for p in WALKER_PARAMS)
+
+
+def checked_walker(node: Node) -> WalkerParams | None:
+    """The walker that the on-set check built for the last update of walker parameters
+    accepted on ``node`` (read it in a post-set callback: no second build); None before."""
+    return getattr(node, "_bslip_checked_walker", None)
 
 
 def descriptor(param: Param, with_range: bool = True) -> ParameterDescriptor:
@@ -111,7 +118,10 @@ def declare_node_parameters(node: Node, spec_node: str, check: Check | None = No
         changed = frozenset(update)
         reason = None
         if changed & _WALKER_NAMES:
-            reason = check_walker_values(would_be)
+            try:  # built once per update: the node's post-set callback takes it
+                node._bslip_checked_walker = walker_from_values(would_be)
+            except ParameterError as exc:
+                reason = f"invalid walker: {exc}"
         if reason is None and check is not None:
             reason = check(would_be, changed, startup)
         if reason:

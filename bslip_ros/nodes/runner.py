@@ -125,7 +125,7 @@ def run_nodes(
     args: list[str] | None = None,
     on_finished: Callable[[list[Node]], None] | None = None,
     on_exit: Callable[[list[Node]], None] | None = None,
-    executor: str = EXECUTOR,
+    executor: str | Callable[[list[Node]], str] = EXECUTOR,
     description: str = "",
     options: str = "",
 ) -> int:
@@ -137,7 +137,8 @@ def run_nodes(
     ``shutdown_on_done``), the loop ends and ``on_finished(nodes)`` is called before the
     nodes are destroyed; the status is :data:`EXIT_WALK_FAILED` when a node's ``failed``
     attribute is true (its ``reason`` is printed). ``on_exit(nodes)`` runs in ``finally`` on
-    every exit (close files).
+    every exit (close files). ``executor`` is an executor kind (:func:`make_executor`) or
+    a function of the built nodes that returns one (e.g. from a node's parameter).
     """
     argv = list(sys.argv if args is None else args)
     early = preflight(prog, argv, description, options)
@@ -159,22 +160,19 @@ def run_nodes(
     if EARLY_SIGNALS:  # a signal while the executable was still loading
         stop.set()
     nodes: list[Node] = []
-    spinner = make_executor(executor)
+    spinner: Executor | None = None
     status = EXIT_OK
     try:
         for factory in factories:
             if stop.is_set():
                 break
             try:
-                node = factory()
+                nodes.append(factory())
             except CONFIG_ERRORS + (StartupError, ValueError) as exc:
                 # bad parameters, no periodic gait, ... (ValueError: the core's ParameterError)
                 print(f"{prog}: error: {exc}", file=sys.stderr)
                 return EXIT_USAGE
-            if executor == "single" and hasattr(node, "drain"):
-                node.drain = True  # safe: every callback runs in this one thread
-            nodes.append(node)
-            spinner.add_node(node)
+        spinner = _spinner(executor, nodes)
         while rclpy.ok() and not stop.is_set():
             spinner.spin_once(timeout_sec=0.05)
             if any(getattr(node, "finished", False) for node in nodes):
@@ -202,7 +200,8 @@ def run_nodes(
                 on_exit(nodes)
             except Exception as exc:  # noqa: BLE001 - never lose the shutdown below
                 print(f"{prog}: error while closing: {exc}", file=sys.stderr)
-        spinner.shutdown(timeout_sec=1.0)
+        if spinner is not None:
+            spinner.shutdown(timeout_sec=1.0)
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown()
@@ -211,6 +210,21 @@ def run_nodes(
             # Python's default handler would print a KeyboardInterrupt traceback)
             signal.signal(sig, signal.SIG_IGN if _is_main(argv) else handler)
     return status
+
+
+def _spinner(executor: str | Callable[[list[Node]], str], nodes: list[Node]) -> Executor:
+    """The executor of ``nodes`` (``executor``: a kind, or the kind the built nodes ask for),
+    with every node that does not spin itself (``node.spins_itself``) added; in a
+    SingleThreadedExecutor a node with a ``drain`` attribute may drain its queues."""
+    kind = executor(nodes) if callable(executor) else executor
+    spinner = make_executor(kind)
+    for node in nodes:
+        if getattr(node, "spins_itself", False):
+            continue
+        if kind == "single" and hasattr(node, "drain"):
+            node.drain = True  # safe: every callback runs in this one thread
+        spinner.add_node(node)
+    return spinner
 
 
 def _is_main(argv: Sequence[str]) -> bool:

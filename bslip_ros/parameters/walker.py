@@ -33,16 +33,21 @@ DIFFERENCE_PARAMS: tuple[Param, ...] = (
     Param("energy", 816.0, "system energy E", low=1.0, high=100000.0, unit="J"),
 )
 
-#: Explicit per-leg overrides; NaN = derived from config + differences.
+#: Explicit per-leg overrides; NaN = derived from config + differences. Each has a range
+#: (k: the reference 14-20 kN/m and dk's span, an order of magnitude either way; the angles
+#: inside the core's open intervals), so no absurd value (k1 = 1e300) reaches a solve.
 OVERRIDE_PARAMS: tuple[Param, ...] = tuple(
     Param(name, NAN, f"{what} of leg {leg} ({side}); NaN = derived from config and the "
-          "differences", nan_ok=True, unit=unit)
-    for name, what, leg, side, unit in (
-        ("k1", "stiffness", 1, "right", "N/m"), ("k2", "stiffness", 2, "left", "N/m"),
-        ("l01", "rest length", 1, "right", "m"), ("l02", "rest length", 2, "left", "m"),
-        ("alpha1_deg", "angle of attack", 1, "right", "deg"),
-        ("alpha2_deg", "angle of attack", 2, "left", "deg"),
-        ("beta1_deg", "azimuth", 1, "right", "deg"), ("beta2_deg", "azimuth", 2, "left", "deg"),
+          "differences", nan_ok=True, unit=unit, low=low, high=high)
+    for name, what, leg, side, unit, low, high in (
+        ("k1", "stiffness", 1, "right", "N/m", 1000.0, 200000.0),
+        ("k2", "stiffness", 2, "left", "N/m", 1000.0, 200000.0),
+        ("l01", "rest length", 1, "right", "m", 0.1, 3.0),
+        ("l02", "rest length", 2, "left", "m", 0.1, 3.0),
+        ("alpha1_deg", "angle of attack", 1, "right", "deg", 1.0, 89.0),
+        ("alpha2_deg", "angle of attack", 2, "left", "deg", 1.0, 89.0),
+        ("beta1_deg", "azimuth", 1, "right", "deg", -89.0, 89.0),
+        ("beta2_deg", "azimuth", 2, "left", "deg", -89.0, 89.0),
     )
 )
 

@@ -108,13 +108,15 @@ class SwingRequest:
 @dataclass(frozen=True)
 class PlacementRecord:
     """The placement applied to the swing of ``leg`` requested at ``t``: ``direction`` (3,)
-    in ``frame`` ("world" | "heading"), chosen by ``source``."""
+    in ``frame`` ("world" | "heading"), chosen by ``source``; ``refusal``: the refused
+    answer it replaced (None when the answer itself was applied)."""
 
     leg: int
     t: float
     direction: np.ndarray
     frame: str
     source: PlacementSource
+    refusal: Refusal | None = None
 
 
 @dataclass(frozen=True)

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 
 import numpy as np
 
@@ -209,9 +210,10 @@ class WalkSession:
                source: PlacementSource = PlacementSource.EXTERNAL) -> PlacementRecord | None:
         """Answer the open request with a unit ``direction`` CoM -> foot in ``frame``.
 
-        Returns the placement applied: this one, or (refused: see :attr:`last_refusal`)
-        the leg's previous one or the fallback's; None if nothing valid was left (the walk
-        FAILED). Raises RuntimeError if no request is open."""
+        Returns the placement applied: this one, or (refused) the leg's previous one or the
+        fallback's, whose ``refusal`` says why this one was refused; None if nothing valid
+        was left (the walk FAILED; the refusal is :attr:`last_refusal`). Raises
+        RuntimeError if no request is open."""
         request = self.request
         if request is None:
             raise RuntimeError(f"no swing request is open (session {self.state.value})")
@@ -336,9 +338,10 @@ class WalkSession:
                           None if applied is None else applied.source)
         self.last_refusal = refusal
         self.refusals += 1
-        # the refusal comes before the placement that replaced it
+        # the refusal comes before the placement that replaced it, which names it
         if applied is not None:
-            self._out.insert(len(self._out) - 1, refusal)
+            applied = replace(applied, refusal=refusal)
+            self._out[-1:] = [refusal, applied]
             return applied
         self._out.append(refusal)
         self._fail("no valid placement", request.t,

@@ -1,0 +1,346 @@
+"""Recorder node: records the walker's topics into an MCAP bag.
+
+Subscribes (``raw=True``: serialized CDR bytes, no deserialization) to the configured
+topics with their known types (no graph polling; readers and QoS:
+:mod:`bslip_ros.nodes.recorder_topics`) and writes every message into a rosbag2 v9 directory
+``output_dir/<bag_name or UTC start time>/`` (metadata.yaml + .mcap) with the message's
+header stamp (sim time) as bag timestamp (:mod:`bslip_ros.bags.recorder`). KEEP_LAST
+``qos_depth`` (default 5000 = 5 s of slack per topic at 1 kHz).
+Messages are written in the subscription callback (a pre-serialized write costs ~10 us);
+each callback also drains its subscription's queue (SingleThreadedExecutor), lossless to
+~2.4 kHz per topic on the five streaming topics (bench/bench_recorder.py). MCAP chunks are
+closed every ``chunk_seconds`` (wall) or ``chunk_bytes``, so a ``kill -9`` loses at most
+that much. The walker parameters of the node (JSON) go into the bag on ``/bslip/walker``
+(std_msgs/String, once at the first recorded stamp and again after each change) and into
+metadata.yaml ``custom_data["bslip.walker"]``.
+A storage failure (disk full, I/O error, bag removed) stops the bag, not the node: an
+ERROR in the log and on ``diagnostics`` (repeated every second while it lasts); the bag
+keeps its complete chunks (docs/reliability.md).
+
+Services (std_srvs/Trigger, JSON in ``message``, README "Analyzer and bags"; request queues
+:mod:`bslip_ros.nodes.service_qos`): ``~/start_recording``, ``~/stop_recording``.
+
+The node is ``bslip_analyzer`` (the name, parameters and services users know): it holds
+every parameter of ``bslip-analyzer`` (:data:`bslip_ros.parameters.nodes.ANALYZER_PARAMS`
+and the walker); the gait queries are :mod:`bslip_ros.nodes.gait_service`, started next to it
+by :mod:`bslip_ros.nodes.analyzer`. :func:`main` runs the recorder alone.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import threading
+from pathlib import Path
+
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.serialization import serialize_message
+from std_msgs.msg import String
+from std_srvs.srv import Trigger
+
+from bslip_ros.bags.recorder import (
+    WALKER_INFO_TOPIC,
+    WALKER_INFO_TYPE,
+    BagNameError,
+    BagRecorder,
+    StorageError,
+    check_bag_name,
+    create_bag,
+    default_bag_name,
+    header_stamp_ns,
+)
+from bslip_ros.nodes.parameters import NodeParameterError, declare_node_parameters
+from bslip_ros.nodes.recorder_report import FailureReport, bag_info
+from bslip_ros.nodes.recorder_topics import (
+    RecentMessages,
+    msg_class,
+    parse_topic_entry,
+    topic_readers,
+)
+from bslip_ros.nodes.runner import run_nodes
+from bslip_ros.nodes.service_qos import service_qos
+from bslip_ros.nodes.walker_params import walker_from_values, walker_values
+from bslip_ros.parameters.nodes import ANALYZER_PARAMS
+
+PROG = "bslip-analyzer"
+
+#: A bag is started only with room for this many chunks (else ~/start_recording says "no
+#: space": a bag that would fail at once is not worth opening)
+MIN_FREE_CHUNKS = 4
+
+#: Extra messages a callback takes from its subscription's queue (SingleThreadedExecutor).
+DRAIN_BATCH = 16
+
+
+class RecorderNode(Node):
+    """Records the walker topics into a bag (see module docstring)."""
+
+    def __init__(self, node_name: str = "bslip_analyzer", **kwargs: object) -> None:
+        super().__init__(node_name, **kwargs)
+        values = declare_node_parameters(self, "bslip_analyzer", self._check_node_values)
+        self.values = {p.name: values[p.name] for p in ANALYZER_PARAMS}
+        self.topic_specs = [parse_topic_entry(str(e)) for e in self.values["topics"]]
+        self.add_post_set_parameters_callback(self._after_set)
+
+        self.recorder: BagRecorder | None = None
+        self.last_bag: Path | None = None
+        self.received: dict[str, int] = {}
+        self.write_errors = 0
+        #: drain subscription queues in callbacks; only safe (and only set by the runner)
+        #: when the node spins in a SingleThreadedExecutor
+        self.drain = False
+        self._takers: list[tuple[list, type, object]] = []  # (subscription holder, cls, record)
+        self.last_stamp_ns: int | None = None
+        self._walker_pending = True  # write /bslip/walker at the next recorded stamp
+        self._lock = threading.Lock()  # recorder access (executor thread vs. shutdown)
+        self.subs = []
+        self.topic_types: dict[str, str] = {}
+        depth = int(self.values["qos_depth"])
+        for name, msgtype in self.topic_specs:
+            readers = topic_readers(name, msgtype, depth, bool(self.values["clock_best_effort"]))
+            topic = self.resolve_topic_name(name)
+            recent = RecentMessages() if len(readers) > 1 else None
+            for qos, events in readers:
+                holder: list = []
+                sub = self.create_subscription(
+                    msg_class(msgtype), name,
+                    self._make_callback(topic, msgtype, holder, recent), qos,
+                    raw=True, event_callbacks=events)
+                holder.append(sub)
+                self.subs.append(sub)
+            self.topic_types[topic] = msgtype
+            self.received[topic] = 0
+
+        #: storage failures (ERROR) on ``diagnostics``, next to the simulator's
+        self.failure = FailureReport(self)
+        qos = service_qos()
+        self.create_service(Trigger, "~/start_recording", self._srv_start, qos_profile=qos)
+        self.create_service(Trigger, "~/stop_recording", self._srv_stop, qos_profile=qos)
+        self.create_timer(0.05, self._tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        if self.values["record"]:
+            ok, msg = self.start_recording()
+            if not ok:
+                self.destroy_node()
+                raise NodeParameterError("bag_name", msg)
+
+    # -- parameters ----------------------------------------------------------------------------
+    def _check_node_values(self, values: dict, changed: frozenset = frozenset(),
+                           startup: bool = False) -> str | None:
+        name = values.get("bag_name", "")
+        if name:
+            try:
+                check_bag_name(str(name))
+            except BagNameError as exc:
+                return str(exc)
+        return None
+
+    def _after_set(self, params: list[Parameter]) -> None:
+        for p in params:
+            if p.name in self.values:
+                self.values[p.name] = p.value
+        self._walker_pending = True  # a changed walker is re-announced in the bag
+
+    # -- recording -----------------------------------------------------------------------------
+    def _make_callback(self, topic: str, msgtype: str, holder: list,
+                       recent: RecentMessages | None = None):  # noqa: ANN202
+        """The raw-bytes callback of ``topic``: record with the header stamp (with
+        ``recent``, shared by a topic's two readers: only a message not recorded yet).
+
+        With ``self.drain`` (a SingleThreadedExecutor) the callback also
+        takes up to :data:`DRAIN_BATCH` further queued messages of its subscription
+        (``take_message``, as the executor does), sparing one wait-set round per message.
+        """
+        counts = self.received
+        cls = msg_class(msgtype)
+
+        def record(data: bytes) -> None:
+            if recent is not None and not recent.first(data):
+                return
+            counts[topic] += 1
+            stamp = header_stamp_ns(msgtype, data)
+            if stamp is None:
+                stamp = self.get_clock().now().nanoseconds
+            try:
+                rec = self.recorder
+                if rec is not None:
+                    with self._lock:
+                        if self.recorder is not None:
+                            if self._walker_pending:
+                                self._write_walker(stamp)
+                            rec.write(topic, stamp, data)
+                            self.last_stamp_ns = stamp
+            except StorageError as exc:  # disk full, I/O error, bag removed: stop this bag
+                self._storage_failed(rec, exc)
+            except Exception as exc:  # noqa: BLE001 - never crash on one message
+                self.write_errors += 1
+                self.get_logger().error(f"{topic}: message not recorded: {exc}",
+                                        throttle_duration_sec=5.0)
+
+        self._takers.append((holder, cls, record))
+
+        def callback(data: bytes) -> None:
+            record(data)
+            if self.drain and holder:
+                handle = holder[0].handle
+                for _ in range(DRAIN_BATCH):
+                    with handle:
+                        taken = handle.take_message(cls, True)
+                    if taken is None:
+                        break
+                    record(taken[0])
+
+        return callback
+
+    def _walker_json(self) -> str:
+        values = walker_values(self)
+        try:
+            params = walker_from_values(values).as_dict()
+        except ValueError as exc:
+            params = {"error": str(exc)}
+        return json.dumps({"parameters": values, "walker": params}, default=str)
+
+    def _write_walker(self, stamp: int) -> None:
+        text = self._walker_json()
+        self.recorder.write(WALKER_INFO_TOPIC, stamp, serialize_message(String(data=text)))
+        self.recorder.set_custom_data("bslip.walker", text)
+        self._walker_pending = False
+
+    def start_recording(self) -> tuple[bool, str]:
+        """Open a new bag; returns (success, JSON or reason)."""
+        with self._lock:
+            if self.recorder is not None:
+                return False, f"already recording into {self.recorder.path}"
+            name = str(self.values["bag_name"]) or default_bag_name()
+            try:  # the bag directory is claimed atomically (racing recorders: next suffix)
+                chunk_bytes = int(self.values["chunk_bytes"])
+                rec = create_bag(str(self.values["output_dir"]), name,
+                                 min_free_bytes=MIN_FREE_CHUNKS * chunk_bytes,
+                                 chunk_bytes=chunk_bytes,
+                                 chunk_seconds=float(self.values["chunk_seconds"]))
+                for topic, msgtype in self.topic_types.items():
+                    rec.add_topic(topic, msgtype)
+                rec.add_topic(WALKER_INFO_TOPIC, WALKER_INFO_TYPE)
+            except Exception as exc:  # noqa: BLE001 - any reason is an answer, never a crash
+                kind = "" if isinstance(exc, (BagNameError, StorageError, OSError)) \
+                    else f"{type(exc).__name__}: "
+                return False, (f"cannot start recording (output_dir = "
+                               f"{str(self.values['output_dir'])!r}): {kind}{exc}")
+            path = rec.path
+            self.recorder = rec
+            self.failure.clear()
+            self._walker_pending = True
+            self.last_bag = path
+        self.get_logger().info(f"recording {len(self.topic_types)} topics into {path}")
+        return True, json.dumps({"bag": str(path), "topics": sorted(self.topic_types)})
+
+    def drain_queues(self, limit: int = 1_000_000) -> int:
+        """Record every message still queued in the subscriptions (at shutdown: the executor
+        no longer runs); returns how many were taken."""
+        taken_total = 0
+        for holder, cls, record in self._takers:
+            if not holder:
+                continue
+            handle = holder[0].handle
+            while taken_total < limit:
+                try:
+                    with handle:
+                        taken = handle.take_message(cls, True)
+                except Exception:  # noqa: BLE001 - handle or context already gone
+                    break
+                if taken is None:
+                    break
+                record(taken[0])
+                taken_total += 1
+        return taken_total
+
+    def stop_recording(self, log: bool = True, drain: bool | None = None) -> tuple[bool, str]:
+        """Close the bag (last chunk, summary, metadata.yaml); returns (success, JSON/reason).
+
+        ``drain`` (default: ``self.drain``) first records what is still queued in the
+        subscriptions (:meth:`drain_queues`).
+        """
+        drained = 0
+        if self.recorder is not None and (self.drain if drain is None else drain):
+            drained = self.drain_queues()
+        with self._lock:
+            rec, self.recorder = self.recorder, None
+            if rec is None:
+                return False, "not recording"
+            failed = None
+            try:
+                if self._walker_pending and self.last_stamp_ns is not None:
+                    self.recorder = rec
+                    self._write_walker(self.last_stamp_ns)
+                rec.close()
+            except StorageError as exc:
+                failed = exc
+            finally:
+                self.recorder = None
+        if failed is not None:
+            self._report_failure(rec, failed)
+            return False, (f"bag {rec.path} stopped with an error: {failed}; its complete "
+                           f"chunks are on disk: run 'bslip bag-reindex {rec.path}'")
+        info = bag_info(rec, drained)
+        if log:
+            self.get_logger().info(f"bag closed: {rec.path} ({info['messages']} messages)")
+        return True, json.dumps(info)
+
+    def _tick(self) -> None:
+        self.failure.tick()
+        rec = self.recorder
+        if rec is not None:
+            try:
+                with self._lock:
+                    if self.recorder is not None:
+                        rec.tick()
+            except StorageError as exc:
+                self._storage_failed(rec, exc)
+
+    def _storage_failed(self, rec: BagRecorder | None, exc: StorageError) -> None:
+        """The bag ``rec`` cannot be written: stop it (once), log an ERROR and publish it on
+        ``diagnostics``; the node and its services stay up, ``~/start_recording`` may retry."""
+        with self._lock:
+            if rec is None or self.recorder is not rec:
+                return  # already handled
+            self.recorder = None
+        self._report_failure(rec, exc)
+
+    def _report_failure(self, rec: BagRecorder, exc: StorageError) -> None:
+        self.write_errors += 1
+        self.failure.report(rec, exc)
+
+    # -- services ------------------------------------------------------------------------------
+    def _srv_start(self, request: Trigger.Request, response: Trigger.Response):  # noqa: ANN201
+        response.success, response.message = self.start_recording()
+        return response
+
+    def _srv_stop(self, request: Trigger.Request, response: Trigger.Response):  # noqa: ANN201
+        response.success, response.message = self.stop_recording()
+        return response
+
+
+def close_bags(nodes: list[Node]) -> None:
+    """``on_exit`` of the runner: record what is still queued and close every recorder's bag
+    while the context is alive (the bag is always closed)."""
+    for node in nodes:
+        if isinstance(node, RecorderNode) and node.recorder is not None:
+            _ok, msg = node.stop_recording(log=False, drain=True)
+            print(f"{PROG}: bag closed: {msg}", file=sys.stderr)
+
+
+def executor_of(nodes: list[Node]) -> str:
+    """The executor a recorder asks for (its ``executor`` parameter; else ``single``)."""
+    kinds = {str(n.values["executor"]) for n in nodes if isinstance(n, RecorderNode)}
+    return "events" if "events" in kinds else "single"
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the recorder alone until SIGINT / SIGTERM; the bag is always closed."""
+    return run_nodes([RecorderNode], PROG, args, on_exit=close_bags, executor=executor_of,
+                     description=__doc__.split("\n\n")[0])
+
+
+if __name__ == "__main__":
+    sys.exit(main())
