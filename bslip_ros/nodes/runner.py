@@ -195,21 +195,28 @@ def run_nodes(
         if rclpy.ok():
             raise
     finally:
-        if on_exit is not None:
-            try:
-                on_exit(nodes)
-            except Exception as exc:  # noqa: BLE001 - never lose the shutdown below
-                print(f"{prog}: error while closing: {exc}", file=sys.stderr)
-        if spinner is not None:
-            spinner.shutdown(timeout_sec=1.0)
-        for node in nodes:
-            node.destroy_node()
-        rclpy.try_shutdown()
+        _shut_down(prog, nodes, spinner, on_exit)
         for sig, handler in previous.items():
             # an executable keeps ignoring signals until it has exited (a late SIGINT under
             # Python's default handler would print a KeyboardInterrupt traceback)
             signal.signal(sig, signal.SIG_IGN if _is_main(argv) else handler)
     return status
+
+
+def _shut_down(prog: str, nodes: list[Node], spinner: Executor | None,
+               on_exit: Callable[[list[Node]], None] | None) -> None:
+    """``on_exit(nodes)`` (close files; an error there is printed, never raised), then stop
+    the executor, destroy the nodes and shut rclpy down."""
+    if on_exit is not None:
+        try:
+            on_exit(nodes)
+        except Exception as exc:  # noqa: BLE001 - never lose the shutdown below
+            print(f"{prog}: error while closing: {exc}", file=sys.stderr)
+    if spinner is not None:
+        spinner.shutdown(timeout_sec=1.0)
+    for node in nodes:
+        node.destroy_node()
+    rclpy.try_shutdown()
 
 
 def _spinner(executor: str | Callable[[list[Node]], str], nodes: list[Node]) -> Executor:

@@ -103,10 +103,8 @@ class SimulatorNode(Node):
         self.frame = str(self.cfg["frame_id"])
         self.out = WalkPublisher(self, self.frame, int(self.cfg["qos_depth"]),
                                  int(self.cfg["trail_length"]))
-        # VOLATILE on purpose, although the controller writes TRANSIENT_LOCAL: a simulator
-        # (re)started next to a running controller must not be handed its old answers (out
-        # of lockstep it takes the latest one received); it gets only answers sent after it
-        # matched, i.e. to its own requests
+        # VOLATILE on purpose (the controller writes TRANSIENT_LOCAL): a (re)started simulator
+        # must not be handed old answers, only those sent after it matched (to its requests)
         place_qos = stream_qos(int(self.cfg["qos_depth"]))
         for leg in io.LEGS:
             self.create_subscription(Vector3Stamped, io.placement_topic(leg),
@@ -136,7 +134,7 @@ class SimulatorNode(Node):
         """Run-time checks beyond the spec and the core (start-up: ``_start`` checks)."""
         if startup or not changed - _WALKER_NAMES:
             return None
-        if values["start"] == "xc":
+        if values["start"] == "xc" or "start_xc" in changed:
             try:
                 Walker.from_xc(self.walker_params, values["start_xc"])
             except (ValueError, ParameterError) as exc:
@@ -157,7 +155,7 @@ class SimulatorNode(Node):
                 self._apply_walker(new, None)
         if names & {s.name for s in SIMULATOR_PARAMS}:
             self._apply_settings(names)
-        self._set_policies()
+        self.walk.session.policy, self.walk.session.fallback = self._policies()
 
     def _apply_settings(self, names: set[str]) -> None:
         self.cfg = current(self, SIMULATOR_PARAMS)
@@ -193,7 +191,7 @@ class SimulatorNode(Node):
             self._diag(DiagnosticStatus.WARN, text)
             back = self.updates.set_back(current(self, WALKER_PARAMS))
             if back:  # the parameters show the walker that walks again
-                self.set_parameters([Parameter(n, value=v) for n, v in back.items()])
+                self.set_parameters_atomically([Parameter(n, value=v) for n, v in back.items()])
 
     # --- configuration ----------------------------------------------------------------------
     def _start(self, t: float = 0.0) -> None:
@@ -232,9 +230,6 @@ class SimulatorNode(Node):
         fallback = policy_from_name(str(self._walker_values["policy"]), psi0)
         return (None if placement == "external" else policy_from_name(placement, psi0)), fallback
 
-    def _set_policies(self) -> None:
-        self.walk.session.policy, self.walk.session.fallback = self._policies()
-
     def _make_timer(self) -> None:
         if self._timer is not None:
             self._timer.cancel()
@@ -248,7 +243,6 @@ class SimulatorNode(Node):
         return self.out.missing_subscribers(int(self.cfg["wait_for_subscribers"]),
                                             bool(self.cfg["wait_for_all_topics"]))
 
-    # --- the loop ---------------------------------------------------------------------------
     def _on_placement(self, leg: int, msg: Vector3Stamped) -> None:
         u = tuple(float(c) for c in m.xyz(msg.vector))
         self.walk.put(leg, Answer(m.ns_of(msg.header.stamp), u, msg.header.frame_id))
@@ -287,22 +281,15 @@ class SimulatorNode(Node):
         elif isinstance(item, SwingRequest):
             self.out.swing(item, walk.request_ns)
         elif isinstance(item, Refusal):
-            used = "nothing valid" if item.used is None else f"the {item.used.value} one"
-            text = (f"placement for leg {item.leg} (request t = {item.t:.4f} s, frame "
-                    f"{item.frame!r}, direction {list(item.direction)}) refused: "
-                    f"{item.reason}; used {used}")
-            self.get_logger().warning(text)
-            self._diag(DiagnosticStatus.WARN, text)
+            self.get_logger().warning(str(item))
+            self._diag(DiagnosticStatus.WARN, str(item))
         elif isinstance(item, FailureRecord):
             self._ended("walker failed", DiagnosticStatus.ERROR)
         elif isinstance(item, HoldOverdue):
             self.get_logger().error(str(item))
             self._publish_diagnostics()
         elif isinstance(item, HoldChange) and not item.started:
-            self.get_logger().info(
-                f"subscribers matched after {item.waited:.2f} s: walking"
-                if item.hold is Hold.SUBSCRIBERS else
-                f"placement received after {item.waited:.2f} s of holding: walking on")
+            self.get_logger().info(str(item))
             self._publish_diagnostics()
 
     def _ended(self, what: str, level: bytes) -> None:

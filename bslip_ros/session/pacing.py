@@ -76,6 +76,13 @@ class HoldChange:
     started: bool
     waited: float = 0.0
 
+    def __str__(self) -> str:
+        if self.started:
+            return self.hold.value
+        if self.hold is Hold.SUBSCRIBERS:
+            return f"subscribers matched after {self.waited:.2f} s: walking"
+        return f"placement received after {self.waited:.2f} s of holding: walking on"
+
 
 @dataclass(frozen=True)
 class HoldOverdue:

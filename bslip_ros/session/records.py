@@ -131,6 +131,12 @@ class Refusal:
     reason: str
     used: PlacementSource | None
 
+    def __str__(self) -> str:
+        used = "nothing valid" if self.used is None else f"the {self.used.value} one"
+        return (f"placement for leg {self.leg} (request t = {self.t:.4f} s, frame "
+                f"{self.frame!r}, direction {list(self.direction)}) refused: {self.reason}; "
+                f"used {used}")
+
 
 @dataclass(frozen=True)
 class StrideRecord:
