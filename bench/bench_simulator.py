@@ -126,10 +126,7 @@ def core_only(rate: float, strides: int = 30) -> float:
     walker.run_stride(policy)  # compile / warm
     t0, m0 = time.perf_counter(), walker.t
     while walker.t - m0 < strides * 0.89:
-        if walker.needs_placement is not None:
-            leg = walker.needs_placement
-            walker.place(leg, policy(leg, walker.t, walker.y, params))
-        walker.run_phase(dt_out=1.0 / rate)
+        walker.step(policy, dt_out=1.0 / rate)
     return (walker.t - m0) / (time.perf_counter() - t0)
 
 

@@ -94,10 +94,7 @@ def noisy_walk(task: WalkTask) -> Walk:
         noise.apply(walker, 2, nominal)  # leg 2 is in swing at the section
         for _ in range(task.strides):
             for _phase in range(4):
-                leg = walker.needs_placement
-                if leg is not None:  # swing start: place with the leg's current values
-                    walker.place(leg, policy(leg, walker.t, walker.y.copy(), walker.params))
-                phase = walker.run_phase()
+                phase = walker.step(policy)  # placed with the leg's current (noisy) values
                 if phase.failure is not None:
                     failure = _reason(phase.failure)
                     break

@@ -57,10 +57,7 @@ def simulate_gait(params, strides: int = 10, dt_out: float = 0.002, guess=None) 
             stance = tuple(walker.stance)
             label = "DS" if len(stance) == 2 else f"SS{stance[0]}"
             t_start = float(walker.t)
-            leg = walker.needs_placement
-            if leg is not None:
-                walker.place(leg, policy(leg, walker.t, walker.y.copy(), params))
-            phase = walker.run_phase(dt_out)
+            phase = walker.step(policy, dt_out)
             if phase.failure is not None:
                 raise RuntimeError(f"stride failed: {phase.failure}")
             ts.append(np.asarray(phase.t, dtype=float))

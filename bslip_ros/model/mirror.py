@@ -37,11 +37,7 @@ def mirror_section(params: WalkerParams, xc: Sequence[float]) -> np.ndarray | No
     except ValueError:
         return None
     for _ in range(2):
-        leg = walker.needs_placement
-        if leg is not None:
-            walker.place(leg, BO()(leg, walker.t, walker.y, params))
-        phase = walker.run_phase()
-        if phase.failure is not None:
+        if walker.step(BO()).failure is not None:
             return None
     (leg,) = walker.feet
     y = walker.y.copy()

@@ -64,10 +64,7 @@ def simulate(params: WalkerParams, xc: Sequence[float], n_strides: int = 1,
     failure = None
     for _ in range(int(n_strides)):
         for _phase in range(4):
-            leg = walker.needs_placement
-            if leg is not None:
-                walker.place(leg, policy(leg, walker.t, walker.y.copy(), params))
-            phase = walker.run_phase(dt_out)
+            phase = walker.step(policy, dt_out)
             contact = np.zeros((len(phase.t), 2), dtype=bool)
             for leg in phase.stance:
                 contact[:, leg - 1] = True

@@ -186,6 +186,15 @@ class Walker:
         f_all = np.concatenate([fs[:n], end_force])
         return Phase(t_all, y_all, f_all, stance, event, self.failure, int(n_rhs))
 
+    def step(self, policy: Policy, dt_out: float | None = None) -> Phase:
+        """The stride driver: place the leg that is about to swing (if one is) with
+        ``policy(leg, t, y, params)`` (a copy of the state, the walker's current parameters),
+        then run the phase (:meth:`run_phase`). Four steps from a section are one stride."""
+        leg = self.needs_placement
+        if leg is not None:
+            self.place(leg, policy(leg, self.t, self.y.copy(), self.params))
+        return self.run_phase(dt_out)
+
     def run_stride(self, policy: Policy, dt_out: float | None = None) -> StrideResult:
         """Run the four phases of one stride from a section (SS on leg 1), placing each
         swing leg with ``policy`` at its swing start. The samples are dropped."""
@@ -195,10 +204,7 @@ class Walker:
         events: list[Event] = []
         n_rhs = 0
         for _ in range(4):
-            leg = self.needs_placement
-            if leg is not None:
-                self.place(leg, policy(leg, self.t, self.y.copy(), self.params))
-            phase = self.run_phase(dt_out)
+            phase = self.step(policy, dt_out)
             n_rhs += phase.n_rhs
             if phase.failure is not None:
                 return StrideResult(self.y.copy(), self.feet.get(1, np.full(3, np.nan)),

@@ -233,7 +233,11 @@ class WalkSession:
     def _run_phase(self) -> None:
         walker = self.walker
         feet = self._contact_feet()
-        phase = walker.run_phase(dt_out=self.dt_out)
+        try:
+            phase = walker.run_phase(dt_out=self.dt_out)
+        except ArithmeticError as exc:  # e.g. an OverflowError of an absurd walker
+            self._fail("numerical", float(walker.t), f"{type(exc).__name__}: {exc}")
+            return
         n = len(phase.t)
         finite = np.isfinite(phase.y).all(axis=1) & np.isfinite(phase.forces).all(axis=(1, 2))
         good = n if finite.all() else int(np.argmin(finite))
