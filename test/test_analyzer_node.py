@@ -33,14 +33,15 @@ from bag_checks import (
 from ros_helpers import node_output, published_per_topic, spin_until, stop
 from std_msgs.msg import Float64MultiArray
 
-from bslip_ros.bags.recorder import WALKER_INFO_TOPIC, WALKER_TOPIC_TYPES
+from bslip_ros.bags.recorder import WALKER_INFO_TOPIC
+from bslip_ros.interfaces import WALKER_TOPICS
 
 pytestmark = pytest.mark.ros
 
 REPO = Path(__file__).resolve().parents[1]
 FAKE = [sys.executable, str(REPO / "test" / "fake_walker.py")]
 NODE = "/bslip_analyzer"
-ALL_TYPES = {("/" + k if not k.startswith("/") else k): v for k, v in WALKER_TOPIC_TYPES.items()}
+ALL_TYPES = {("/" + k if not k.startswith("/") else k): v for k, v in WALKER_TOPICS.items()}
 
 
 def _analyzer(launch, out: Path, *params: str, name: str = "analyzer"):

@@ -30,7 +30,6 @@ from bslip_ros.bags.analysis import analyze, step_widths, stride_radii, summariz
 from bslip_ros.bags.reader import read_walker_bag
 from bslip_ros.bags.recorder import (
     TYPESTORE,
-    WALKER_TOPIC_TYPES,
     BagNameError,
     BagRecorder,
     bag_directory,
@@ -39,6 +38,7 @@ from bslip_ros.bags.recorder import (
 )
 from bslip_ros.bags.reindex import reindex_bag
 from bslip_ros.cli.main import main as cli_main
+from bslip_ros.interfaces import WALKER_TOPICS
 
 
 def read_ros2_messages(path: str):
@@ -76,7 +76,7 @@ def _msg(msgtype: str, ns: int):
     raise AssertionError(msgtype)
 
 
-@pytest.mark.parametrize("msgtype", sorted(set(WALKER_TOPIC_TYPES.values())))
+@pytest.mark.parametrize("msgtype", sorted(set(WALKER_TOPICS.values())))
 def test_header_stamp_from_raw_cdr(msgtype):
     for ns in (0, 1, 999_999_999, 12_345_678_901_234):
         assert header_stamp_ns(msgtype, serialize_message(_msg(msgtype, ns))) == ns
@@ -110,11 +110,11 @@ def _write_walker_bag(path: Path, n: int = 3000) -> dict[str, list[int]]:
     """Every walker topic, stamps 1 ms apart (odom-rate topics) -> {topic: stamps}."""
     stamps: dict[str, list[int]] = {}
     with BagRecorder(path, chunk_bytes=32 * 1024) as rec:
-        for name, msgtype in WALKER_TOPIC_TYPES.items():
+        for name, msgtype in WALKER_TOPICS.items():
             rec.add_topic(name if name.startswith("/") else "/" + name, msgtype)
         for i in range(n):
             ns = 1_000_000 * i
-            for name, msgtype in WALKER_TOPIC_TYPES.items():
+            for name, msgtype in WALKER_TOPICS.items():
                 every = 1 if name in ("odom", "com_pose", "leg1/wrench", "leg2/wrench",
                                       "/clock") else 100
                 if i % every == 0:
@@ -128,7 +128,7 @@ def _write_walker_bag(path: Path, n: int = 3000) -> dict[str, list[int]]:
 def test_recorded_bag_reads_back_with_rosbags_and_mcap_ros2(tmp_path):
     bag = tmp_path / "bag"
     stamps = _write_walker_bag(bag)
-    topic_types = {(k if k.startswith("/") else "/" + k): v for k, v in WALKER_TOPIC_TYPES.items()}
+    topic_types = {(k if k.startswith("/") else "/" + k): v for k, v in WALKER_TOPICS.items()}
     # metadata.yaml through rosbags' Reader: v9, mcap, counts, Jazzy type hashes
     info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert info["version"] == 9 and info["storage_identifier"] == "mcap"

@@ -269,11 +269,9 @@ def bad_command_lines(text: str) -> list[str]:
 
 
 def parameter_spec() -> dict[str, set[str]]:
-    """``{node: the parameter names it accepts}`` from the spec (skip until it exists)."""
-    try:
-        from bslip_ros.parameters.nodes import NODES, known_names
-    except ImportError:
-        pytest.skip("the parameter spec (bslip_ros.parameters.nodes) is not in this tree")
+    """``{node: the parameter names it accepts}`` from the spec."""
+    from bslip_ros.parameters.nodes import NODES, known_names
+
     return {node: known_names(node) for node in NODES}
 
 

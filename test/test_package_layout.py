@@ -142,10 +142,9 @@ def _targets() -> list[str]:
 
 @pytest.mark.parametrize("target", _targets())
 def test_entry_point_target_is_callable(target):
-    """Each entry point names an existing function; a module not written yet is an xfail."""
+    """Each entry point names an existing module and a function in it."""
     module_name, func_name = target.split(":")
-    if importlib.util.find_spec(module_name) is None:
-        pytest.xfail(f"{module_name} does not exist yet (entry point {target})")
+    assert importlib.util.find_spec(module_name) is not None, f"{target}: no {module_name}"
     module = importlib.import_module(module_name)
     assert callable(getattr(module, func_name, None)), f"{target}: no callable {func_name}"
 

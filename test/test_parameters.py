@@ -22,7 +22,7 @@ from bslip_ros.cli.main import main as bslip_main
 from bslip_ros.model import reference_walker
 from bslip_ros.parameters import docs
 from bslip_ros.parameters.cli import add_walker_options, walker_from_args
-from bslip_ros.parameters.nodes import DEFAULT_TOPICS, EXECUTABLES, NODES, node_params
+from bslip_ros.parameters.nodes import EXECUTABLES, NODES, node_params
 from bslip_ros.parameters.ros_args import RosArgsError, check_ros_args
 from bslip_ros.parameters.walker import WALKER_PARAMS
 
@@ -51,9 +51,10 @@ def test_every_parameter_is_declared_once_with_a_description():
 
 
 def test_default_topics_are_the_recorders_walker_topics():
-    from bslip_ros.bags.recorder import WALKER_TOPIC_TYPES
+    from bslip_ros.interfaces import WALKER_TOPICS
 
-    assert tuple(WALKER_TOPIC_TYPES) == DEFAULT_TOPICS
+    (topics,) = [p for p in node_params("bslip_analyzer") if p.name == "topics"]
+    assert topics.default == tuple(WALKER_TOPICS)
 
 
 @pytest.mark.parametrize("name", ["walker.yaml", "wo.yaml", "circle.yaml"])

@@ -13,7 +13,7 @@ from rclpy.signals import SignalHandlerOptions
 from bslip_ros.model import BO, WO, reference_walker
 from bslip_ros.nodes.parameters import NodeParameterError, declare_node_parameters
 from bslip_ros.nodes.walker_params import walker_from_parameters
-from bslip_ros.parameters import Param as ParamSpec
+from bslip_ros.parameters import Param
 from bslip_ros.parameters.walker import check_walker_values, policy_from_values, walker_from_values
 
 
@@ -49,13 +49,13 @@ def test_invalid_walkers_name_the_parameter(values, name):
 
 
 @pytest.mark.parametrize(("spec", "value"), [
-    (ParamSpec("x", 1.0, "", low=0.0, high=2.0), 3.0),
-    (ParamSpec("x", 1.0, "", low=0.0, high=2.0), math.nan),
-    (ParamSpec("x", 1.0, "", low=0.0, high=2.0), "abc"),
-    (ParamSpec("x", 1.0, "", low=0.0, high=2.0), True),
-    (ParamSpec("n", 1, "", low=0, high=9), 1.5),
-    (ParamSpec("s", "a", "", choices=("a", "b")), "c"),
-    (ParamSpec("v", (1.0, 2.0), "", length=2), [1.0]),
+    (Param("x", 1.0, "", low=0.0, high=2.0), 3.0),
+    (Param("x", 1.0, "", low=0.0, high=2.0), math.nan),
+    (Param("x", 1.0, "", low=0.0, high=2.0), "abc"),
+    (Param("x", 1.0, "", low=0.0, high=2.0), True),
+    (Param("n", 1, "", low=0, high=9), 1.5),
+    (Param("s", "a", "", choices=("a", "b")), "c"),
+    (Param("v", (1.0, 2.0), "", length=2), [1.0]),
 ])
 def test_param_spec_refuses_with_the_range(spec, value):
     with pytest.raises(NodeParameterError) as info:

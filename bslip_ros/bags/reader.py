@@ -13,7 +13,6 @@ from pathlib import Path
 
 import numpy as np
 from rosbags.highlevel import AnyReader
-from rosbags.rosbag2 import Reader
 
 from bslip_ros.bags.integrity import BagFileError, McapScan, find_mcap, scan_mcap
 from bslip_ros.bags.recorder import TYPESTORE, WALKER_INFO_TOPIC
@@ -246,8 +245,3 @@ def read_walker_bag(path: str | Path, allow_corrupt: bool = False) -> WalkerBag:
         stride=stride, walker=walker,
     )
 
-
-def bag_summary(path: str | Path) -> dict:
-    """Per-topic type and count from metadata.yaml (rosbags' Reader), for quick checks."""
-    with Reader(Path(path)) as reader:
-        return {c.topic: {"type": c.msgtype, "count": c.msgcount} for c in reader.connections}

@@ -29,13 +29,6 @@ from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
 from rosbags.rosbag2.storage_mcap import McapWriter
 from rosbags.typesys import Stores, get_typestore
 
-from bslip_ros.interfaces import WALKER_TOPICS
-
-#: The message types of the walker's topics (relative names of the simulator and controller;
-#: ``/clock`` is absolute), from the contracts module. Used to subscribe without polling the
-#: ROS graph.
-WALKER_TOPIC_TYPES: dict[str, str] = dict(WALKER_TOPICS)
-
 #: Topic (absolute) carrying the recorded walker's parameters as JSON (std_msgs/String); it is
 #: written into the MCAP itself so that it survives a hard kill (metadata.yaml does not).
 WALKER_INFO_TOPIC = "/bslip/walker"

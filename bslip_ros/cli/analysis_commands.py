@@ -288,6 +288,12 @@ def _energy_arg(p: argparse.ArgumentParser) -> None:
 
 
 def register(subparsers) -> None:
+    """The analysis subcommands: continue, ranges, veer, predict."""
+    for add in (_register_continue, _register_ranges, _register_veer, _register_predict):
+        add(subparsers)
+
+
+def _register_continue(subparsers) -> None:
     p = subparsers.add_parser(
         "continue", help="pseudo-arclength continuation of a gait in one parameter",
         description="Follow the periodic BO gait in one parameter through folds, with its "
@@ -309,6 +315,8 @@ def register(subparsers) -> None:
     p.add_argument("--out", default="out", help="output directory (default out/)")
     p.set_defaults(func=run_continue)
 
+
+def _register_ranges(subparsers) -> None:
     p = subparsers.add_parser(
         "ranges", help="structural-stability ranges: stable interval of each difference "
                        "parameter, with the cause at each end",
@@ -322,6 +330,8 @@ def register(subparsers) -> None:
     _engine_args(p)
     p.set_defaults(func=run_ranges)
 
+
+def _register_veer(subparsers) -> None:
     p = subparsers.add_parser(
         "veer", help="veering of an ensemble of walkers under motor noise",
         description="Walk N noisy BO walkers M strides (leg parameters perturbed at every "
@@ -348,6 +358,8 @@ def register(subparsers) -> None:
     _engine_args(p)
     p.set_defaults(func=run_veer)
 
+
+def _register_predict(subparsers) -> None:
     p = subparsers.add_parser(
         "predict", help="the Discussion's predictions: veering vs step width, vs speed",
         description="step-width: β0 continuation at a fixed asymmetry (curvature per unit "

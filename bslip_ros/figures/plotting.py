@@ -94,17 +94,30 @@ def plot_gait(run, path: str | os.PathLike, title: str) -> str:
     stride-start CoM positions and a scale bar in m; rotated about the first stride start so
     that the first stride points along +x, equal scales) and the vertical / lateral GRF of both
     legs over the first stride, single/double support shaded."""
-    from mpl_toolkits.axes_grid1.anchored_artists import AnchoredSizeBar
-
-    from bslip_ros.figures.gait_panels import fit_circle, heading_frame_forces
-
     fig = plt.figure(figsize=GAIT_FIGSIZE)
     gs = fig.add_gridspec(2, 2, width_ratios=(1.25, 1.0))
     top = fig.add_subplot(gs[:, 0])
     fz_ax = fig.add_subplot(gs[0, 1])
     fl_ax = fig.add_subplot(gs[1, 1], sharex=fz_ax)
 
-    colours = {1: "C0", 2: "C3"}
+    _top_view(top, run)
+    _force_panels(fz_ax, fl_ax, run)
+    fig.suptitle(title)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+#: the colour of each leg in the gait panels
+LEG_COLOURS = {1: "C0", 2: "C3"}
+
+
+def _top_view(top, run) -> None:  # noqa: ANN001 - a matplotlib Axes, a GaitRun
+    """The top view of :func:`plot_gait`."""
+    from mpl_toolkits.axes_grid1.anchored_artists import AnchoredSizeBar
+
+    from bslip_ros.figures.gait_panels import fit_circle
+
+    colours = LEG_COLOURS
     # rotate about the first section so that the first stride's chord points along +x
     sections_w = np.array(run.section_xy)
     chord = sections_w[1] - sections_w[0]
@@ -155,6 +168,12 @@ def plot_gait(run, path: str | os.PathLike, title: str) -> str:
     top.set_title(f"top view, {len(run.section_xy) - 1} strides, {radius_text}", fontsize=10)
     top.legend(fontsize=7, loc="upper left")
 
+
+def _force_panels(fz_ax, fl_ax, run) -> None:  # noqa: ANN001 - matplotlib Axes, a GaitRun
+    """The vertical and lateral GRF of both legs over the first stride (:func:`plot_gait`)."""
+    from bslip_ros.figures.gait_panels import heading_frame_forces
+
+    colours = LEG_COLOURS
     t0, t1 = run.section_times[0], run.section_times[1]
     sel = (run.t >= t0) & (run.t <= t1)
     vertical, lateral = heading_frame_forces(run)
@@ -177,6 +196,3 @@ def plot_gait(run, path: str | os.PathLike, title: str) -> str:
     fl_ax.set_ylabel("lateral GRF [N]\n(+ = to the left)")
     fl_ax.set_xlabel("time since stride start [s]")
     fl_ax.axhline(0.0, color="0.5", lw=0.6)
-    fig.suptitle(title)
-    fig.tight_layout()
-    return _save(fig, path)

@@ -642,15 +642,6 @@ def run_phase(Y, t, feet, active, lead, swing, u, frame, du, k, l0, m, g, nc, pf
 
 
 @njit(cache=True)
-def heading_direction(alpha, beta):
-    """Unit CoM -> foot direction (3,) in the heading frame for elevation ``alpha`` below
-    the horizontal and azimuth ``beta`` towards the right (rad): [cos α cos β, -cos α sin β,
-    -sin α]."""
-    ca = math.cos(alpha)
-    return np.array([ca * math.cos(beta), -ca * math.sin(beta), -math.sin(alpha)])
-
-
-@njit(cache=True)
 def _placement_seeds(alpha, beta, psi0, frame, leg, dpar, nc):
     """Direction u (3,) of leg ``leg`` for BO (heading frame) / WO (world, heading psi0)
     and its derivative (3, nc) along the seeds."""

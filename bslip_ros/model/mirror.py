@@ -15,7 +15,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .coords import state_to_xc, xc_to_state
+from .coords import state_to_xc
 from .params import WalkerParams
 from .policies import BO
 from .walker import Walker
@@ -45,10 +45,3 @@ def mirror_section(params: WalkerParams, xc: Sequence[float]) -> np.ndarray | No
     y[1], y[4], foot[1] = -y[1], -y[4], -foot[1]
     return state_to_xc(y, foot)
 
-
-def reflect_state(xc: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
-    """A section state of x_c and its reflection y -> -y: ((y, foot), (y', foot'))."""
-    y, foot = xc_to_state(xc)
-    yr, fr = y.copy(), foot.copy()
-    yr[1], yr[4], fr[1] = -y[1], -y[4], -foot[1]
-    return (y, foot), (yr, fr)

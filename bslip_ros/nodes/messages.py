@@ -24,7 +24,6 @@ from geometry_msgs.msg import (
     PoseStamped,
     Quaternion,
     Vector3,
-    Vector3Stamped,
     WrenchStamped,
 )
 from nav_msgs.msg import Odometry
@@ -130,12 +129,6 @@ def wrench(ns: int, force: Sequence[float], frame_id: str = WORLD) -> WrenchStam
 
 def point_stamped(ns: int, p: Sequence[float], frame_id: str = WORLD) -> PointStamped:
     return PointStamped(header=header(ns, frame_id), point=point(p))
-
-
-def placement(ns: int, u: Sequence[float], frame_id: str) -> Vector3Stamped:
-    """Answer to a swing request: unit direction CoM -> foot in ``frame_id`` ("world" or
-    "heading"), stamped ``ns`` = the request's stamp."""
-    return Vector3Stamped(header=header(ns, frame_id), vector=vector3(u))
 
 
 # --- markers -------------------------------------------------------------------------------

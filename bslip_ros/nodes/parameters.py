@@ -41,11 +41,8 @@ from bslip_ros.parameters.nodes import node_params
 from bslip_ros.parameters.params import NodeParameterError, Param, Value
 from bslip_ros.parameters.walker import WALKER_PARAMS, walker_from_values
 
-__all__ = ["Check", "NodeParameterError", "Param", "ParamSpec", "Value", "checked_walker",
-           "current", "declare_node_parameters", "descriptor"]
-
-#: the former name of :class:`bslip_ros.parameters.Param`
-ParamSpec = Param
+__all__ = ["Check", "NodeParameterError", "Param", "Value", "checked_walker", "current",
+           "declare_node_parameters", "descriptor"]
 
 #: A node's whole-set check: (would-be values of all its parameters, the names being set,
 #: start-up?) -> refusal reason or None.

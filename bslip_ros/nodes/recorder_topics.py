@@ -1,7 +1,7 @@
 """The recorder's topics: which topics, with which message class and readers (QoS).
 
 ``topics`` entries (:func:`parse_topic_entry`): a walker topic name (its type is known,
-:data:`bslip_ros.bags.recorder.WALKER_TOPIC_TYPES`) or ``name:pkg/msg/Type``. Readers
+:data:`bslip_ros.interfaces.WALKER_TOPICS`) or ``name:pkg/msg/Type``. Readers
 (:func:`topic_readers`): all RELIABLE, KEEP_LAST ``qos_depth``; VOLATILE, except the
 placement contract's ``leg{N}/swing`` and ``leg{N}/placement``, each read twice:
 TRANSIENT_LOCAL (requests and placements that a TRANSIENT_LOCAL writer sent before the
@@ -20,8 +20,7 @@ from collections import deque
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from bslip_ros.bags.recorder import WALKER_TOPIC_TYPES
-from bslip_ros.interfaces import is_transient_local
+from bslip_ros.interfaces import WALKER_TOPICS, is_transient_local
 from bslip_ros.nodes.parameters import NodeParameterError
 from bslip_ros.nodes.topic_qos import contract_qos, stream_qos
 
@@ -40,11 +39,11 @@ def parse_topic_entry(entry: str) -> tuple[str, str]:
     if ":" in entry:
         name, msgtype = entry.split(":", 1)
     else:
-        name, msgtype = entry, WALKER_TOPIC_TYPES.get(entry, "")
+        name, msgtype = entry, WALKER_TOPICS.get(entry, "")
     if not name or not msgtype or msgtype.count("/") != 2:
         raise NodeParameterError(
             "topics", f"topics entry {entry!r} refused: give a walker topic "
-            f"({', '.join(WALKER_TOPIC_TYPES)}) or 'name:pkg/msg/Type'")
+            f"({', '.join(WALKER_TOPICS)}) or 'name:pkg/msg/Type'")
     try:
         msg_class(msgtype)
     except (ImportError, AttributeError) as exc:

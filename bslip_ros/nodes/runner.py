@@ -149,12 +149,7 @@ def run_nodes(
     def on_signal(signum: int, _frame: object) -> None:
         stop.set()  # the first asks the loop to end; repeats change nothing (never raise)
 
-    try:
-        # rclpy's own handlers would raise KeyboardInterrupt inside whatever callback runs
-        # (the EventsExecutor then logs it as a FATAL traceback); ours only ask the loop to end
-        rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    except RuntimeError as exc:  # RCLError: unreadable --params-file, bad --ros-args
-        print(f"{prog}: error: {str(exc).splitlines()[0]}", file=sys.stderr)
+    if not _init_rclpy(prog, argv):
         return EXIT_USAGE
     previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
     if EARLY_SIGNALS:  # a signal while the executable was still loading
@@ -201,6 +196,18 @@ def run_nodes(
             # Python's default handler would print a KeyboardInterrupt traceback)
             signal.signal(sig, signal.SIG_IGN if _is_main(argv) else handler)
     return status
+
+
+def _init_rclpy(prog: str, argv: list[str]) -> bool:
+    """rclpy.init with the command line and without rclpy's signal handlers (they would raise
+    KeyboardInterrupt inside whatever callback runs; ours only ask the loop to end); False
+    (and why on stderr) for an unreadable --params-file or bad --ros-args."""
+    try:
+        rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    except RuntimeError as exc:  # RCLError
+        print(f"{prog}: error: {str(exc).splitlines()[0]}", file=sys.stderr)
+        return False
+    return True
 
 
 def _shut_down(prog: str, nodes: list[Node], spinner: Executor | None,

@@ -19,12 +19,9 @@ from bslip_ros.parameters.walker import (
     walker_from_values,
 )
 
-__all__ = ["WALKER_PARAMS", "WALKER_SPECS", "check_walker_values", "policy_from_parameters",
+__all__ = ["WALKER_PARAMS", "check_walker_values", "policy_from_parameters",
            "policy_from_values", "walker_from_parameters", "walker_from_values",
            "walker_values"]
-
-#: the former name of :data:`bslip_ros.parameters.walker.WALKER_PARAMS`
-WALKER_SPECS = WALKER_PARAMS
 
 
 def walker_values(node: Node) -> dict[str, Value]:

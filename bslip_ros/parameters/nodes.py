@@ -76,9 +76,6 @@ NOISE_PARAMS: tuple[Param, ...] = (
           "walk)", low=0, high=2**63 - 1, read_only=True),
 )
 
-#: the topics the analyzer records by default: every simulator and controller topic
-#: (relative names) and /clock (bslip_ros.interfaces.WALKER_TOPICS)
-DEFAULT_TOPICS = tuple(WALKER_TOPICS)
 
 #: the controller's own parameters (besides the walker)
 CONTROLLER_PARAMS: tuple[Param, ...] = (
@@ -107,7 +104,8 @@ ANALYZER_PARAMS: tuple[Param, ...] = (
     Param("executor", "single", "executor: single (SingleThreadedExecutor + draining "
           "callbacks; lossless, docs/nodes.md) or events (rclpy.experimental.EventsExecutor)",
           choices=("single", "events"), read_only=True),
-    Param("topics", DEFAULT_TOPICS, "recorded topics: walker topic names (relative to the "
+    # by default every simulator and controller topic (relative names) and /clock
+    Param("topics", tuple(WALKER_TOPICS), "recorded topics: walker topic names (relative to the "
           "namespace) or 'name:pkg/msg/Type'", read_only=True),
 )
 

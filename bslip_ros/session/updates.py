@@ -12,9 +12,11 @@ passed check, keep the walker it has for a failed one and set its parameters bac
 from __future__ import annotations
 
 import math
+import queue
+import threading
 from collections import deque
 from collections.abc import Mapping
-from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import Future
 
 from bslip_ros.model import PeriodicSolution, WalkerParams
 
@@ -36,7 +38,9 @@ class WalkerUpdates:
 
     def __init__(self, walking: Mapping[str, object]) -> None:
         self.walking = dict(walking)
-        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="bslip_gait_check")
+        # one daemon thread (a check still running never delays the process's exit)
+        self._jobs: queue.SimpleQueue = queue.SimpleQueue()
+        self._worker: threading.Thread | None = None
         self._queue: deque[tuple[Future, dict]] = deque()
         #: updates whose gait check failed (since the start)
         self.refused = 0
@@ -45,7 +49,19 @@ class WalkerUpdates:
               previous: PeriodicSolution | None = None) -> None:
         """Check ``params`` (flat parameter ``values``) for a periodic gait, in the worker
         (from ``previous``'s x_c)."""
-        self._queue.append((self._pool.submit(check_gait, params, previous), dict(values)))
+        if self._worker is None:
+            self._worker = threading.Thread(target=self._work, name="bslip_gait_check",
+                                            daemon=True)
+            self._worker.start()
+        future: Future = Future()
+        self._jobs.put((future, params, previous))
+        self._queue.append((future, dict(values)))
+
+    def _work(self) -> None:
+        while (job := self._jobs.get()) is not None:
+            future, params, previous = job
+            if future.set_running_or_notify_cancel():
+                future.set_result(check_gait(params, previous))
 
     @property
     def pending(self) -> bool:
@@ -75,5 +91,8 @@ class WalkerUpdates:
                 if name in current and not _same(current[name], value)}
 
     def shutdown(self) -> None:
-        """Stop the worker (a running check finishes in the background)."""
-        self._pool.shutdown(wait=False, cancel_futures=True)
+        """Stop the worker (a running check finishes in the background; the pending ones
+        are cancelled)."""
+        for future, _values in self._queue:
+            future.cancel()
+        self._jobs.put(None)

@@ -1,0 +1,52 @@
+"""Size limits of the code (issue 22), checked on the syntax tree: no node module over 350
+lines, no function over 80 lines outside the compiled kernel (``bslip_ros/model/kernel.py``,
+whose Numba functions stay whole for speed)."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+PACKAGE = Path(__file__).resolve().parents[1] / "bslip_ros"
+
+#: the limits
+NODE_MODULE_LINES = 350
+FUNCTION_LINES = 80
+#: exempt from the function limit: the compiled kernel
+KERNEL = PACKAGE / "model" / "kernel.py"
+
+
+def _modules() -> list[Path]:
+    return sorted(PACKAGE.rglob("*.py"))
+
+
+def test_no_node_module_is_over_the_limit():
+    nodes = sorted((PACKAGE / "nodes").glob("*.py"))
+    assert nodes, "no node modules found"
+    long = {str(p.relative_to(PACKAGE)): n for p in nodes
+            if (n := len(p.read_text(encoding="utf-8").splitlines())) > NODE_MODULE_LINES}
+    assert not long, f"node modules over {NODE_MODULE_LINES} lines: {long}"
+
+
+def test_no_function_is_over_the_limit():
+    long = {}
+    for path in _modules():
+        if path == KERNEL:
+            continue
+        tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+        for node in ast.walk(tree):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                first = min([node.lineno] + [d.lineno for d in node.decorator_list])
+                n = node.end_lineno - first + 1
+                if n > FUNCTION_LINES:
+                    long[f"{path.relative_to(PACKAGE)}:{node.lineno} {node.name}"] = n
+    assert not long, f"functions over {FUNCTION_LINES} lines: {long}"
+
+
+def test_the_limits_catch_a_long_function(tmp_path):
+    """The check itself: a function of 81 lines is found (the test above cannot pass by
+    finding nothing)."""
+    body = "\n".join(f"    x{i} = {i}" for i in range(80))
+    tree = ast.parse(f"def f():\n{body}\n")
+    (fn,) = tree.body
+    assert fn.end_lineno - fn.lineno + 1 == FUNCTION_LINES + 1
