@@ -34,6 +34,7 @@ from ros_helpers import node_output, published_per_topic, spin_until, stop
 from std_msgs.msg import Float64MultiArray
 
 from bslip_ros.bags.recorder import WALKER_INFO_TOPIC, WALKER_TOPIC_TYPES
+from bslip_ros.results import Solution
 
 pytestmark = pytest.mark.ros
 
@@ -102,7 +103,7 @@ def test_records_1khz_without_loss_and_closes_on_signal(launch, ros_node, tmp_pa
     radius = wait_radius(ros_node, min(4, published["/stride"] - 1))
     assert radius["window"] == 4
     assert math.isclose(radius["radius_mean"], 20.0, rel_tol=1e-9)  # the fake's circle
-    assert radius["model"]["radius"] is None and radius["model"]["straight"]  # default walker
+    assert radius["model_radius"] is None and radius["model_straight"]  # default walker
 
     assert stop(analyzer, sig) == 0, node_output(analyzer)
     assert "Traceback" not in node_output(analyzer)
@@ -229,17 +230,18 @@ def test_find_periodic_solution_agrees_with_core(launch, ros_node, tmp_path):
         eig = sorted((complex(*e) for e in got["eigenvalues"]), key=key)
         want = sorted((complex(e) for e in ref.eigenvalues), key=key)
         assert max(abs(a - b) for a, b in zip(eig, want, strict=True)) < 1e-6, (eig, want)
-        assert got["max_abs_eigenvalue"] == pytest.approx(ref.max_abs_eigenvalue, abs=1e-6)
+        assert got["max_abs_eig"] == pytest.approx(ref.max_abs_eigenvalue, abs=1e-6)
         assert got["curvature"] == pytest.approx(ref.metrics.curvature, abs=1e-9)
         if math.isinf(ref.metrics.radius):
             assert got["radius"] is None and got["straight"]
         else:
             assert got["radius"] == pytest.approx(ref.metrics.radius, rel=1e-6)
-        assert spin_until(ros_node.executor, lambda g=got: latest and latest[-1].data[16] ==
-                          pytest.approx(g["radius"] if g["radius"] is not None else math.inf),
-                          timeout=10), name
+        assert spin_until(ros_node.executor, lambda g=got: latest and Solution.from_array(
+            [d.label for d in latest[-1].layout.dim], latest[-1].data).radius ==
+            pytest.approx(g["radius"] if g["radius"] is not None else math.inf),
+            timeout=10), name
         labels = [d.label for d in latest[-1].layout.dim]
-        assert labels[:5] == ["xc_z", "xc_zdot", "xc_v", "xc_l1", "xc_zeta"]
+        assert labels[:5] == ["z", "zdot", "v", "l1", "zeta"]
         assert latest[-1].data[labels.index("stable")] == float(got["stable"])
     # physical checks independent of the code: docs/model.md's typical x_c of A(0.05), stability
     # of the straight reference (paper: stable under BO), dbeta = 2 deg turns right (ROS < 0)

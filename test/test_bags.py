@@ -26,7 +26,7 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 from visualization_msgs.msg import Marker, MarkerArray
 
-from bslip_ros.bags.analysis import analyze, step_widths, stride_radii, summarize_radii
+from bslip_ros.bags.analysis import analyze, step_widths
 from bslip_ros.bags.reader import read_walker_bag
 from bslip_ros.bags.recorder import (
     TYPESTORE,
@@ -39,6 +39,7 @@ from bslip_ros.bags.recorder import (
 )
 from bslip_ros.bags.reindex import reindex_bag
 from bslip_ros.cli.main import main as cli_main
+from bslip_ros.results import GaitMonitor
 
 
 def read_ros2_messages(path: str):
@@ -205,12 +206,14 @@ def test_stride_radius_formula_on_exact_circles():
     for radius, sign in ((7.5, 1.0), (300.0, -1.0)):
         phi = sign * np.linspace(0.0, 1.0, 6)  # heading = tangent of the circle
         xs, ys = radius * np.sin(np.abs(phi)), sign * radius * (1 - np.cos(phi))
-        per = stride_radii(xs, ys, phi)
-        assert all(math.isclose(r, sign * radius, rel_tol=1e-12) for _, r in per)
-        s = summarize_radii(per)
+        monitor = GaitMonitor.of(range(len(phi)), xs, ys, phi)
+        assert all(math.isclose(s.radius, sign * radius, rel_tol=1e-12)
+                   for s in monitor.strides())
+        s = monitor.summary().to_json()
         assert math.isclose(s["radius_mean"], sign * radius, rel_tol=1e-12)
         assert not s["straight"]
-    straight = summarize_radii(stride_radii([0, 1, 2], [0, 0, 0], [0.0, 1e-14, -1e-13]))
+    straight = GaitMonitor.of([0, 1, 2], [0, 1, 2], [0, 0, 0], [0.0, 1e-14, -1e-13])
+    straight = straight.summary().to_json()
     assert straight["straight"] and straight["radius_mean"] is None
     assert straight["radius_per_stride"] == [None, None]
     assert straight["curvature_mean"] == 0.0

@@ -26,12 +26,13 @@ def bslip(*args: str, check: bool = True) -> subprocess.CompletedProcess:
 def test_solve_json_schema_and_values():
     out = json.loads(bslip("solve", "--config", "A", "--beta0", "0.05", "--dk", "400",
                            "--dalpha", "0.3", "--energy", "816", "--json").stdout)
-    assert set(out) >= {"xc", "residual", "eigenvalues", "max_abs_eigenvalue", "stable",
+    assert out["schema_version"] == 1
+    assert set(out) >= {"x_c", "residual", "eigenvalues", "max_abs_eig", "stable",
                         "curvature", "radius", "step_width", "stride_length", "stride_duration"}
-    assert len(out["xc"]) == 5 and out["residual"] < 1e-10
+    assert list(out["x_c"]) == ["z", "zdot", "v", "l1", "zeta"] and out["residual"] < 1e-10
     assert all(len(e) == 2 for e in out["eigenvalues"]) and len(out["eigenvalues"]) == 4
     mags = [math.hypot(*e) for e in out["eigenvalues"]]
-    assert out["max_abs_eigenvalue"] == pytest.approx(max(mags))
+    assert out["max_abs_eig"] == pytest.approx(max(mags))
     assert out["stable"] is (max(mags) < 1)
     assert out["radius"] == pytest.approx(1.0 / out["curvature"])
     # Table 1 slopes (paper sign = ROS sign): kappa ~ 7.554*0.4 - 7.953*0.3 1/km
@@ -66,9 +67,9 @@ def test_mirror_of_the_issue_example_has_the_same_eigenvalue():
                          "--dk", "-1950", "--json").stdout)
     b = json.loads(bslip("solve", "--config", "A", "--beta0", "0.05", "--dalpha", "-16.3",
                          "--dk", "1950", "--json").stdout)
-    assert a["xc"][3] - a["xc"][0] < 1e-4  # the nearly singular start of the issue
-    assert a["max_abs_eigenvalue"] == pytest.approx(b["max_abs_eigenvalue"], abs=1e-6)
-    assert 0.69 < a["max_abs_eigenvalue"] < 0.71
+    assert a["x_c"]["l1"] - a["x_c"]["z"] < 1e-4  # the nearly singular start of the issue
+    assert a["max_abs_eig"] == pytest.approx(b["max_abs_eig"], abs=1e-6)
+    assert 0.69 < a["max_abs_eig"] < 0.71
     assert a["heading_change"] == pytest.approx(-b["heading_change"], rel=1e-6)
 
 
@@ -80,7 +81,7 @@ def test_solve_symmetric_is_straight_with_null_radius():
 def test_solve_custom_legs():
     out = json.loads(bslip("solve", "--k1", "14200", "--k2", "13800", "--json").stdout)
     ref = json.loads(bslip("solve", "--dk", "400", "--json").stdout)
-    assert out["xc"] == pytest.approx(ref["xc"], abs=1e-12)
+    assert out["x_c"] == pytest.approx(ref["x_c"], abs=1e-12)
 
 
 def test_stability_json():
@@ -94,10 +95,10 @@ def test_stability_json():
 
 def test_table1_json_all_cases():
     out = json.loads(bslip("table1", "--json", "--quiet").stdout)
-    assert set(out) == set(PAPER_TABLE1)
+    assert out["schema_version"] == 1 and set(out["cases"]) == set(PAPER_TABLE1)
     for case, paper in PAPER_TABLE1.items():
         for i, par in enumerate(("dk", "dalpha", "dbeta", "dl0")):
-            assert out[case][par] == pytest.approx(paper[i], rel=5e-4), (case, par)
+            assert out["cases"][case][par] == pytest.approx(paper[i], rel=5e-4), (case, par)
 
 
 def test_table1_human_output_and_case_selection():

@@ -64,7 +64,7 @@ def test_find_periodic_solution_is_typed_and_equals_the_core(walker):
     assert sol.curvature == pytest.approx(core.metrics.curvature, rel=1e-9)
     assert not sol.straight and sol.stable == bool(core.stable)
     assert len(sol.eigenvalues) == 4 and all(isinstance(e, complex) for e in sol.eigenvalues)
-    assert sol.max_abs_eigenvalue == pytest.approx(max(abs(e) for e in sol.eigenvalues))
+    assert sol.max_abs_eig == pytest.approx(max(abs(e) for e in sol.eigenvalues))
     assert sol.residual < 1e-9 and sol.policy == "bo"
     assert sol.walker["beta1"] == pytest.approx(0.05 + math.radians(1.0))
 

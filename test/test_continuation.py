@@ -40,7 +40,7 @@ def test_dk_branch_is_followed_both_ways_to_named_ends(dk_branch):
     # the stable interval ends where the stability is lost: |λ|max = 1 there
     for end in doc["ends"]:
         if end["cause"] in STABILITY_CAUSES:
-            assert end["max_abs_eigenvalue"] == pytest.approx(1.0, abs=2e-3)
+            assert end["max_abs_eig"] == pytest.approx(1.0, abs=2e-3)
     # every point is a periodic gait, and stable exactly inside the stable interval
     for p in dk_branch.points:
         assert p.solution.residual < 1e-9
@@ -141,7 +141,7 @@ def test_cli_continue_json_and_errors(capsys):
     assert doc["param"] == "dalpha" and doc["unit"] == "deg"
     assert [e["cause"] for e in doc["ends"]] == ["limit", "limit"]
     assert [e["value"] for e in doc["ends"]] == pytest.approx([-1.0, 0.5])
-    assert {"value", "max_abs_eigenvalue", "curvature", "stable"} <= set(doc["points"][0])
+    assert {"value", "max_abs_eig", "curvature", "stable"} <= set(doc["points"][0])
     assert main(["continue", "--param", "nope", "--json"]) == 2
     assert main(["continue", "--param", "dk", "--from", "5", "--to", "1", "--json"]) == 2
 

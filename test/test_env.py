@@ -105,7 +105,7 @@ def test_a_refused_first_action_has_nothing_to_fall_back_on():
     env = WalkerEnv(reference_walker())
     env.reset(seed=0)
     _, reward, terminated, _, info = env.step(np.array([math.nan, 0.0]))
-    assert terminated and "no valid placement" in info["failure"] and info["refusal"]
+    assert terminated and "no_valid_placement" in info["failure"] and info["refusal"]
 
 
 def test_truncated_after_max_steps():

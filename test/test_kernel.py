@@ -109,7 +109,7 @@ def test_a_leg_placed_behind_the_moving_com_is_leading_leg_unloaded(a005):
     assert w.run_phase().event.kind == "touchdown"
     phase = w.run_phase()
     assert phase.failure is not None
-    assert phase.failure.reason is FailureReason.LEADING_LEG_UNLOADED
+    assert phase.failure.reason == FailureReason.LEADING_LEG_UNLOADED.label
     assert "leading_leg_unloaded" in str(phase.failure)
 
 

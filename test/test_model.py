@@ -27,6 +27,7 @@ from bslip_ros.model import (
     xc_to_state,
 )
 from bslip_ros.model.table1 import PAPER_TABLE1, PARAMETERS, parse_case, table1_case
+from bslip_ros.results import Solution
 
 REFERENCE_CASES = [(c, b) for c in "ABC" for b in (0.05, 0.10)]
 
@@ -59,7 +60,7 @@ def test_reference_gaits_periodic_straight_and_stable_in_bo(solutions, case):
     assert sol.stable and sol.max_abs_eigenvalue < 1.0
     # one eigenvalue ~ 0: a shift along the trajectory does not change the next section
     assert np.min(np.abs(sol.eigenvalues)) < 1e-5
-    assert sol.metrics.is_straight and sol.as_dict()["radius"] is None
+    assert sol.metrics.is_straight and Solution.of(sol).to_json()["radius"] is None
     assert abs(sol.metrics.curvature) == 0.0
     assert 0.023 <= sol.metrics.step_width <= 0.085 + 5e-4  # paper: 2.3 to 8.5 cm
 
@@ -246,8 +247,8 @@ def test_falling_walker_reports_a_reason():
     y = y.copy()
     y[5] = -1.5  # thrown downwards: not a walk
     r = stride(y, foot1, params)
-    assert not r.ok and r.failure.reason in set(FailureReason)
-    assert r.failure.reason.label in str(r.failure)
+    assert not r.ok and r.failure.reason in {x.label for x in FailureReason}
+    assert r.failure.reason in str(r.failure)
 
 
 @pytest.mark.parametrize(

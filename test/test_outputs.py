@@ -20,19 +20,14 @@ from geometry_msgs.msg import PoseStamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.serialization import serialize_message
 
-from bslip_ros.bags.analysis import (
-    STRAIGHT_SIGMAS,
-    analyze,
-    plot,
-    stride_force_profiles,
-    summarize_radii,
-)
+from bslip_ros.bags.analysis import analyze, plot, stride_force_profiles
 from bslip_ros.bags.reader import read_walker_bag
 from bslip_ros.bags.recorder import BagRecorder
 from bslip_ros.cli.bag_commands import format_report
 from bslip_ros.cli.main import main
 from bslip_ros.figures.gait_panels import simulate_gait
 from bslip_ros.model import reference_walker
+from bslip_ros.results import STRAIGHT_SIGMAS, RadiusSummary
 from bslip_ros.sweep.store import ResultsFile
 
 
@@ -138,7 +133,7 @@ def test_summary_threshold_follows_the_stride_to_stride_noise():
 
     def summary(kappa0: float) -> dict:
         kappa = kappa0 + sigma * rng.standard_normal(n)
-        return summarize_radii([(k, 1.0 / k) for k in kappa])
+        return RadiusSummary.of(kappa, 1.0 / kappa).to_json()
 
     noisy = summary(0.0)
     assert noisy["curvature_noise"] == pytest.approx(sigma, rel=0.3)
@@ -148,7 +143,8 @@ def test_summary_threshold_follows_the_stride_to_stride_noise():
     curved = summary(10 * STRAIGHT_SIGMAS * sigma / math.sqrt(n))
     assert not curved["straight"]
     # a steady drift of the curvature is not noise
-    drift = summarize_radii([(k, 1.0 / k) for k in np.linspace(0.01, 0.02, n)])
+    kappa = np.linspace(0.01, 0.02, n)
+    drift = RadiusSummary.of(kappa, 1.0 / kappa).to_json()
     assert drift["curvature_noise"] < 1e-12 and not drift["straight"]
 
 
@@ -219,8 +215,8 @@ def test_gait_data_file_holds_the_plotted_gait(tmp_path, capsys):
     # at every stride start the state is the periodic solution's (z, |v|)
     for t in meta["stride_starts"]:
         i = int(np.nonzero(d["t"] == t)[0][-1])
-        assert d["z"][i] == pytest.approx(meta["xc"][0], abs=1e-8)
-        assert math.sqrt(v2[i]) == pytest.approx(meta["xc"][2], abs=1e-8)
+        assert d["z"][i] == pytest.approx(meta["solution"]["x_c"]["z"], abs=1e-8)
+        assert math.sqrt(v2[i]) == pytest.approx(meta["solution"]["x_c"]["v"], abs=1e-8)
 
 
 def test_energy_csv_holds_every_grid_energy_empty_where_no_gait(tmp_path, capsys):

@@ -24,7 +24,9 @@ def a005(tmp_path_factory):
     with contextlib.redirect_stdout(buf):
         assert main(["ranges", "--config", "A", "--beta0", "0.05", "--workers", "2",
                      "--json"]) == 0
-    return json.loads(buf.getvalue(), parse_constant=lambda c: pytest.fail(c))
+    doc = json.loads(buf.getvalue(), parse_constant=lambda c: pytest.fail(c))
+    assert doc["schema_version"] == 1
+    return doc["cases"]
 
 
 def test_a005_row_is_mirror_symmetric(a005):

@@ -101,7 +101,7 @@ def test_fall_is_reported_in_log_diagnostics_and_bag(case, launch, ros_node, tmp
     if walker:  # BO from the periodic start: the core's own multi-stride run falls alike
         params = reference_walker("A", 0.05, **walker)
         core = simulate(params, find_periodic(params).xc, n_strides=40, dt_out=0.01).failure
-        assert core is not None and core.reason.label == kind and abs(core.t - t_fail) < 0.05, \
+        assert core is not None and core.reason == kind and abs(core.t - t_fail) < 0.05, \
             (core, reason)
     time.sleep(1.0)  # stepping stopped: nothing more than diagnostics would come now
     assert sim.poll() is None and ana.poll() is None  # both alive after the fall

@@ -196,7 +196,7 @@ def test_nothing_valid_left_is_a_failure_with_the_reasons(straight):
     assert session.answer([0.0, 0.0, 1.0], "world") is None
     assert session.state is SessionState.FAILED
     failure = session.failure
-    assert failure.reason == "no valid placement" and "leg 2" in failure.detail
+    assert failure.reason == "no_valid_placement" and "leg 2" in failure.detail
     assert "u_z" in failure.detail.lower()
     records = session.advance()
     assert isinstance(records[-1], FailureRecord) and isinstance(records[-2], Refusal)

@@ -193,7 +193,7 @@ def test_lockstep_with_controller_reproduces_the_stride_map(launch, ros_node, co
                       wait_for_subscribers=1, command_timeout=5.0, **FREE), "sim")
     _wait_exit(sim, probe, 90.0)
     assert ctrl.poll() is None, node_output(ctrl)
-    xc_solve = np.array(solution["xc"])
+    xc_solve = np.array([solution["x_c"][k] for k in ("z", "zdot", "v", "l1", "zeta")])
 
     xcs = probe.section_xcs()
     assert len(xcs) == strides

@@ -246,10 +246,10 @@ class _Probe:
         if out is None:
             self.last_failure = "unreachable_state"
             return None
-        if out[0] != 0:
-            self.last_failure = failure_label(out[0])
+        if not out.ok:
+            self.last_failure = failure_label(out.outcome)
             return None
-        return msens.section_regular(out[2], out[3])[0]
+        return msens.section_regular(out.y, out.foot1)[0]
 
 
 #: the model's exact ∂S/∂p (``ReducedMap.evaluate``) as a combination of its parameter
@@ -607,23 +607,18 @@ def _num(x: float | None) -> float | None:
 
 
 def point_row(spec: BranchSpec, p: BranchPoint) -> dict[str, Any]:
-    """One point in the CLI's units (the parameter in its CLI unit; SI otherwise)."""
-    sol = p.solution
-    m = sol.metrics
-    speed = m.stride_length / m.stride_duration if m.stride_duration > 0 else math.nan
-    xc = [float(v) for v in sol.xc]
-    return {
-        "value": p.value / spec.pdef.to_si, "s": p.s,
-        "z": xc[0], "zdot": xc[1], "v": xc[2], "l1": xc[3], "zeta": xc[4],
-        "max_abs_eigenvalue": p.max_abs_eigenvalue, "stable": p.stable,
-        "curvature": m.curvature, "radius": _num(m.radius), "step_width": m.step_width,
-        "speed": speed, "stride_duration": m.stride_duration,
-    }
+    """One point in the CLI's units (the parameter in its CLI unit; SI otherwise): ``value``,
+    ``s`` and the Solution's columns (docs/results.md, "Sweep rows")."""
+    from bslip_ros.results import Solution
+    from bslip_ros.results.solution import BRANCH_COLUMNS
+
+    return {"value": p.value / spec.pdef.to_si, "s": p.s,
+            **Solution.of(p.solution).to_row(BRANCH_COLUMNS)}
 
 
 def end_dict(spec: BranchSpec, e: BranchEnd) -> dict[str, Any]:
     return {"value": e.value / spec.pdef.to_si, "cause": e.cause,
-            "max_abs_eigenvalue": _num(e.max_abs_eigenvalue),
+            "max_abs_eig": _num(e.max_abs_eigenvalue),
             "tolerance": e.tolerance / spec.pdef.to_si,
             "direction": e.direction, "detail": e.detail}
 

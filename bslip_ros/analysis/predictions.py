@@ -40,7 +40,7 @@ def step_width_sweep(config: str = "A", param: str = "dk", delta: float = 500.0,
         rows.append({"beta0": row["value"], "step_width": row["step_width"],
                      "curvature": row["curvature"],
                      "curvature_per_unit": 1000.0 * row["curvature"] / per,
-                     "max_abs_eigenvalue": row["max_abs_eigenvalue"], "stable": row["stable"],
+                     "max_abs_eig": row["max_abs_eig"], "stable": row["stable"],
                      "speed": row["speed"]})
     return branch, rows
 
@@ -87,7 +87,7 @@ def speed_sweep(config: str = "A", beta0: float = 0.05, dk: float = -2000.0,
         row = point_row(spec, p)
         rows.append({"energy": row["value"], "speed": row["speed"],
                      "curvature": row["curvature"],
-                     "max_abs_eigenvalue": row["max_abs_eigenvalue"], "stable": row["stable"]})
+                     "max_abs_eig": row["max_abs_eig"], "stable": row["stable"]})
     crossings = []
     signed = [r for r in rows if r["curvature"] != 0.0]  # an exactly straight start: skip
     for a, b in zip(signed[:-1], signed[1:], strict=True):

@@ -40,12 +40,12 @@ def range_end(task: RangeTask) -> dict[str, Any]:
                       energy=task.energy, stop_at_instability=True)
     branch = continue_branch(spec, directions=(task.direction,))
     if not branch.ends:  # the symmetric gait itself is unstable
-        return {"value": None, "cause": "unstable_start", "max_abs_eigenvalue": None,
+        return {"value": None, "cause": "unstable_start", "max_abs_eig": None,
                 "tolerance": None}
     end = branch.ends[0]
     to_cli = 1.0 / PARAMETERS[task.param].to_si
     return {"value": end.value * to_cli, "cause": end.cause,
-            "max_abs_eigenvalue": None if end.max_abs_eigenvalue is None
+            "max_abs_eig": None if end.max_abs_eigenvalue is None
             or not math.isfinite(end.max_abs_eigenvalue) else end.max_abs_eigenvalue,
             "tolerance": end.tolerance * to_cli}
 
@@ -70,7 +70,7 @@ def stability_ranges(configs: tuple[str, ...] = CONFIG_NAMES,
             task.param, {"unit": PARAMETERS[task.param].unit})
         entry[side] = res["value"]
         entry[f"{side}_cause"] = res["cause"]
-        entry[f"{side}_max_abs_eigenvalue"] = res["max_abs_eigenvalue"]
+        entry[f"{side}_max_abs_eig"] = res["max_abs_eig"]
         entry[f"{side}_tolerance"] = res["tolerance"]
     return table
 

@@ -1,20 +1,9 @@
 """Gait analysis of recorded walker data (pure NumPy; used offline and by the analyzer node).
 
-Walking radius (docs/model.md): between consecutive stride poses (CoM at the Poincare section and
-its velocity heading), gamma = heading change (wrapped to (-pi, pi]), d = horizontal distance,
-r = d / (2 sin(gamma / 2)), curvature kappa = 2 sin(gamma / 2) / d (ROS sign: a
-counter-clockwise turn is positive). A stride with |gamma| < 1e-10 rad (the core's threshold)
-is straight: kappa = 0, r = inf,
-reported as ``None`` in JSON (never a division error).
-
-Straight walking (:func:`summarize_radii`): a measured curvature is never exactly zero when the
-stride poses carry noise (a controller that is not in lockstep, a replayed or foreign bag), and
-the mean of per-stride radii of a straight walk is meaningless. The walk is reported straight
-when the mean curvature is within :data:`STRAIGHT_SIGMAS` standard errors of zero:
-|mean kappa| < max(3 sigma / sqrt(n), :data:`CURVATURE_RESOLUTION`), sigma = the
-stride-to-stride noise of kappa estimated from successive differences, std(diff kappa) /
-sqrt(2) (insensitive to a steady curvature and to a slow drift). Measured noise levels:
-docs/bags.md.
+Walking radius: the results layer's one estimator (:class:`bslip_ros.results.GaitMonitor`,
+:class:`~bslip_ros.results.RadiusSummary`: per-stride curvature 2 sin(γ/2) / d between the
+stride poses, straightness by the curvature noise), the same as the gait service's
+``~/walking_radius`` and the bringup summary. Measured noise levels: docs/bags.md.
 
 Heading and lateral deviation (:func:`heading_and_lateral`): per stride pose, the heading
 change from the first pose (unwrapped) and the CoM's distance from the start line, the
@@ -41,100 +30,10 @@ from the wrench samples with the same stamp (zero when a leg has no sample there
 
 from __future__ import annotations
 
-import math
-from collections.abc import Sequence
-
 import numpy as np
 
 from bslip_ros.bags.reader import WalkerBag
-
-
-def yaw_from_quaternion(x: float, y: float, z: float, w: float) -> float:
-    """Rotation about world z [rad] of a unit quaternion."""
-    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-
-
-def wrap_angle(a: np.ndarray | float) -> np.ndarray | float:
-    """Wrap to (-pi, pi]."""
-    return np.pi - np.mod(np.pi - np.asarray(a), 2.0 * np.pi)
-
-
-#: |gamma| [rad] below which a stride counts as straight (the core's
-#: ``bslip_ros.model.gait.STRAIGHT_HEADING_CHANGE``; repeated to keep this module NumPy-only).
-STRAIGHT_HEADING_CHANGE = 1e-10
-#: a walk is straight when |mean curvature| < this many standard errors of the mean
-STRAIGHT_SIGMAS = 3.0
-#: [1/m] curvatures below this are numerical zero (the core's 1e-10 rad per stride over
-#: strides of 0.1 m or more), the straightness threshold when the noise is smaller still
-CURVATURE_RESOLUTION = 1e-9
-
-
-def stride_radii(xs: Sequence[float], ys: Sequence[float],
-                 yaws: Sequence[float]) -> list[tuple[float, float]]:
-    """Per stride between consecutive poses: (signed curvature [1/m], signed radius [m])."""
-    xs, ys, yaws = (np.asarray(v, dtype=float) for v in (xs, ys, yaws))
-    out = []
-    for i in range(len(xs) - 1):
-        gamma = float(wrap_angle(yaws[i + 1] - yaws[i]))
-        d = math.hypot(xs[i + 1] - xs[i], ys[i + 1] - ys[i])
-        if abs(gamma) < STRAIGHT_HEADING_CHANGE:
-            gamma = 0.0
-        s = 2.0 * math.sin(gamma / 2.0)
-        kappa = s / d if d > 0 else math.nan
-        radius = d / s if s != 0.0 else math.inf
-        out.append((kappa, radius))
-    return out
-
-
-def _num(x: float) -> float | None:
-    """JSON-safe number: None for inf / NaN."""
-    return float(x) if math.isfinite(x) else None
-
-
-def curvature_noise(kappa: np.ndarray) -> float:
-    """Stride-to-stride noise [1/m] of per-stride curvatures: std(diff kappa) / sqrt(2)
-    (NaN with fewer than 2 strides)."""
-    kappa = np.asarray(kappa, dtype=float)
-    if len(kappa) < 2:
-        return math.nan
-    return float(np.std(np.diff(kappa)) / math.sqrt(2.0))
-
-
-def straight_threshold(kappa: np.ndarray) -> float:
-    """|mean curvature| [1/m] below which the walk counts as straight (module docstring)."""
-    sigma = curvature_noise(kappa)
-    if not math.isfinite(sigma):
-        return CURVATURE_RESOLUTION
-    return max(STRAIGHT_SIGMAS * sigma / math.sqrt(len(kappa)), CURVATURE_RESOLUTION)
-
-
-def summarize_radii(per_stride: list[tuple[float, float]]) -> dict:
-    """Mean and std of per-stride curvature and radius (JSON-ready; inf -> None).
-
-    ``straight``: |mean curvature| < ``straight_threshold`` [1/m] (module docstring), with
-    ``curvature_noise`` the stride-to-stride noise [1/m]; ``radius_of_mean_curvature`` =
-    1 / mean curvature (None when straight). ``radius_mean``/``radius_std`` are over the
-    per-stride radii (None if any is infinite; meaningless near straight walking).
-    """
-    kappa = np.array([p[0] for p in per_stride], dtype=float)
-    radius = np.array([p[1] for p in per_stride], dtype=float)
-    all_finite = bool(len(radius)) and bool(np.all(np.isfinite(radius)))
-    k_mean = float(np.mean(kappa)) if len(kappa) else math.nan
-    threshold = straight_threshold(kappa)
-    straight = bool(len(kappa)) and abs(k_mean) < threshold
-    return {
-        "n_strides": len(per_stride),
-        "curvature_per_stride": [_num(k) for k in kappa],
-        "radius_per_stride": [_num(r) for r in radius],
-        "curvature_mean": _num(k_mean),
-        "curvature_std": _num(float(np.std(kappa))) if len(kappa) else None,
-        "radius_mean": _num(float(np.mean(radius))) if all_finite else None,
-        "radius_std": _num(float(np.std(radius))) if all_finite else None,
-        "radius_of_mean_curvature": None if straight or k_mean == 0.0 else _num(1.0 / k_mean),
-        "curvature_noise": _num(curvature_noise(kappa)),
-        "straight_threshold": threshold,
-        "straight": straight,
-    }
+from bslip_ros.results import BagReport, EnergyCheck, GaitMonitor, Stats, StrideTimes
 
 
 def step_widths(points: np.ndarray) -> np.ndarray:
@@ -171,14 +70,6 @@ def stride_step_widths(stride_t: np.ndarray, stride_pos: np.ndarray, td_t: np.nd
         n = np.array([-d[1], d[0]]) / norm
         out.append(0.5 * (abs(float((p2 - p1) @ n)) + abs(float((p1b - p2) @ n))))
     return np.asarray(out, dtype=float)
-
-
-def _stats(x: np.ndarray) -> dict:
-    x = np.asarray(x, dtype=float)
-    if not len(x):
-        return {"n": 0, "mean": None, "std": None, "min": None, "max": None}
-    return {"n": int(len(x)), "mean": float(np.mean(x)), "std": float(np.std(x)),
-            "min": float(np.min(x)), "max": float(np.max(x))}
 
 
 def footholds(bag: WalkerBag) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -271,50 +162,39 @@ def stride_force_profiles(bag: WalkerBag, n_phase: int = 201) -> dict | None:
     return out
 
 
-def analyze(bag: WalkerBag) -> dict:
-    """The offline gait report of a bag (JSON-ready dict; see README 'Analyzer and bags')."""
-    report: dict = {"bag": str(bag.path),
-                    "topics": {t: {"type": bag.topics[t], "count": bag.counts.get(t, 0)}
-                               for t in sorted(bag.topics)}}
+def bag_report(bag: WalkerBag) -> BagReport:
+    """The offline gait report of a bag (docs/results.md, BagReport)."""
+    topics = {t: {"type": bag.topics[t], "count": bag.counts.get(t, 0)}
+              for t in sorted(bag.topics)}
     s = bag.stride
+    fields: dict = {}
     if s is not None and len(s) >= 2:
-        radii = stride_radii(s.values["pos"][:, 0], s.values["pos"][:, 1], s.values["yaw"])
-        report["strides"] = {"n": len(s) - 1, "durations": np.diff(s.t).tolist(),
-                             "duration": _stats(np.diff(s.t))}
-        report["radius"] = summarize_radii(radii)
+        monitor = GaitMonitor.of(s.t, s.values["pos"][:, 0], s.values["pos"][:, 1],
+                                 s.values["yaw"])
+        durations = np.diff(s.t)
+        fields["strides"] = StrideTimes(len(s) - 1, tuple(durations.tolist()),
+                                        Stats.of(durations))
+        fields["radius"] = monitor.summary()
         heading, lateral = heading_and_lateral(s.values["pos"], s.values["yaw"])
-        report["heading_deg"] = np.degrees(heading).tolist()
-        report["lateral_deviation"] = lateral.tolist()
-    else:
-        report["strides"] = {"n": 0, "durations": [], "duration": _stats(np.zeros(0))}
-        report["radius"] = None
-        report["heading_deg"] = report["lateral_deviation"] = []
-    td_t, legs, pts = footholds(bag)
-    if s is not None and len(s) >= 2:
-        widths = stride_step_widths(s.t, s.values["pos"], td_t, legs, pts)
-    else:
-        widths = np.zeros(0)
-    report["step_width"] = _stats(widths)
-    report["peak_force"] = {}
+        fields["heading_deg"] = tuple(np.degrees(heading).tolist())
+        fields["lateral_deviation"] = tuple(lateral.tolist())
+        td_t, legs, pts = footholds(bag)
+        fields["step_width"] = Stats.of(stride_step_widths(s.t, s.values["pos"], td_t, legs,
+                                                           pts))
+    peak: dict[str, float | None] = {}
     for leg in (1, 2):
         w = bag.wrench.get(leg)
-        if w is not None and len(w):
-            mag = np.linalg.norm(w.values["force"], axis=1)
-            report["peak_force"][f"leg{leg}"] = float(np.max(mag))
-        else:
-            report["peak_force"][f"leg{leg}"] = None
+        peak[f"leg{leg}"] = (float(np.max(np.linalg.norm(w.values["force"], axis=1)))
+                             if w is not None and len(w) else None)
     es = energy_series(bag)
-    if es is None:
-        report["energy"] = None
-    else:
-        _, e = es
-        report["energy"] = {"initial": float(e[0]), "final": float(e[-1]),
-                            "drift": float(e[-1] - e[0]),
-                            "max_abs_deviation": float(np.max(np.abs(e - e[0]))),
-                            "relative_max_abs_deviation": float(np.max(np.abs(e - e[0])) /
-                                                                abs(e[0]))}
-    report["walker"] = bag.walker
-    return report
+    return BagReport(bag=str(bag.path), topics=topics, peak_force=peak,
+                     energy=None if es is None else EnergyCheck.of(es[1]), walker=bag.walker,
+                     **fields)
+
+
+def analyze(bag: WalkerBag) -> dict:
+    """The offline gait report of a bag as its JSON document (:func:`bag_report`)."""
+    return bag_report(bag).to_json()
 
 
 #: plot colour and side of each leg (docs/model.md: leg 1 is the right leg)

@@ -17,6 +17,7 @@ from rosbags.rosbag2 import Reader
 
 from bslip_ros.bags.integrity import BagFileError, McapScan, find_mcap, scan_mcap
 from bslip_ros.bags.recorder import TYPESTORE, WALKER_INFO_TOPIC
+from bslip_ros.results import yaw_from_quaternion
 
 
 class BagReadError(RuntimeError):
@@ -53,11 +54,6 @@ class WalkerBag:
     takeoff: dict[int, Series]
     stride: Series | None
     walker: dict | None
-
-
-def yaw_of(qx: np.ndarray, qy: np.ndarray, qz: np.ndarray, qw: np.ndarray) -> np.ndarray:
-    """Rotation about world z [rad] of quaternions (x, y, z, w)."""
-    return np.arctan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
 
 
 def _find(topics: dict[str, str], suffix: str) -> str | None:
@@ -224,8 +220,8 @@ def read_walker_bag(path: str | Path, allow_corrupt: bool = False) -> WalkerBag:
                  m.pose.orientation.w]})
     if stride is not None:
         q = stride.values.get("quat", np.zeros((0, 4)))
-        stride.values["yaw"] = yaw_of(q[:, 0], q[:, 1], q[:, 2], q[:, 3]) if len(q) \
-            else np.zeros(0)
+        stride.values["yaw"] = (yaw_from_quaternion(q[:, 0], q[:, 1], q[:, 2], q[:, 3])
+                                if len(q) else np.zeros(0))
         stride.values.setdefault("pos", np.zeros((0, 3)))
     walker = None
     if wanted.get("walker"):

@@ -137,7 +137,7 @@ def run_ranges(args: argparse.Namespace) -> int:
                              workers=args.workers, scheduler=args.scheduler,
                              progress=not (args.quiet or args.json))
     if args.json:
-        print(dumps(table))
+        print(dumps({"cases": table}))
     else:
         print(format_table(table))
     return 0
@@ -188,7 +188,7 @@ def run_veer(args: argparse.Namespace) -> int:
     summary = ensemble_summary(spec, walks)
     summary["walker"] = {"config": args.config, "beta0": args.beta0, "dk": args.dk,
                          "dalpha_deg": args.dalpha, "dbeta_deg": args.dbeta, "dl0": args.dl0,
-                         "energy": args.energy, "max_abs_eigenvalue": sol.max_abs_eigenvalue,
+                         "energy": args.energy, "max_abs_eig": sol.max_abs_eigenvalue,
                          "curvature": sol.metrics.curvature}
     summary["noise"]["cli"] = args.noise
     if args.json:

@@ -13,7 +13,6 @@ import argparse
 import math
 import sys
 import time
-from typing import Any
 
 import numpy as np
 
@@ -29,6 +28,7 @@ from bslip_ros.model import (
 )
 from bslip_ros.parameters import cli as spec_cli
 from bslip_ros.parameters.cli import finite_float
+from bslip_ros.results import Solution, StabilityReport, Table1
 
 
 def walker_from_args(args: argparse.Namespace) -> WalkerParams:
@@ -48,10 +48,6 @@ def solve_walker(params: WalkerParams) -> PeriodicSolution:
         raise SystemExit(1) from None
     except ParameterError as exc:
         raise UsageError(f"{spec_cli.core_option(exc.parameter)}: {exc}") from None
-
-
-def _eig_pairs(eig: np.ndarray) -> list[list[float]]:
-    return [[float(e.real), float(e.imag)] for e in eig]
 
 
 def _fmt_eig(eig: np.ndarray) -> str:
@@ -96,24 +92,22 @@ def format_solution(sol: PeriodicSolution) -> str:
 def cmd_solve(args: argparse.Namespace) -> int:
     sol = solve_walker(walker_from_args(args))
     if args.json:
-        print(dumps(sol.as_dict()))
+        print(dumps(Solution.of(sol)))
     else:
         print(format_solution(sol))
     return 0
 
 
 # --- stability --------------------------------------------------------------------------
-def stability_report(sol: PeriodicSolution) -> dict[str, Any]:
+def stability_report(sol: PeriodicSolution) -> StabilityReport:
     full = stability_6d(sol)
-    return {
-        "eigenvalues_4d": _eig_pairs(sol.eigenvalues),
-        "eigenvalues_6d_bo": _eig_pairs(full.eigenvalues_bo),
-        "eigenvalues_6d_wo": _eig_pairs(full.eigenvalues_wo),
-        "wo_beta": [float(b) for b in full.transfer.beta],
-        "stable_bo": bool(sol.stable and full.stable_bo),
-        "stable_wo": bool(full.stable_wo),
-        "straight": sol.metrics.is_straight,
-    }
+    return StabilityReport(
+        eigenvalues_4d=tuple(complex(e) for e in sol.eigenvalues),
+        eigenvalues_6d_bo=tuple(complex(e) for e in full.eigenvalues_bo),
+        eigenvalues_6d_wo=tuple(complex(e) for e in full.eigenvalues_wo),
+        wo_beta=tuple(float(b) for b in full.transfer.beta),
+        stable_bo=bool(sol.stable and full.stable_bo), stable_wo=bool(full.stable_wo),
+        straight=sol.metrics.is_straight)
 
 
 def cmd_stability(args: argparse.Namespace) -> int:
@@ -125,9 +119,9 @@ def cmd_stability(args: argparse.Namespace) -> int:
     full = stability_6d(sol)
     print(format_solution(sol))
     print(f"6D full-state map, BO: {_fmt_eig(full.eigenvalues_bo)} -> "
-          f"{'stable' if rep['stable_bo'] else 'UNSTABLE'}")
+          f"{'stable' if rep.stable_bo else 'UNSTABLE'}")
     print(f"6D full-state map, WO: {_fmt_eig(full.eigenvalues_wo)} -> "
-          f"{'stable' if rep['stable_wo'] else 'UNSTABLE'}")
+          f"{'stable' if rep.stable_wo else 'UNSTABLE'}")
     b = full.transfer.beta
     print(f"WO azimuths (world frame, psi0 = 0): beta1 = {b[0]:.6f} rad "
           f"({math.degrees(b[0]):.4f} deg), beta2 = {b[1]:.6f} rad ({math.degrees(b[1]):.4f} deg)")
@@ -163,7 +157,7 @@ def cmd_table1(args: argparse.Namespace) -> int:
     table = {case_name(cfg, b0): {par: float(v[par]) for par in PARAMETERS}
              for (cfg, b0), v in zip(cases, values, strict=True)}
     if args.json:
-        print(dumps(table))
+        print(dumps(Table1(table)))
         return 0
     units = {"dk": "1/km per kN/m", "dalpha": "1/km per deg", "dbeta": "1/km per deg",
              "dl0": "1/km per mm"}

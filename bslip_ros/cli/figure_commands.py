@@ -236,10 +236,12 @@ def write_gait_data(run, path: Path, args: argparse.Namespace) -> Path:  # noqa:
     f{leg}_lateral [N] (along the horizontal left normal of the velocity heading: left
     positive; the vertical GRF is f{leg}z). The metadata line holds the walker, the periodic
     solution x_c = [z, zdot, |v|, l1, zeta], its max |eigenvalue|, the stride start times
-    [s] and the footholds [[leg, x, y, z], ...] [m] in touchdown order."""
+    [s] and the footholds [[leg, x, y, z], ...] [m] in touchdown order. The metadata's
+    ``solution`` is the periodic solution's document (docs/results.md, Solution)."""
     import numpy as np
 
     from bslip_ros.figures.gait_panels import heading_frame_forces
+    from bslip_ros.results import Solution
     from bslip_ros.sweep.store import ResultsFile
 
     _, lateral = heading_frame_forces(run)
@@ -253,8 +255,7 @@ def write_gait_data(run, path: Path, args: argparse.Namespace) -> Path:  # noqa:
     meta = {"kind": "gait", "config": args.config, "beta0": args.beta0, "dk": args.dk,
             "dalpha_deg": args.dalpha, "dbeta_deg": args.dbeta, "dl0": args.dl0,
             "energy": args.energy, "strides": args.strides,
-            "xc": [float(v) for v in run.solution.xc],
-            "max_abs_eigenvalue": float(run.solution.max_abs_eigenvalue),
+            "solution": Solution.of(run.solution).to_json(),
             "stride_starts": [float(t) for t in starts],
             "footholds": [[leg, *map(float, p)] for leg, p in run.footholds]}
     with ResultsFile(path, GAIT_COLUMNS, meta) as store:

@@ -3,7 +3,9 @@
 Python's ``json.dumps`` writes ``NaN`` / ``Infinity``, which strict parsers (``jq``,
 JavaScript, ``json.loads(..., parse_constant=...)``) reject. :func:`dumps` replaces every
 non-finite float (also numpy scalars and arrays) by ``None`` and then serialises with
-``allow_nan=False``, so a forgotten case fails loudly instead of printing ``NaN``.
+``allow_nan=False``, so a forgotten case fails loudly instead of printing ``NaN``. A result
+record (:mod:`bslip_ros.results`) prints as its JSON document, and every top-level object
+starts with ``schema_version`` (:func:`bslip_ros.results.document`, docs/results.md).
 """
 
 from __future__ import annotations
@@ -13,6 +15,8 @@ import math
 from typing import Any
 
 import numpy as np
+
+from bslip_ros.results import document
 
 
 def strict(obj: Any) -> Any:
@@ -31,5 +35,5 @@ def strict(obj: Any) -> Any:
 
 
 def dumps(obj: Any, **kwargs: Any) -> str:
-    """Strict JSON text of ``obj`` (see module docstring)."""
-    return json.dumps(strict(obj), allow_nan=False, **kwargs)
+    """Strict JSON text of the document of ``obj`` (see module docstring)."""
+    return json.dumps(strict(document(obj)), allow_nan=False, **kwargs)

@@ -12,23 +12,19 @@ Every call returns one of the dataclasses below. Each carries an :class:`Outcome
 The payload fields are filled only when ``ok``; otherwise they keep their defaults
 (``None``, NaN or empty). Units are SI (m, m/s, s, rad, 1/m), frames those of the nodes
 (``world``, REP 103); signs follow ROS (a counter-clockwise turn has positive curvature).
-The analyzer's JSON schema is documented in its module docstring
-(:mod:`bslip_ros.nodes.analyzer`); the parsers here are its one typed reader.
+The payloads are the results layer's records (:mod:`bslip_ros.results`, docs/results.md),
+read with their one parser (``from_json``).
 """
 
 from __future__ import annotations
 
 import enum
 import json
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, ClassVar
 
-import numpy as np
-
-#: x_c component names, in order (docs/model.md: [z, ż, |v|, l1, ζ]).
-XC_FIELDS = ("z", "zdot", "v", "l1", "zeta")
+from bslip_ros.results import Solution, WalkingRadius
 
 
 class Outcome(enum.Enum):
@@ -65,58 +61,47 @@ class CallResult:
         return self.ok
 
 
-@dataclass(frozen=True, kw_only=True)
-class PeriodicSolutionResult(CallResult):
-    """The analyzer's ``~/find_periodic_solution`` answer for its configured walker.
+class _Payload:
+    """Reads the payload record's fields as the answer's own (``answer.x_c`` is
+    ``answer.solution.x_c``); a failed call's payload is the record's defaults."""
 
-    ``x_c`` (5,) = [z (m), ż (m/s), |v| (m/s), l1 (m), ζ (rad)] at the Poincaré section;
-    ``eigenvalues`` of the reduced 4x4 stride map; ``curvature`` κ (1/m, CCW positive),
-    ``radius`` (m; ``math.inf`` when ``straight``); ``heading_change`` γ per stride (rad);
-    ``step_width``, ``stride_length`` (m); ``stride_duration`` (s); ``residual`` |S(x) - x|;
-    ``walker`` the core's parameters (SI, rad) and ``policy`` (bo | wo) it was solved for."""
+    _PAYLOAD: ClassVar[str] = ""
 
-    x_c: np.ndarray = field(default_factory=lambda: np.full(5, np.nan))
-    eigenvalues: tuple[complex, ...] = ()
-    max_abs_eigenvalue: float = math.nan
-    stable: bool = False
-    curvature: float = math.nan
-    radius: float = math.nan
-    straight: bool = False
-    step_width: float = math.nan
-    stride_length: float = math.nan
-    stride_duration: float = math.nan
-    heading_change: float = math.nan
-    residual: float = math.nan
-    solve_seconds: float = math.nan
-    walker: Mapping[str, float] = field(default_factory=dict)
-    policy: str = ""
+    def __getattr__(self, name: str) -> Any:
+        if name.startswith("_"):
+            raise AttributeError(name)
+        return getattr(object.__getattribute__(self, self._PAYLOAD), name)
 
 
 @dataclass(frozen=True, kw_only=True)
-class WalkingRadiusResult(CallResult):
-    """The analyzer's ``~/walking_radius`` answer: the radius measured over the last
-    ``window`` strides on ``stride`` next to the model's.
+class PeriodicSolutionResult(_Payload, CallResult):
+    """The gait service's ``~/find_periodic_solution`` answer for its configured walker:
+    ``solution``, a :class:`~bslip_ros.results.Solution` (docs/results.md), whose fields read
+    as this answer's: ``x_c`` (5,) = [z (m), ż (m/s), |v| (m/s), l1 (m), ζ (rad)] at the
+    Poincaré section, ``eigenvalues`` of the reduced 4x4 stride map, ``max_abs_eig``,
+    ``stable``, ``curvature`` κ (1/m, CCW positive), ``radius`` (m; ``math.inf`` when
+    ``straight``), ``heading_change`` γ per stride (rad), ``step_width``, ``stride_length``
+    (m), ``stride_duration`` (s), ``residual`` |S(x) - x|, ``walker`` (SI, rad), ``policy``
+    (bo | wo) and ``found`` (how, ``found.seconds`` the solve's wall time)."""
 
-    ``curvature_per_stride`` (1/m) and ``radius_per_stride`` (m, ``inf`` when straight);
-    ``curvature_mean`` (1/m); ``radius_mean`` (m; NaN if a stride was straight);
-    ``radius_of_mean_curvature`` (m; ``inf`` when straight); ``model_radius`` (m; ``inf``
-    when straight, NaN if the model could not be solved: see ``model_error``);
-    ``relative_difference`` = radius_mean / model_radius - 1 (NaN if either is missing);
-    ``stride_stamps`` (s) of the stride poses used."""
+    _PAYLOAD: ClassVar[str] = "solution"
+    solution: Solution = field(default_factory=Solution)
 
-    n_strides: int = 0
-    window: int = 0
-    curvature_per_stride: tuple[float, ...] = ()
-    radius_per_stride: tuple[float, ...] = ()
-    curvature_mean: float = math.nan
-    radius_mean: float = math.nan
-    radius_of_mean_curvature: float = math.nan
-    straight: bool = False
-    model_radius: float = math.nan
-    model_curvature: float = math.nan
-    model_error: str = ""
-    relative_difference: float = math.nan
-    stride_stamps: tuple[float, ...] = ()
+
+@dataclass(frozen=True, kw_only=True)
+class WalkingRadiusResult(_Payload, CallResult):
+    """The gait service's ``~/walking_radius`` answer: ``measurement``, a
+    :class:`~bslip_ros.results.WalkingRadius` (the radius measured over the last ``window``
+    strides on ``stride`` beside the model's; docs/results.md), whose fields read as this
+    answer's: ``curvature_per_stride`` (1/m), ``radius_per_stride`` (m, ``inf`` when
+    straight), ``curvature_mean`` (1/m), ``radius_mean`` (m; NaN if a stride was straight),
+    ``radius_of_mean_curvature`` (m; ``inf`` when straight), ``straight``, ``model_radius``
+    (m; ``inf`` when the model walks straight, NaN with ``model_error``),
+    ``model_curvature``, ``relative_difference`` = radius_mean / model_radius - 1 (NaN if
+    either is missing), ``stride_stamps`` (s) of the stride poses used."""
+
+    _PAYLOAD: ClassVar[str] = "measurement"
+    measurement: WalkingRadius = field(default_factory=WalkingRadius)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -176,11 +161,6 @@ def is_busy(message: str) -> bool:
     return message.strip().lower().startswith("busy")
 
 
-def _num(value: Any, missing: float = math.nan) -> float:
-    """JSON number -> float; ``None`` -> ``missing``."""
-    return missing if value is None else float(value)
-
-
 def failure(cls: type[CallResult], outcome: Outcome, reason: str, seconds: float = 0.0,
             **payload: Any) -> Any:
     """A ``cls`` with no payload (a failed, unavailable, timed-out or unreadable call)."""
@@ -194,50 +174,14 @@ def refused(cls: type[CallResult], message: str, seconds: float) -> Any:
 
 def parse_periodic_solution(message: str, seconds: float = 0.0) -> PeriodicSolutionResult:
     """``~/find_periodic_solution``'s JSON (``success: true``) -> the typed result."""
-    d = json.loads(message)
-    xc = d["x_c"]
-    return PeriodicSolutionResult(
-        outcome=Outcome.SUCCEEDED, seconds=seconds,
-        x_c=np.array([float(xc[k]) for k in XC_FIELDS]),
-        eigenvalues=tuple(complex(float(re), float(im)) for re, im in d["eigenvalues"]),
-        max_abs_eigenvalue=float(d["max_abs_eigenvalue"]),
-        stable=bool(d["stable"]),
-        curvature=float(d["curvature"]),
-        radius=_num(d.get("radius"), math.inf),
-        straight=bool(d.get("straight", d.get("radius") is None)),
-        step_width=float(d["step_width"]),
-        stride_length=float(d["stride_length"]),
-        stride_duration=float(d["stride_duration"]),
-        heading_change=float(d["heading_change"]),
-        residual=float(d["residual"]),
-        solve_seconds=_num(d.get("solve_seconds")),
-        walker={k: float(v) for k, v in d.get("walker", {}).items()},
-        policy=str(d.get("policy", "")),
-    )
+    return PeriodicSolutionResult(outcome=Outcome.SUCCEEDED, seconds=seconds,
+                                  solution=Solution.from_json(json.loads(message)))
 
 
 def parse_walking_radius(message: str, seconds: float = 0.0) -> WalkingRadiusResult:
     """``~/walking_radius``'s JSON (``success: true``) -> the typed result."""
-    d = json.loads(message)
-    model = d.get("model", {})
-    straight = bool(d.get("straight", False))
-    return WalkingRadiusResult(
-        outcome=Outcome.SUCCEEDED, seconds=seconds,
-        n_strides=int(d["n_strides"]), window=int(d.get("window", 0)),
-        curvature_per_stride=tuple(_num(k) for k in d["curvature_per_stride"]),
-        radius_per_stride=tuple(_num(r, math.inf) for r in d["radius_per_stride"]),
-        curvature_mean=_num(d.get("curvature_mean")),
-        radius_mean=_num(d.get("radius_mean")),
-        radius_of_mean_curvature=_num(d.get("radius_of_mean_curvature"),
-                                      math.inf if straight else math.nan),
-        straight=straight,
-        model_radius=(math.nan if "error" in model
-                      else _num(model.get("radius"), math.inf)),
-        model_curvature=_num(model.get("curvature")),
-        model_error=str(model.get("error", "")),
-        relative_difference=_num(d.get("relative_difference")),
-        stride_stamps=tuple(float(s) for s in d.get("stride_stamps", ())),
-    )
+    return WalkingRadiusResult(outcome=Outcome.SUCCEEDED, seconds=seconds,
+                               measurement=WalkingRadius.from_json(json.loads(message)))
 
 
 def parse_recording(message: str, seconds: float = 0.0) -> RecordingResult:

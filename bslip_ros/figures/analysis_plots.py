@@ -35,7 +35,7 @@ def plot_branch(doc: dict[str, Any], path: str | os.PathLike, title: str) -> str
     unstable dashed red; ends (the stable interval's) and bifurcations labelled."""
     pts = doc["points"]
     x = np.array([p["value"] for p in pts])
-    eig = np.array([p["max_abs_eigenvalue"] for p in pts])
+    eig = np.array([p["max_abs_eig"] for p in pts])
     kappa = np.array([p["curvature"] for p in pts]) * 1000.0
     stable = np.array([bool(p["stable"]) for p in pts])
     fig, (ax1, ax2) = plt.subplots(2, 1, sharex=True, figsize=FIGSIZE)
@@ -51,7 +51,7 @@ def plot_branch(doc: dict[str, Any], path: str | os.PathLike, title: str) -> str
             colour = CAUSE_COLOURS.get(e["cause"], "k")
             label = e["cause"] if e["cause"] not in seen else None
             seen.add(e["cause"])
-            ax1.plot([e["value"]], [e["max_abs_eigenvalue"] if e["max_abs_eigenvalue"]
+            ax1.plot([e["value"]], [e["max_abs_eig"] if e["max_abs_eig"]
                                     is not None else 1.0], marker, color=colour, ms=7,
                      label=label)
     for e in doc.get("ends", []):

@@ -24,12 +24,11 @@ from typing import Any
 import numpy as np
 
 from bslip_ros.figures.radius_map import predictor_seeds, row_xc, solution_row, solve_seeded
+from bslip_ros.results.solution import SWEEP_COLUMNS, solution_columns
 
+#: The Solution columns are the results layer's (docs/results.md, "Sweep rows").
 COLUMNS: list[tuple[str, type]] = [
-    ("i", int), ("energy", float),
-    ("z", float), ("zdot", float), ("v", float), ("l1", float), ("zeta", float),
-    ("max_abs_eig", float), ("stable", bool), ("curvature", float), ("radius", float),
-    ("residual", float), ("status", str),
+    ("i", int), ("energy", float), *solution_columns(SWEEP_COLUMNS), ("status", str),
 ]
 
 #: numeric columns: empty in the CSV for an energy without a periodic gait

@@ -44,6 +44,8 @@ from typing import Any
 
 import numpy as np
 
+from bslip_ros.results import Solution
+from bslip_ros.results.solution import SWEEP_COLUMNS, solution_columns
 from bslip_ros.sweep import progress_bar
 from bslip_ros.sweep.store import ResultsFile
 
@@ -64,11 +66,10 @@ from bslip_ros.sweep.store import ResultsFile
 #: exist there), "invalid_parameter", and "limit" on the last
 #: stable point of a half-row stopped by |Δk| > dk_max. Points without a solution have NaN in
 #: every numeric column after dk.
+#: The Solution columns are the results layer's (docs/results.md, "Sweep rows").
 COLUMNS: list[tuple[str, type]] = [
     ("ia", int), ("ik", int), ("dalpha_deg", float), ("dk", float),
-    ("z", float), ("zdot", float), ("v", float), ("l1", float), ("zeta", float),
-    ("max_abs_eig", float), ("stable", bool), ("curvature", float), ("radius", float),
-    ("residual", float), ("status", str), ("cause", str),
+    *solution_columns(SWEEP_COLUMNS), ("status", str), ("cause", str),
 ]
 
 
@@ -142,8 +143,8 @@ def no_solution_cause(params, seeds: list[np.ndarray] | None) -> str:
         out = smap.run(x)
         if out is None:
             return "unreachable_state"
-        if out[0] != 0:
-            return failure_label(out[0])
+        if not out.ok:
+            return failure_label(out.outcome)
         jac = smap.jacobian(x)
         if jac is None:
             continue
@@ -153,8 +154,8 @@ def no_solution_cause(params, seeds: list[np.ndarray] | None) -> str:
             continue
         big = float(np.max(np.abs(step)))
         out = smap.run(x + step * min(1.0, 0.05 / big) if big > 0 else x)
-        if out is not None and out[0] != 0:
-            return failure_label(out[0])
+        if out is not None and not out.ok:
+            return failure_label(out.outcome)
     return "no_solution"
 
 
@@ -266,16 +267,10 @@ def solution_row(sol, **keys: Any) -> dict[str, Any]:
     cause: how an unstable gait lost its stability, empty for a stable one)."""
     from bslip_ros.analysis.continuation import classify_crossing
 
-    xc = [float(v) for v in sol.xc]
-    stable = bool(sol.stable)
-    return {
-        **keys,
-        "z": xc[0], "zdot": xc[1], "v": xc[2], "l1": xc[3], "zeta": xc[4],
-        "max_abs_eig": float(sol.max_abs_eigenvalue), "stable": stable,
-        "curvature": float(sol.metrics.curvature), "radius": float(sol.metrics.radius),
-        "residual": float(sol.residual), "status": "stable" if stable else "unstable",
-        "cause": "" if stable else classify_crossing(sol.eigenvalues),
-    }
+    row = Solution.of(sol).to_row(SWEEP_COLUMNS)
+    stable = row["stable"]
+    return {**keys, **row, "status": "stable" if stable else "unstable",
+            "cause": "" if stable else classify_crossing(sol.eigenvalues)}
 
 
 def row_xc(row: dict[str, Any]) -> np.ndarray:

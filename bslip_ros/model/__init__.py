@@ -36,7 +36,7 @@ from .policies import (
     policy_from_name,
     validate_placement,
 )
-from .results import Event, FailureReason, Phase, StrideFailure, StrideResult
+from .results import Event, Failure, FailureReason, Phase, StrideResult, failure_from_code
 from .sensitivity import StrideSensitivity, stride_sensitivity
 from .stability import FullStability, WOTransfer, full_state_eigenvalues, stability_6d, wo_transfer
 from .stride import stride
@@ -44,11 +44,12 @@ from .trajectory import Trajectory, simulate
 from .walker import Walker, leg_forces
 
 __all__ = [
-    "BO", "CONFIGS", "Event", "FailureReason", "Frame", "FullStability", "GaitMetrics",
+    "BO", "CONFIGS", "Event", "Failure", "FailureReason", "Frame", "FullStability", "GaitMetrics",
     "NoSolutionError", "ParameterError", "PeriodicSensitivity", "PeriodicSolution", "Phase",
-    "Placement", "PlacementError", "Policy", "ReducedMap", "StrideFailure", "StrideResult",
+    "Placement", "PlacementError", "Policy", "ReducedMap", "StrideResult",
     "StrideSensitivity", "Trajectory", "WO", "WOTransfer", "Walker", "WalkerParams", "continue_to",
-    "curvature_from_sections", "energy", "find_periodic", "full_state_eigenvalues", "gait_metrics",
+    "curvature_from_sections", "energy", "failure_from_code", "find_periodic",
+    "full_state_eigenvalues", "gait_metrics",
     "heading", "heading_direction", "leg_direction", "leg_forces", "mirror_section", "mirrored",
     "newton", "periodic_sensitivity", "policy_from_name", "radius_from_curvature", "reduced",
     "reference_solution", "reference_walker", "simulate", "solution_at", "solve_from",

@@ -14,18 +14,11 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from bslip_ros.results import heading, wrap_angle
+
 from .params import ParameterError, WalkerParams
 
-
-def wrap_angle(a: float) -> float:
-    """Wrap an angle to (-π, π] (rad)."""
-    w = math.remainder(a, 2.0 * math.pi)
-    return math.pi if w == -math.pi else w
-
-
-def heading(v: Sequence[float]) -> float:
-    """Heading of the horizontal velocity, atan2(v_y, v_x) (rad)."""
-    return math.atan2(v[1], v[0])
+__all__ = ["heading", "wrap_angle"]  # the results layer's one helper, used here
 
 
 def state_to_xc(y: Sequence[float], foot1: Sequence[float]) -> np.ndarray:

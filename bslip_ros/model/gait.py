@@ -12,10 +12,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .coords import heading, wrap_angle
+from bslip_ros.results import STRAIGHT_HEADING_CHANGE, heading, stride_curvature, wrap_angle
 
-#: |γ| (rad) below which a stride counts as straight (radius reported as infinite).
-STRAIGHT_HEADING_CHANGE = 1e-10
+__all__ = ["STRAIGHT_HEADING_CHANGE", "GaitMetrics", "curvature_from_sections", "gait_metrics",
+           "radius_from_curvature"]
 
 
 @dataclass(frozen=True)
@@ -39,27 +39,15 @@ class GaitMetrics:
     def is_straight(self) -> bool:
         return math.isinf(self.radius)
 
-    def as_dict(self) -> dict[str, float | None]:
-        """JSON-friendly: an infinite radius becomes None."""
-        return {
-            "curvature": self.curvature,
-            "radius": None if math.isinf(self.radius) else self.radius,
-            "heading_change": self.heading_change,
-            "step_width": self.step_width,
-            "stride_length": self.stride_length,
-            "stride_duration": self.stride_duration,
-        }
-
 
 def curvature_from_sections(p0: np.ndarray, v0: np.ndarray, p1: np.ndarray,
                             v1: np.ndarray) -> tuple[float, float, float]:
     """(γ, d, κ) from CoM positions ``p0``, ``p1`` and velocities ``v0``, ``v1`` at two
-    successive sections (m, m/s, world). Used by the core and by the live analyzer."""
+    successive sections (m, m/s, world): the results layer's
+    :func:`~bslip_ros.results.stride_curvature`, as for measured stride poses."""
     gamma = wrap_angle(heading(v1) - heading(v0))
     d = float(math.hypot(p1[0] - p0[0], p1[1] - p0[1]))
-    if abs(gamma) < STRAIGHT_HEADING_CHANGE or d == 0.0:
-        return gamma, d, 0.0
-    return gamma, d, 2.0 * math.sin(0.5 * gamma) / d
+    return gamma, d, stride_curvature(gamma, d)[0]
 
 
 def radius_from_curvature(kappa: float) -> float:

@@ -19,11 +19,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from bslip_ros.results import Found, RawStride
+
 from . import kernel as kn
 from . import sensitivity as sens
 from .coords import reduced, section_kinetic_energy, state_to_xc, xc_to_state
 from .gait import GaitMetrics, gait_metrics
-from .kernel import OK
 from .mirror import mirror_section, mirrored
 from .params import BETA0_VALUES, CONFIGS, ParameterError, WalkerParams, reference_walker
 from .policies import BO, WO
@@ -85,6 +86,8 @@ class PeriodicSolution:
     iterations: int = 0
     policy: object = dataclasses.field(default_factory=BO)
     jacobian: np.ndarray | None = dataclasses.field(default=None, repr=False, compare=False)
+    #: how it was found (filled by the solver or sweep that found it; None: not told)
+    found: Found | None = dataclasses.field(default=None, compare=False)
 
     @property
     def max_abs_eigenvalue(self) -> float:
@@ -93,18 +96,6 @@ class PeriodicSolution:
     @property
     def stable(self) -> bool:
         return bool(self.max_abs_eigenvalue < 1.0)
-
-    def as_dict(self) -> dict:
-        """The JSON schema of ``bslip solve --json``."""
-        out = {
-            "xc": [float(v) for v in self.xc],
-            "residual": self.residual,
-            "eigenvalues": [[float(e.real), float(e.imag)] for e in self.eigenvalues],
-            "max_abs_eigenvalue": self.max_abs_eigenvalue,
-            "stable": self.stable,
-        }
-        out.update(self.metrics.as_dict())
-        return out
 
 
 class ReducedMap:
@@ -140,23 +131,22 @@ class ReducedMap:
             return None
         return np.array([z, zd, math.sqrt(2.0 * kinetic / p.m), l1, zeta])
 
-    def run(self, x4: Sequence[float]):
-        """Raw stride from x4: (status, y0, y_end, foot1_end, ev_t, ev_y, ev_p, T)."""
+    def run(self, x4: Sequence[float]) -> RawStride | None:
+        """The stride from x4 (None when E cannot reach that state)."""
         xc = self.xc(x4)
         if xc is None:
             return None
         y0, foot1 = xc_to_state(xc)
-        st, t, y, f1, ev_t, ev_y, ev_p, _n, *_ = stride_fast(
+        return RawStride.of(stride_fast(
             y0, foot1, self._k, self._l0, self._alpha, self._beta, self.params.m,
-            self.params.g, policy_frame(self.policy), self.policy.psi0, self.rtol, self.atol)
-        return st, y0, y, f1, ev_t, ev_y, ev_p, t
+            self.params.g, policy_frame(self.policy), self.policy.psi0, self.rtol, self.atol))
 
     def __call__(self, x4: Sequence[float]) -> np.ndarray | None:
         """S(x4), or None when the stride fails (or the state is unreachable)."""
         out = self.run(x4)
-        if out is None or out[0] != OK:
+        if out is None or not out.ok:
             return None
-        return reduced(state_to_xc(out[2], out[3]))
+        return reduced(state_to_xc(out.y, out.foot1))
 
     # --- exact sensitivities ----------------------------------------------------------
     def _seeded(self, chart, x: Sequence[float], names: Sequence[str]) -> SeededStride | None:
@@ -174,9 +164,8 @@ class ReducedMap:
         raw = stride_fast(y0, self._foot, self._k, self._l0, self._alpha, self._beta,
                           self.params.m, self.params.g, self._frame, self.policy.psi0,
                           self.rtol, self.atol, (dy0, no_foot, dpar))
-        if raw[0] != OK:
-            return None
-        return SeededStride(raw[:8], y0, dy0, raw[8], raw[9])
+        run = SeededStride(RawStride.of(raw), y0, dy0)
+        return run if run.ok else None
 
     def evaluate(self, x4: Sequence[float], names: Sequence[str] = (), regular: bool = False):
         """(S, ∂S/∂x (4, 4), ∂S/∂p (4, len(names)), SeededStride) at x4 (x4 chart) or, with
@@ -188,13 +177,13 @@ class ReducedMap:
                 self.policy.psi0, self.rtol, self.atol)
             if not ok:
                 return None
-            return value, jac, np.zeros((4, 0)), SeededStride(raw[:8], y0, dy0, raw[8], raw[9])
+            return value, jac, np.zeros((4, 0)), SeededStride(RawStride.of(raw), y0, dy0)
         chart, section = ((sens.chart_regular, sens.section_regular) if regular
                           else (sens.chart_x4, sens.section_x4))
         run = self._seeded(chart, x4, names)
         if run is None:
             return None
-        value, jy, jf = section(run.out[2], run.out[3])
+        value, jy, jf = section(run.raw.y, run.raw.foot1)
         total = jy @ run.dy + jf @ run.dfoot
         return value, total[:, :4], total[:, 4:], run
 
@@ -269,7 +258,7 @@ def _newton(smap: ReducedMap, guess: Sequence[float], tol: float, max_iter: int,
     if outcome == sens.NEWTON_START_FAILS:
         raise NoSolutionError("the stride from the starting guess fails (no walk)")
     if outcome == sens.NEWTON_CONVERGED or res < ACCEPT_TOL:
-        run = SeededStride(raw[:8], y0, dy0, raw[8], raw[9])
+        run = SeededStride(RawStride.of(raw), y0, dy0)
         return sens.regular_to_x4(r), float(res), int(it), jac, run
     raise NoSolutionError(f"Newton did not converge (residual {res:.2e} after {it} iterations)")
 
@@ -290,9 +279,8 @@ def _solution(smap: ReducedMap, x4: np.ndarray, residual: float, iterations: int
     """The PeriodicSolution from Newton's last evaluation: ``jac`` = dS/dR and the seeded
     stride ``run`` at the solution (no further stride)."""
     eig = _sorted_eigenvalues(jac)
-    _st, t, y1, _f1, _ev_t, _ev_y, ev_p, _n = run.out
-    footholds = [np.zeros(3), ev_p[0], ev_p[2]]
-    metrics = gait_metrics(run.y0, y1, footholds, t)
+    raw = run.raw
+    metrics = gait_metrics(run.y0, raw.y, raw.footholds(np.zeros(3)), raw.duration)
     return PeriodicSolution(smap.params, smap.xc(x4), residual, eig, metrics, iterations,
                             smap.policy, jac)
 
@@ -378,9 +366,9 @@ def periodic_sensitivity(solution: PeriodicSolution, names: Sequence[str]
     n = len(names)
     dy0 = run.dy0[:, :4] @ dr + run.dy0[:, 4:4 + n]
     dy1 = run.dy[:, :4] @ dr + run.dy[:, 4:4 + n]
-    g0, g1 = sens.curvature_gradient(run.y0, run.out[2])
+    g0, g1 = sens.curvature_gradient(run.y0, run.raw.y)
     dkappa = g0 @ dy0 + g1 @ dy1
-    y0, y1 = run.y0, run.out[2]
+    y0, y1 = run.y0, run.raw.y
     dpsi = [(y[3] * d[4] - y[4] * d[3]) / (y[3] ** 2 + y[4] ** 2)
             for y, d in ((y1, dy1), (y0, dy0))]
     a, b, z = r4[0], r4[1], r4[2]

@@ -24,6 +24,8 @@ from typing import Protocol
 
 import numpy as np
 
+from bslip_ros.results import heading
+
 from .params import WalkerParams
 
 
@@ -55,7 +57,7 @@ class Placement:
         u = self.direction
         if self.frame is Frame.WORLD:
             return u.copy()
-        psi = math.atan2(v[1], v[0])
+        psi = heading(v)
         c, s = math.cos(psi), math.sin(psi)
         return np.array([c * u[0] - s * u[1], s * u[0] + c * u[1], u[2]])
 

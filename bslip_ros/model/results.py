@@ -1,7 +1,10 @@
 """What a phase or a stride of the walker produces: events, failures, results.
 
 Frame: world (REP 103), state ``y = [x, y, z, vx, vy, vz]`` (m, m/s), time in s. Leg 1 is the
-right leg, leg 2 the left leg.
+right leg, leg 2 the left leg. :class:`~bslip_ros.results.Event` and
+:class:`~bslip_ros.results.Failure` are the results layer's records, shared with the walk
+session; this module names the kernel's outcome codes (:class:`FailureReason`) and builds a
+Failure from one (:func:`failure_from_code`).
 """
 
 from __future__ import annotations
@@ -11,7 +14,11 @@ from enum import IntEnum
 
 import numpy as np
 
+from bslip_ros.results import Event, Failure
+
 from . import kernel as kn
+
+__all__ = ["Event", "Failure", "FailureReason", "Phase", "StrideResult", "failure_from_code"]
 
 
 class FailureReason(IntEnum):
@@ -33,7 +40,7 @@ class FailureReason(IntEnum):
 
     @property
     def label(self) -> str:
-        """snake_case name, e.g. ``"no_touchdown"`` (the string used in JSON and ROS)."""
+        """snake_case name, e.g. ``"no_touchdown"`` (a Failure's ``reason``)."""
         return self.name.lower()
 
 
@@ -47,38 +54,13 @@ _DETAILS = {
 }
 
 
-@dataclass(frozen=True)
-class StrideFailure:
-    """Why a motion is not a walk: ``reason`` at model time ``t`` (s), with a
-    human-readable ``detail``."""
-
-    reason: FailureReason
-    t: float
-    detail: str = ""
-
-    @classmethod
-    def from_code(cls, code: int, t: float, stance: int | None = None,
-                  other: int | None = None) -> StrideFailure:
-        """From a kernel outcome code; ``stance``/``other``: the legs (1, 2) concerned."""
-        reason = FailureReason(int(code))
-        detail = _DETAILS[reason].format(s=stance, w=other, tmax=kn.T_PHASE_MAX)
-        return cls(reason, float(t), detail)
-
-    def __str__(self) -> str:
-        text = f"{self.reason.label} at t = {self.t:.4f} s"
-        return f"{text}: {self.detail}" if self.detail else text
-
-
-@dataclass(frozen=True)
-class Event:
-    """A touchdown or takeoff: ``kind`` ("touchdown"|"takeoff"), ``leg`` (1|2), time ``t``
-    (s), contact ``point`` (3,) in world, CoM state ``y`` (6,) at the instant."""
-
-    kind: str
-    leg: int
-    t: float
-    point: np.ndarray
-    y: np.ndarray
+def failure_from_code(code: int, t: float, stance: int | None = None,
+                      other: int | None = None) -> Failure:
+    """The Failure of a kernel outcome ``code`` at model time ``t`` (s); ``stance``/``other``:
+    the legs (1, 2) concerned."""
+    reason = FailureReason(int(code))
+    detail = _DETAILS[reason].format(s=stance, w=other, tmax=kn.T_PHASE_MAX)
+    return Failure(reason.label, float(t), detail, int(reason))
 
 
 @dataclass(frozen=True)
@@ -91,7 +73,7 @@ class StrideResult:
     foot1: np.ndarray
     events: tuple[Event, ...]
     duration: float
-    failure: StrideFailure | None
+    failure: Failure | None
     n_rhs: int = 0
 
     @property
@@ -111,7 +93,7 @@ class Phase:
     forces: np.ndarray
     stance: tuple[int, ...]
     event: Event | None
-    failure: StrideFailure | None = None
+    failure: Failure | None = None
     n_rhs: int = 0
 
     @property

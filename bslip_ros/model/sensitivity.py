@@ -27,11 +27,13 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from bslip_ros.results import Failure, RawStride
+
 from . import kernel as kn
 from .coords import wrap_angle
 from .params import WalkerParams
 from .policies import BO, WO
-from .results import StrideFailure
+from .results import failure_from_code
 from .stride import param_arrays, policy_frame, stride_fast
 
 #: the per-leg parameters, in the kernel's seed order
@@ -369,19 +371,25 @@ def regular_to_x4(r4: Sequence[float]) -> np.ndarray:
 class SeededStride:
     """A compiled stride with first-order sensitivities along ``n`` seeds.
 
-    ``out``: the raw kernel tuple (outcome, t, y_end, foot1_end, ev_t, ev_y, ev_p, n_rhs);
-    ``y0`` the start state; ``dy0`` (6, n) its seeds; ``dy`` (6, n), ``dfoot`` (3, n) the
-    total derivatives of the end state and of the new leg-1 foot (the end time moving)."""
+    ``raw``: the stride (:class:`~bslip_ros.results.RawStride`, with ``dy`` (6, n) and
+    ``dfoot1`` (3, n) the total derivatives of the end state and of the new leg-1 foot, the
+    end time moving); ``y0`` the start state; ``dy0`` (6, n) its seeds."""
 
-    out: tuple
+    raw: RawStride
     y0: np.ndarray
     dy0: np.ndarray
-    dy: np.ndarray
-    dfoot: np.ndarray
+
+    @property
+    def dy(self) -> np.ndarray:
+        return self.raw.dy
+
+    @property
+    def dfoot(self) -> np.ndarray:
+        return self.raw.dfoot1
 
     @property
     def ok(self) -> bool:
-        return self.out[0] == kn.OK
+        return self.raw.ok
 
 
 def seeded_stride(params: WalkerParams, policy: BO | WO, y0: np.ndarray, dy0: np.ndarray,
@@ -395,7 +403,7 @@ def seeded_stride(params: WalkerParams, policy: BO | WO, y0: np.ndarray, dy0: np
     seeds = (dy0, np.zeros((3, dy0.shape[1])), np.ascontiguousarray(dpar, dtype=float))
     raw = stride_fast(np.asarray(y0, dtype=float), foot1, *param_arrays(params), params.m,
                       params.g, policy_frame(policy), policy.psi0, rtol, atol, seeds)
-    return SeededStride(raw[:8], np.asarray(y0, dtype=float), dy0, raw[8], raw[9])
+    return SeededStride(RawStride.of(raw), np.asarray(y0, dtype=float), dy0)
 
 
 @dataclass(frozen=True)
@@ -412,7 +420,7 @@ class StrideSensitivity:
     dy_dp: np.ndarray
     dfoot_dy0: np.ndarray
     dfoot_dp: np.ndarray
-    failure: StrideFailure | None
+    failure: Failure | None
 
 
 def stride_sensitivity(params: WalkerParams, y0: Sequence[float], foot1: Sequence[float],
@@ -430,9 +438,9 @@ def stride_sensitivity(params: WalkerParams, y0: Sequence[float], foot1: Sequenc
     dpar[:, 6:] = parameter_seeds(names)
     run = seeded_stride(params, policy, np.asarray(y0, dtype=float), dy0, dpar,
                         np.asarray(foot1, dtype=float), rtol, atol)
-    st, t = run.out[0], run.out[1]
-    failure = None if st == kn.OK else StrideFailure.from_code(st, t)
-    return StrideSensitivity(names, run.out[2], run.out[3], run.dy[:, :6], run.dy[:, 6:],
+    raw = run.raw
+    failure = None if raw.ok else failure_from_code(raw.outcome, raw.duration)
+    return StrideSensitivity(names, raw.y, raw.foot1, run.dy[:, :6], run.dy[:, 6:],
                              run.dfoot[:, :6], run.dfoot[:, 6:], failure)
 
 

@@ -14,6 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from bslip_ros.results import RawStride
+
 from .coords import heading, xc_to_state
 from .params import WalkerParams
 from .periodic import PeriodicSolution
@@ -68,18 +70,19 @@ def wo_transfer(solution: PeriodicSolution) -> WOTransfer:
     k, l0 = np.array(p.k), np.array(p.l0)
     alpha, beta = np.array(p.alpha), np.array(p.beta)
     y0, foot1 = xc_to_state(solution.xc)
-    st, _t, y1, _f1, _ev_t, _ev_y, _ev_p, *_ = stride_fast(
-        y0, foot1, k, l0, alpha, beta, p.m, p.g, policy_frame(BO()), 0.0)
-    if st != 0:
-        raise ValueError(f"the BO stride fails: {FailureReason(st).label}")
+    raw = RawStride.of(stride_fast(y0, foot1, k, l0, alpha, beta, p.m, p.g,
+                                   policy_frame(BO()), 0.0))
+    if not raw.ok:
+        raise ValueError(f"the BO stride fails: {FailureReason(raw.outcome).label}")
+    y1 = raw.y
     theta = -math.atan2(y1[1] - y0[1], y1[0] - y0[0])
     y0r, foot1r = xc_to_state(solution.xc, heading=theta)
-    st, _t, _y1, _f1, _ev_t, ev_y, _ev_p, *_ = stride_fast(
-        y0r, foot1r, k, l0, alpha, beta, p.m, p.g, policy_frame(BO()), 0.0)
-    if st != 0:
-        raise ValueError(f"the rotated BO stride fails: {FailureReason(st).label}")
-    psi2 = heading(ev_y[0, 3:])  # TD of leg 2 (event 0)
-    psi1 = heading(ev_y[2, 3:])  # TD of leg 1 (event 2)
+    raw = RawStride.of(stride_fast(y0r, foot1r, k, l0, alpha, beta, p.m, p.g,
+                                   policy_frame(BO()), 0.0))
+    if not raw.ok:
+        raise ValueError(f"the rotated BO stride fails: {FailureReason(raw.outcome).label}")
+    psi2 = heading(raw.event_y[0, 3:])  # TD of leg 2 (event 0)
+    psi1 = heading(raw.event_y[2, 3:])  # TD of leg 1 (event 2)
     wo_params = p.replace(beta1=p.beta1 - psi1, beta2=p.beta2 - psi2)
     return WOTransfer(wo_params, y0r, theta, (psi1, psi2))
 

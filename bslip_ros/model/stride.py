@@ -8,21 +8,21 @@ kernel phase (:func:`~.kernel.run_phase`).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 
 import numpy as np
+
+from bslip_ros.results import RawStride
 
 from . import kernel as kn
 from .kernel import ATOL, H_MAX, RTOL, T_PHASE_MAX
 from .params import WalkerParams
 from .policies import BO, WO, Policy
-from .results import Event, StrideFailure, StrideResult
+from .results import StrideResult, failure_from_code
 from .walker import Walker
 
 __all__ = ["ATOL", "H_MAX", "RTOL", "T_PHASE_MAX", "stride", "stride_fast"]
 
-_EVENT_ORDER = (("touchdown", 2), ("takeoff", 1), ("touchdown", 1), ("takeoff", 2))
 _NO_SEEDS = (np.zeros((6, 0)), np.zeros((3, 0)), np.zeros((kn.N_PAR, 0)))
 
 
@@ -54,14 +54,11 @@ def stride(y: Sequence[float], foot1: Sequence[float], params: WalkerParams,
     y = np.asarray(y, dtype=float)
     foot1 = np.asarray(foot1, dtype=float)
     if type(policy) in (BO, WO):
-        out = stride_fast(y, foot1, *param_arrays(params), params.m, params.g,
-                          policy_frame(policy), policy.psi0, rtol, atol)
-        st, t, y_end, f1, ev_t, ev_y, ev_p, n_rhs = out[:8]
-        events = tuple(
-            Event(kind, leg, float(ev_t[i]), ev_p[i].copy(), ev_y[i].copy())
-            for i, (kind, leg) in enumerate(_EVENT_ORDER) if not math.isnan(ev_t[i]))
-        failure = None if st == kn.OK else StrideFailure.from_code(st, t, *_failed_legs(ev_t))
-        return StrideResult(y_end, f1, events, float(t), failure, int(n_rhs))
+        raw = RawStride.of(stride_fast(y, foot1, *param_arrays(params), params.m, params.g,
+                                       policy_frame(policy), policy.psi0, rtol, atol))
+        failure = None if raw.ok else failure_from_code(raw.outcome, raw.duration,
+                                                        *_failed_legs(raw.event_t))
+        return StrideResult(raw.y, raw.foot1, raw.events(), raw.duration, failure, raw.n_rhs)
     walker = Walker(params, y, {1: foot1}, rtol=rtol, atol=atol)
     return walker.run_stride(policy)
 

@@ -15,7 +15,7 @@ import numpy as np
 
 from .params import WalkerParams
 from .policies import BO, Policy
-from .results import Event, StrideFailure
+from .results import Event, Failure
 from .walker import Walker
 
 
@@ -33,7 +33,7 @@ class Trajectory:
     events: tuple[Event, ...]
     sections: np.ndarray
     section_times: np.ndarray
-    failure: StrideFailure | None
+    failure: Failure | None
     initial_foot: np.ndarray
 
     @property

@@ -22,7 +22,7 @@ from .coords import energy as _energy
 from .coords import xc_to_state
 from .params import WalkerParams
 from .policies import Frame, Placement, Policy, validate_placement
-from .results import Event, Phase, StrideFailure, StrideResult
+from .results import Event, Failure, Phase, StrideResult, failure_from_code
 
 _NO_SEEDS = (np.zeros((3, 0)), np.zeros((2, 3, 0)), np.zeros((kn.N_PAR, 0)))
 
@@ -65,7 +65,7 @@ class Walker:
     #: the leg that touched down last (the leading leg in double support)
     leading: int | None = None
     #: set once the motion failed; the walker then refuses to continue
-    failure: StrideFailure | None = None
+    failure: Failure | None = None
     placements: dict[int, Placement] = field(default_factory=dict)
     _active: dict[int, bool] = field(default_factory=dict)
     _h: float = 1e-3
@@ -164,7 +164,7 @@ class Walker:
         if out != kn.OK:
             legs = (stance[0], 3 - stance[0]) if swing is not None else \
                 (3 - self.leading, self.leading)
-            self.failure = StrideFailure.from_code(out, t, *legs)
+            self.failure = failure_from_code(out, t, *legs)
         elif swing is not None:  # touchdown
             self.feet[swing] = feet[swing - 1].copy()
             self._active[swing] = bool(active[swing - 1])

@@ -47,9 +47,9 @@ at run time) and ``record``, ``output_dir``, ``bag_name``, ``topics``, ``qos_dep
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import importlib
 import json
-import math
 import signal
 import sys
 import threading
@@ -72,7 +72,6 @@ from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
 from std_srvs.srv import Trigger
 
-from bslip_ros.bags.analysis import stride_radii, summarize_radii, yaw_from_quaternion
 from bslip_ros.bags.recorder import (
     WALKER_INFO_TOPIC,
     WALKER_INFO_TYPE,
@@ -98,6 +97,7 @@ from bslip_ros.nodes.walker_params import (
 )
 from bslip_ros.parameters.entry import EARLY_SIGNALS
 from bslip_ros.parameters.nodes import ANALYZER_PARAMS
+from bslip_ros.results import GaitMonitor, Solution, WalkingRadius
 
 #: Default recorded topics: every simulator and controller topic (relative names) and /clock.
 DEFAULT_TOPICS: tuple[str, ...] = tuple(WALKER_TOPIC_TYPES)
@@ -112,13 +112,9 @@ QUERY_QUEUE_LIMIT = 8
 #: Extra messages a callback takes from its subscription's queue (SingleThreadedExecutor).
 DRAIN_BATCH = 16
 
-#: Values on ``~/periodic_solution``, in order; each is one labelled dimension of size 1.
-SOLUTION_FIELDS: tuple[str, ...] = (
-    "xc_z", "xc_zdot", "xc_v", "xc_l1", "xc_zeta",
-    "eig1_re", "eig1_im", "eig2_re", "eig2_im", "eig3_re", "eig3_im", "eig4_re", "eig4_im",
-    "max_abs_eigenvalue", "stable", "curvature", "radius", "step_width", "stride_length",
-    "stride_duration", "heading_change", "residual",
-)
+#: Values on ``~/periodic_solution``, in order; each is one labelled dimension of size 1
+#: (the Solution record's numeric columns, docs/results.md).
+SOLUTION_FIELDS: tuple[str, ...] = Solution.array_labels()
 
 NODE_SPECS = ANALYZER_PARAMS  # declared in bslip_ros.parameters.nodes (with DEFAULT_TOPICS)
 
@@ -145,10 +141,6 @@ def parse_topic_entry(entry: str) -> tuple[str, str]:
         raise NodeParameterError("topics", f"topics entry {entry!r}: unknown message type "
                                  f"{msgtype!r}") from exc
     return name, msgtype
-
-
-def _finite_or_none(x: float) -> float | None:
-    return float(x) if math.isfinite(x) else None
 
 
 #: period (s, wall) of the storage failure's diagnostics status while it lasts
@@ -200,9 +192,9 @@ class AnalyzerNode(Node):
         self.last_stamp_ns: int | None = None
         self._walker_pending = True  # write /bslip/walker at the next recorded stamp
         self._lock = threading.Lock()  # recorder access (executor thread vs. shutdown)
-        self.strides: deque[tuple[int, float, float, float]] = deque(maxlen=100_000)
-        self._strides_lock = threading.Lock()  # appended here, read by the query services
-        self._solution_cache: tuple[str, dict] | None = None
+        #: stride poses -> walking radius (thread-safe: fed here, read by the query services)
+        self.gait = GaitMonitor(maxlen=100_000)
+        self._solution_cache: tuple[str, Solution] | None = None
         self._solve_lock = threading.Lock()  # one solve at a time (service and background)
 
         depth = int(self.values["qos_depth"])
@@ -501,31 +493,16 @@ class AnalyzerNode(Node):
     # -- strides and radius --------------------------------------------------------------------
     def _on_stride(self, data: bytes) -> None:
         msg = deserialize_message(data, PoseStamped)
-        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-        q = msg.pose.orientation
-        pose = (stamp, msg.pose.position.x, msg.pose.position.y,
-                yaw_from_quaternion(q.x, q.y, q.z, q.w))
-        with self._strides_lock:
-            if self.strides and stamp < self.strides[-1][0]:
-                self.strides.clear()  # sim time went backwards: a new run (or a replay)
-            self.strides.append(pose)
+        stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        q, p = msg.pose.orientation, msg.pose.position
+        # sim time going backwards (a new run, a replay) starts a new walk in the monitor
+        self.gait.add_pose(stamp, (p.x, p.y), (q.x, q.y, q.z, q.w))
 
-    def measured_radius(self) -> dict:
-        """Measured radius of the last ``radius_window`` strides (raises ValueError if < 1)."""
-        n_window = int(self.values["radius_window"])
-        with self._strides_lock:
-            poses = list(self.strides)[-(n_window + 1):]
-        if len(poses) < 2:
-            raise ValueError(f"need at least 2 stride poses on 'stride' to measure a radius, "
-                             f"have {len(poses)}")
-        xs = [p[1] for p in poses]
-        ys = [p[2] for p in poses]
-        yaws = [p[3] for p in poses]
-        radii = stride_radii(xs, ys, yaws)
-        out = summarize_radii(radii)
-        out["window"] = n_window
-        out["stride_stamps"] = [p[0] * 1e-9 for p in poses]
-        return out
+    def measured_radius(self, model: Solution | None = None,
+                        model_error: str = "") -> WalkingRadius:
+        """Measured radius of the last ``radius_window`` strides beside ``model`` (raises
+        ValueError with fewer than 2 stride poses)."""
+        return self.gait.walking_radius(int(self.values["radius_window"]), model, model_error)
 
     # -- periodic solution ---------------------------------------------------------------------
     def solve_in_background(self) -> None:
@@ -542,7 +519,7 @@ class AnalyzerNode(Node):
 
         threading.Thread(target=work, name="bslip_analyzer_solve", daemon=True).start()
 
-    def periodic_solution(self) -> dict:
+    def periodic_solution(self) -> Solution:
         """The periodic solution of the configured walker (cached per parameter set)."""
         with self._solve_lock:
             return self._periodic_solution()
@@ -550,13 +527,14 @@ class AnalyzerNode(Node):
     def _walker_key(self) -> str:
         return json.dumps(walker_values(self), sort_keys=True, default=str)
 
-    def cached_solution(self) -> dict | None:
+    def cached_solution(self) -> Solution | None:
         """The periodic solution of the current walker if it is solved already, else None."""
         cache = self._solution_cache
         return cache[1] if cache is not None and cache[0] == self._walker_key() else None
 
-    def _periodic_solution(self) -> dict:
+    def _periodic_solution(self) -> Solution:
         from bslip_ros.model import find_periodic
+        from bslip_ros.results import Found
 
         values = walker_values(self)
         key = json.dumps(values, sort_keys=True, default=str)
@@ -566,42 +544,19 @@ class AnalyzerNode(Node):
         policy = policy_from_values(values)
         t0 = time.perf_counter()
         sol = find_periodic(params, policy=policy)
-        dt = time.perf_counter() - t0
-        m = sol.metrics
-        eig = [complex(e) for e in sol.eigenvalues]
-        result = {
-            "walker": params.as_dict(),
-            "policy": str(values.get("policy", "bo")),
-            "x_c": dict(zip(("z", "zdot", "v", "l1", "zeta"), map(float, sol.xc), strict=True)),
-            "eigenvalues": [[e.real, e.imag] for e in eig],
-            "max_abs_eigenvalue": float(sol.max_abs_eigenvalue),
-            "stable": bool(sol.stable),
-            "curvature": float(m.curvature),
-            "radius": _finite_or_none(m.radius),
-            "straight": not math.isfinite(m.radius),
-            "step_width": float(m.step_width),
-            "stride_length": float(m.stride_length),
-            "stride_duration": float(m.stride_duration),
-            "heading_change": float(m.heading_change),
-            "residual": float(sol.residual),
-            "solve_seconds": dt,
-        }
+        found = sol.found or Found(method="continuation", iterations=sol.iterations)
+        result = Solution.of(sol, dataclasses.replace(found, seconds=time.perf_counter() - t0),
+                             policy=str(values.get("policy", "bo")))
         self._solution_cache = (key, result)
-        self._publish_solution(result, eig)
+        self._publish_solution(result)
         return result
 
-    def _publish_solution(self, r: dict, eig: list[complex]) -> None:
-        xc = r["x_c"]
-        values = [xc["z"], xc["zdot"], xc["v"], xc["l1"], xc["zeta"]]
-        for e in eig:
-            values += [e.real, e.imag]
-        values += [r["max_abs_eigenvalue"], 1.0 if r["stable"] else 0.0, r["curvature"],
-                   math.inf if r["radius"] is None else r["radius"], r["step_width"],
-                   r["stride_length"], r["stride_duration"], r["heading_change"], r["residual"]]
+    def _publish_solution(self, sol: Solution) -> None:
+        labels, values = sol.to_array()
         msg = Float64MultiArray()
-        msg.layout.dim = [MultiArrayDimension(label=f, size=1, stride=1) for f in SOLUTION_FIELDS]
+        msg.layout.dim = [MultiArrayDimension(label=f, size=1, stride=1) for f in labels]
         msg.layout.data_offset = 0
-        msg.data = [float(v) for v in values]
+        msg.data = values
         self.solution_pub.publish(msg)
 
     # -- services ------------------------------------------------------------------------------
@@ -655,7 +610,7 @@ class AnalyzerNode(Node):
                                               daemon=True)
         self._query_thread.start()
 
-    async def _solution(self) -> dict:
+    async def _solution(self) -> Solution:
         """The current walker's periodic solution: cached, or solved by the worker (raises
         :class:`Busy` at once when its queue is full)."""
         cached = self.cached_solution()
@@ -666,7 +621,7 @@ class AnalyzerNode(Node):
     async def _srv_periodic(self, request: Trigger.Request,
                             response: Trigger.Response) -> Trigger.Response:
         try:
-            response.message = json.dumps(await self._solution())
+            response.message = json.dumps((await self._solution()).to_json(), allow_nan=False)
             response.success = True
         except Busy as exc:
             response.success, response.message = False, str(exc)
@@ -678,23 +633,19 @@ class AnalyzerNode(Node):
     async def _srv_radius(self, request: Trigger.Request,
                           response: Trigger.Response) -> Trigger.Response:
         try:
-            measured = self.measured_radius()
+            self.measured_radius()  # enough stride poses? (before waiting for a solve)
         except ValueError as exc:
             response.success = False
             response.message = str(exc)
             return response
+        sol, error = None, ""
         try:
             sol = await self._solution()
-            model = {"radius": sol["radius"], "curvature": sol["curvature"],
-                     "straight": sol["straight"]}
         except Exception as exc:  # noqa: BLE001 - busy or no solution: still an answer
-            model = {"error": str(exc) if isinstance(exc, Busy)
-                     else f"{type(exc).__name__}: {exc}"}
-        measured["model"] = model
-        if measured.get("radius_mean") is not None and model.get("radius"):
-            measured["relative_difference"] = measured["radius_mean"] / model["radius"] - 1.0
+            error = str(exc) if isinstance(exc, Busy) else f"{type(exc).__name__}: {exc}"
         response.success = True
-        response.message = json.dumps(measured)
+        response.message = json.dumps(self.measured_radius(sol, error).to_json(),
+                                      allow_nan=False)
         return response
 
     def destroy_node(self) -> None:

@@ -5,8 +5,9 @@ Gymnasium env, the client's offline runs) sit on :class:`WalkSession`; none of t
 contact, which is the kernel's (:class:`bslip_ros.model.Walker`).
 """
 
+from bslip_ros.results import Event, EventKind, Failure
+
 from .records import (
-    EventKind,
     EventRecord,
     FailureRecord,
     PlacementRecord,
@@ -21,7 +22,7 @@ from .records import (
 from .walk import PlacementPolicy, SwingHook, WalkSession, frame_name, make_placement
 
 __all__ = [
-    "EventKind", "EventRecord", "FailureRecord", "PlacementPolicy", "PlacementRecord",
-    "PlacementSource", "Record", "Refusal", "Sample", "SessionState", "StrideRecord",
-    "SwingHook", "SwingRequest", "WalkSession", "frame_name", "make_placement",
+    "Event", "EventKind", "EventRecord", "Failure", "FailureRecord", "PlacementPolicy",
+    "PlacementRecord", "PlacementSource", "Record", "Refusal", "Sample", "SessionState",
+    "StrideRecord", "SwingHook", "SwingRequest", "WalkSession", "frame_name", "make_placement",
 ]

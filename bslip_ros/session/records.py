@@ -10,10 +10,16 @@ time order; at one instant the order is: the last sample of a phase, its event, 
 from __future__ import annotations
 
 import enum
-import math
 from dataclasses import dataclass
 
 import numpy as np
+
+from bslip_ros.results import Event, Failure, heading
+
+#: the session's events and failures are the results layer's records (the model's too);
+#: the old names stay until every front end says Event / Failure
+EventRecord = Event
+FailureRecord = Failure
 
 
 class SessionState(enum.Enum):
@@ -30,11 +36,6 @@ class SessionState(enum.Enum):
 
     def __str__(self) -> str:
         return self.value
-
-
-class EventKind(enum.Enum):
-    TOUCHDOWN = "touchdown"
-    TAKEOFF = "takeoff"
 
 
 class PlacementSource(enum.Enum):
@@ -65,17 +66,6 @@ class Sample:
 
 
 @dataclass(frozen=True)
-class EventRecord:
-    """A touchdown or takeoff of ``leg`` at ``t``: its foot ``point`` and the CoM state."""
-
-    kind: EventKind
-    leg: int
-    t: float
-    point: np.ndarray
-    y: np.ndarray
-
-
-@dataclass(frozen=True)
 class SwingRequest:
     """Leg ``leg`` took off (or swings at the start section) at ``t``: where should it land?
 
@@ -102,7 +92,7 @@ class SwingRequest:
     def heading(self) -> float:
         """Heading of the horizontal CoM velocity, atan2(v_y, v_x) (rad, counter-clockwise
         from world x)."""
-        return math.atan2(float(self.y[4]), float(self.y[3]))
+        return heading(self.y[3:])
 
 
 @dataclass(frozen=True)
@@ -145,21 +135,5 @@ class StrideRecord:
     heading: float
 
 
-@dataclass(frozen=True)
-class FailureRecord:
-    """The motion stopped being a walk at ``t``: ``reason`` (a short label: "fall",
-    "flight", "no touchdown", "no valid placement", ...) and a human-readable ``detail``."""
-
-    reason: str
-    t: float
-    detail: str = ""
-    code: int | None = None
-
-    def __str__(self) -> str:
-        text = f"{self.reason} at t = {self.t:.4f} s"
-        return f"{text}: {self.detail}" if self.detail else text
-
-
-Record = Sample | EventRecord | SwingRequest | PlacementRecord | Refusal | StrideRecord \
-    | FailureRecord
+Record = Sample | Event | SwingRequest | PlacementRecord | Refusal | StrideRecord | Failure
 

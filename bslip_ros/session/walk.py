@@ -14,14 +14,13 @@ when its foot point r + l0 u reaches the ground. An answer that cannot touch dow
 NaN, not a unit vector, CoM already below the touchdown height, an unknown frame) is refused
 with the kernel's reason, recorded as a :class:`Refusal`, and the leg's previous valid
 placement is applied instead, else the ``fallback`` policy, else the walk fails with reason
-"no valid placement" - never silently.
+``no_valid_placement`` - never silently (failure reasons: docs/results.md).
 
 Time is model time (s) throughout; nothing here sleeps or looks at a wall clock.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -35,11 +34,9 @@ from bslip_ros.model import (
     WalkerParams,
     state_to_xc,
 )
+from bslip_ros.results import EventKind, Failure, heading
 
 from .records import (
-    EventKind,
-    EventRecord,
-    FailureRecord,
     PlacementRecord,
     PlacementSource,
     Record,
@@ -124,7 +121,7 @@ class WalkSession:
         self.state = SessionState.WALKING
         #: the open swing request (None when none is open)
         self.request: SwingRequest | None = None
-        self.failure: FailureRecord | None = None
+        self.failure: Failure | None = None
         #: completed strides since the start (or the last reset)
         self.strides = 0
         #: swing requests opened and refusals recorded since the start
@@ -245,13 +242,11 @@ class WalkSession:
             return
         if phase.failure is not None:
             f = phase.failure
-            self._fail(getattr(f.reason, "label", str(f.reason)), float(f.t), f.detail,
-                       code=int(f.reason) if isinstance(f.reason, int) else None)
+            self._fail(f.reason, float(f.t), f.detail, f.code)
             return
-        ev = phase.event
-        self._out.append(EventRecord(EventKind(ev.kind), int(ev.leg), float(ev.t),
-                                     np.array(ev.point, dtype=float), np.array(ev.y)))
-        if ev.kind == EventKind.TAKEOFF.value and ev.leg == 2:
+        ev = phase.event  # the model's Event (its own copies of the arrays)
+        self._out.append(ev)
+        if ev.kind is EventKind.TAKEOFF and ev.leg == 2:
             self.strides += 1
             if self._pending_params is not None:
                 self.walker.params = self.nominal = self._pending_params
@@ -263,7 +258,7 @@ class WalkSession:
         w = self.walker
         y, foot1 = w.y.copy(), np.array(w.feet[1], dtype=float)
         self._out.append(StrideRecord(self.strides, float(w.t), y, foot1,
-                                      state_to_xc(y, foot1), math.atan2(y[4], y[3])))
+                                      state_to_xc(y, foot1), heading(y[3:])))
 
     def _open_request(self) -> None:
         walker = self.walker
@@ -341,12 +336,12 @@ class WalkSession:
             self._out.insert(len(self._out) - 1, refusal)
             return applied
         self._out.append(refusal)
-        self._fail("no valid placement", request.t,
+        self._fail("no_valid_placement", request.t,
                    f"leg {request.leg}: " + "; ".join(reasons))
         return None
 
-    def _fail(self, reason: str, t: float, detail: str, code: int | None = None) -> None:
-        self.failure = FailureRecord(reason, t, detail, code)
+    def _fail(self, reason: str, t: float, detail: str, code: int = 0) -> None:
+        self.failure = Failure(reason, t, detail, code)
         self.state = SessionState.FAILED
         self.request = None
         self._out.append(self.failure)
