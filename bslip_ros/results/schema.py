@@ -154,12 +154,12 @@ class Record:
 
     def to_row(self, columns: Sequence[str] | None = None) -> dict[str, Any]:
         """The flat row (module docstring); ``columns``: only these, in this order."""
+        if columns is not None:
+            return _row_plan(type(self), tuple(columns))(self)
         row: dict[str, Any] = {}
         for f in _declared(self):
             row.update(_to_flat(f.name, f.metadata, getattr(self, f.name)))
-        if columns is None:
-            return row
-        return {name: row[name] for name in columns}
+        return row
 
     @classmethod
     def from_row(cls: type[R], row: Mapping[str, Any]) -> R:
@@ -331,14 +331,67 @@ def _from_flat(name: str, meta: Mapping[str, Any], row: Mapping[str, Any]) -> tu
     return True, "" if v is None else str(v)
 
 
-def _declared(obj: Any) -> list[dataclasses.Field]:
-    """The fields declared with :func:`value` (others are in-memory only)."""
-    return [f for f in dataclasses.fields(obj) if "kind" in f.metadata]
+_DECLARED: dict[type, tuple[dataclasses.Field, ...]] = {}
+
+
+_PLANS: dict[tuple[type, tuple[str, ...]], Any] = {}
+
+
+def _row_plan(cls: type, columns: tuple[str, ...]) -> Any:
+    """A function record -> {column: value} for these columns (cached): the flat value of a
+    scalar field, or of one element of an x_c / vector field, read directly; any other
+    column from the full row. The same values as ``to_row()`` (tested), at a map point's
+    cost."""
+    plan = _PLANS.get((cls, columns))
+    if plan is not None:
+        return plan
+    steps = []
+    for name in columns:
+        step = None
+        for f in _declared(cls):
+            kind = f.metadata["kind"]
+            if kind in ("float", "int", "bool", "str") and f.name == name:
+                step = (name, f.name, None, float if kind == "float" else _SCALARS[kind])
+            elif kind in ("xc", "vector") and name in _flat_names(f.name, f.metadata):
+                step = (name, f.name, _flat_names(f.name, f.metadata).index(name), float)
+            if step is not None:
+                break
+        if step is None:
+            if name not in {c for c, _ in cls.columns()}:
+                raise KeyError(f"{cls.KIND} has no column {name!r}")
+            step = (name, None, None, None)
+        steps.append(step)
+
+    def plan(record: Any) -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        full = None
+        for name, attr, index, conv in steps:
+            if attr is None:
+                full = record.to_row() if full is None else full
+                out[name] = full[name]
+            elif index is None:
+                out[name] = conv(getattr(record, attr))
+            else:
+                out[name] = conv(getattr(record, attr)[index])
+        return out
+
+    _PLANS[(cls, columns)] = plan
+    return plan
+
+
+def _declared(obj: Any) -> tuple[dataclasses.Field, ...]:
+    """The fields declared with :func:`value` (others are in-memory only); cached per class
+    (a map row per solved point must stay cheap next to its solve)."""
+    cls = obj if isinstance(obj, type) else type(obj)
+    out = _DECLARED.get(cls)
+    if out is None:
+        out = _DECLARED[cls] = tuple(f for f in dataclasses.fields(cls) if "kind" in f.metadata)
+    return out
 
 
 def fields_of(cls: type[Record]) -> list[dataclasses.Field]:
     """The declared fields of a record class (docs generator)."""
-    return _declared(cls)
+    return list(_declared(cls))
 
 
 def document(payload: Any) -> Any:

@@ -9,6 +9,8 @@ Units SI, angles in rad; signs follow ROS (a counter-clockwise turn, to the left
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -36,6 +38,13 @@ class Found(Record):
                               kind="int")
     iterations: int = value("Newton iterations of the final solve", kind="int")
     seconds: float = value("wall time of the solve", "s")
+
+
+@functools.lru_cache(maxsize=64)
+def _newton_found(iterations: int) -> Found:
+    """Found of a solve that says nothing more than its iterations (records are frozen:
+    one instance per count serves every map point)."""
+    return Found(iterations=iterations)
 
 
 def _policy_name(policy: Any) -> str:
@@ -86,15 +95,17 @@ class Solution(Record):
         ``eigenvalues``, ``residual``, ``metrics``, ``params``, ``policy``, ``iterations``,
         optional ``found``); ``found``/``policy`` override the solution's."""
         m = sol.metrics
-        eig = tuple(complex(e) for e in sol.eigenvalues)
+        eig = tuple(np.asarray(sol.eigenvalues, dtype=complex).tolist())
         max_abs = float(np.max(np.abs(sol.eigenvalues)))
         if found is None:
-            found = getattr(sol, "found", None) or Found(iterations=int(sol.iterations))
+            found = getattr(sol, "found", None) or _newton_found(int(sol.iterations))
         duration = float(m.stride_duration)
+        params = sol.params
+        walker = (dict(vars(params)) if dataclasses.is_dataclass(params)
+                  else dict(params.as_dict()))  # the dataclass's fields, as as_dict's
         return cls(
-            walker=dict(sol.params.as_dict()),
-            policy=_policy_name(sol.policy if policy is None else policy),
-            x_c=np.array([float(v) for v in sol.xc]),
+            walker=walker, policy=_policy_name(sol.policy if policy is None else policy),
+            x_c=np.array(sol.xc, dtype=float),
             eigenvalues=eig, max_abs_eig=max_abs, stable=bool(max_abs < 1.0),
             curvature=float(m.curvature), radius=float(m.radius),
             straight=bool(math.isinf(m.radius)), heading_change=float(m.heading_change),
