@@ -7,6 +7,14 @@ failure reasons and sensitivities. See docs/core_api.md.
 """
 
 from .coords import energy, heading, reduced, state_to_xc, wrap_angle, xc_from_reduced, xc_to_state
+from .disturbance import (
+    DIRECTIONS,
+    DisturbanceError,
+    GroundProfile,
+    GroundStep,
+    Push,
+    Schedule,
+)
 from .gait import GaitMetrics, curvature_from_sections, gait_metrics, radius_from_curvature
 from .mirror import mirror_section, mirrored
 from .params import CONFIGS, ParameterError, WalkerParams, reference_walker
@@ -44,7 +52,8 @@ from .trajectory import Trajectory, simulate
 from .walker import Walker, leg_forces
 
 __all__ = [
-    "BO", "CONFIGS", "Event", "FailureReason", "Frame", "FullStability", "GaitMetrics",
+    "BO", "CONFIGS", "DIRECTIONS", "DisturbanceError", "GroundProfile", "GroundStep", "Push",
+    "Schedule", "Event", "FailureReason", "Frame", "FullStability", "GaitMetrics",
     "NoSolutionError", "ParameterError", "PeriodicSensitivity", "PeriodicSolution", "Phase",
     "Placement", "PlacementError", "Policy", "ReducedMap", "StrideFailure", "StrideResult",
     "StrideSensitivity", "Trajectory", "WO", "WOTransfer", "Walker", "WalkerParams", "continue_to",

@@ -29,12 +29,14 @@ def heading(v: Sequence[float]) -> float:
 
 
 def state_to_xc(y: Sequence[float], foot1: Sequence[float]) -> np.ndarray:
-    """Euclidean state at the section (SS on leg 1 with foot ``foot1``) -> x_c (5,)."""
+    """Euclidean state at the section (SS on leg 1 with foot ``foot1``) -> x_c (5,); z is
+    the CoM height above the foot's ground (``y[2] - foot1[2]``: on uneven ground, above
+    the ground the walker stands on)."""
     y = np.asarray(y, dtype=float)
     d = y[:3] - np.asarray(foot1, dtype=float)
     l1 = float(np.linalg.norm(d))
     zeta = wrap_angle(heading(y[3:]) - math.atan2(-d[1], -d[0]))
-    return np.array([y[2], y[5], float(np.linalg.norm(y[3:])), l1, zeta])
+    return np.array([d[2], y[5], float(np.linalg.norm(y[3:])), l1, zeta])
 
 
 def xc_to_state(xc: Sequence[float], heading: float = 0.0,

@@ -20,11 +20,15 @@ import numpy as np
 from . import kernel as kn
 from .coords import energy as _energy
 from .coords import xc_to_state
+from .disturbance import GroundProfile
 from .params import WalkerParams
 from .policies import Frame, Placement, Policy, validate_placement
 from .results import Event, Phase, StrideFailure, StrideResult
 
 _NO_SEEDS = (np.zeros((3, 0)), np.zeros((2, 3, 0)), np.zeros((kn.N_PAR, 0)))
+#: sampling interval of the one dense sample at a cut (``run_phase(until=...)``): longer
+#: than any phase, so the time origin shifted to the cut gives exactly one sample there
+_CUT_DT = 1e3
 
 
 def leg_forces(y: np.ndarray, feet: Mapping[int, Sequence[float]], active: Mapping[int, bool],
@@ -54,7 +58,10 @@ class Walker:
     ``feet`` maps each leg in contact (1, 2) to its foot point (m, world). Start in single
     support (one foot), or use :meth:`from_xc` to start at the Poincaré section (SS on leg
     1). In single support the swing leg needs a :class:`~.policies.Placement` before
-    :meth:`run_phase`."""
+    :meth:`run_phase`. ``ground`` gives the ground height under each touchdown
+    (:class:`~.disturbance.GroundProfile`, numbered by ``touchdowns``, the touchdowns so
+    far); :meth:`push` changes the CoM velocity (cut a phase at the instant with
+    ``run_phase(until=...)``)."""
 
     params: WalkerParams
     y: np.ndarray
@@ -67,6 +74,10 @@ class Walker:
     #: set once the motion failed; the walker then refuses to continue
     failure: StrideFailure | None = None
     placements: dict[int, Placement] = field(default_factory=dict)
+    #: the ground height (m) under each touchdown, numbered from 0 at the start
+    ground: GroundProfile = field(default_factory=GroundProfile)
+    #: touchdowns so far (the number of the next one)
+    touchdowns: int = 0
     _active: dict[int, bool] = field(default_factory=dict)
     _h: float = 1e-3
 
@@ -108,6 +119,28 @@ class Walker:
         """Total mechanical energy (J)."""
         return _energy(self.y, self.feet, self.params)
 
+    def next_ground(self) -> float:
+        """Ground height (m) under the next touchdown."""
+        return self.ground.height(self.touchdowns)
+
+    def copy(self) -> Walker:
+        """An independent walker in the same hybrid state (same parameters, placements)."""
+        return Walker(self.params, self.y, self.feet, t=self.t, rtol=self.rtol,
+                      atol=self.atol, leading=self.leading, failure=self.failure,
+                      placements=dict(self.placements), ground=self.ground,
+                      touchdowns=self.touchdowns, _active=dict(self._active), _h=self._h)
+
+    def push(self, dv: Sequence[float]) -> None:
+        """Change the CoM velocity by ``dv`` (3,) (m/s, world) now (the energy changes by
+        ½ m (|v + Δv|² - |v|²)). Raises ValueError for a non-finite Δv and RuntimeError
+        after a failure."""
+        if self.failure is not None:
+            raise RuntimeError(f"the walker has failed ({self.failure}); it cannot be pushed")
+        d = np.asarray(dv, dtype=float).reshape(3)
+        if not np.all(np.isfinite(d)):
+            raise ValueError(f"push dv = {d.tolist()} is not finite (m/s)")
+        self.y[3:] += d
+
     def forces(self) -> np.ndarray:
         """Current force of each leg on the CoM (2, 3) (N, world)."""
         return leg_forces(self.y, self.feet, self._active, self.params)[0]
@@ -120,17 +153,20 @@ class Walker:
 
         if leg != self.swing_leg:
             raise PlacementError(f"leg {leg} is not in swing (swing leg: {self.swing_leg})")
-        z_now = float(self.y[2]) if self.y[5] <= 0.0 else math.inf
+        z_now = float(self.y[2]) - self.next_ground() if self.y[5] <= 0.0 else math.inf
         validate_placement(placement, z_now, self.params.l0[leg - 1])
         self.placements[leg] = placement
 
     # --- stepping -----------------------------------------------------------------------
-    def run_phase(self, dt_out: float | None = None) -> Phase:
+    def run_phase(self, dt_out: float | None = None, until: float | None = None) -> Phase:
         """Integrate the current phase to its end event (see :class:`~.results.Phase`).
 
         ``dt_out`` (s): sampling interval of the returned samples on the absolute time grid
-        (None: only the end instant). Raises RuntimeError if the swing leg's placement is
-        missing or the walker has failed."""
+        (None: only the end instant). ``until`` (s): stop at this model time if the phase
+        would end later (the returned phase then has neither event nor failure, and the
+        walker stands mid-phase with its placement kept: e.g. :meth:`push`, then
+        ``run_phase`` again). Raises RuntimeError if the swing leg's placement is missing
+        or the walker has failed."""
         if self.failure is not None:
             raise RuntimeError(f"the walker has failed ({self.failure}); it cannot continue")
         if self.needs_placement is not None:
@@ -139,10 +175,17 @@ class Walker:
         dt = 0.0 if dt_out is None else float(dt_out)
         if dt < 0.0 or not math.isfinite(dt):
             raise ValueError(f"dt_out = {dt_out} is out of range: must be a finite number >= 0")
+        if until is not None and not until > self.t:
+            return Phase(np.array([self.t]), self.y[None, :].copy(), self.forces()[None],
+                         self.stance, None, None, 0)
         p = self.params
-        feet, active = _feet_arrays(self.feet, self._active)
         swing = self.swing_leg
         stance = self.stance
+        # the kernel's ground is z = 0: shift by the height of the ground that matters here
+        # (the next touchdown's in single support, the leading foot's in double support)
+        gh = self.next_ground() if swing is not None else float(self.feet[self.leading][2])
+        shift = np.array([0.0, 0.0, gh, 0.0, 0.0, 0.0])
+        feet, active = self._shifted_feet(gh)
         if swing is not None:
             pl = self.placements[swing]
             u = pl.direction
@@ -153,12 +196,19 @@ class Walker:
         cap = int(kn.T_PHASE_MAX / dt) + 8 if dt > 0.0 else 1
         ts, ys, fs = np.empty(cap), np.empty((cap, 6)), np.empty((cap, 2, 3))
         du, pf, dpar = _NO_SEEDS
-        Y = self.y.copy()
+        k, l0 = np.array(p.k), np.array(p.l0)
+        h0 = self._h
+        Y = self.y - shift
         out, t, n, n_rhs, h, _dtau = kn.run_phase(
-            Y, self.t, feet, active, lead, sw, u, frame, du, np.array(p.k), np.array(p.l0),
-            p.m, p.g, 0, pf, dpar, self.rtol, self.atol, kn.H_MAX, kn.T_PHASE_MAX, dt,
-            self._h, ts, ys, fs, 0)
+            Y, self.t, feet, active, lead, sw, u, frame, du, k, l0, p.m, p.g, 0, pf, dpar,
+            self.rtol, self.atol, kn.H_MAX, kn.T_PHASE_MAX, dt, h0, ts, ys, fs, 0)
         self._h = h
+        if until is not None and t > until:
+            return self._cut(until, h0, shift, (lead, sw, u, frame), ts[:n], ys[:n], fs[:n],
+                             n_rhs)
+        ys[:n] += shift
+        Y += shift
+        feet[:, 2] += gh
         self.t, self.y = float(t), Y
         event = None
         if out != kn.OK:
@@ -169,6 +219,7 @@ class Walker:
             self.feet[swing] = feet[swing - 1].copy()
             self._active[swing] = bool(active[swing - 1])
             self.leading = swing
+            self.touchdowns += 1
             del self.placements[swing]
             event = Event("touchdown", swing, self.t, self.feet[swing].copy(), Y.copy())
         else:  # takeoff of the trailing leg
@@ -185,6 +236,41 @@ class Walker:
                                {leg: bool(active[leg - 1]) for leg in stance}, p)
         f_all = np.concatenate([fs[:n], end_force])
         return Phase(t_all, y_all, f_all, stance, event, self.failure, int(n_rhs))
+
+    def _shifted_feet(self, gh: float) -> tuple[np.ndarray, np.ndarray]:
+        feet, active = _feet_arrays(self.feet, self._active)
+        for leg in self.feet:
+            feet[leg - 1, 2] -= gh
+        return feet, active
+
+    def _cut(self, until: float, h0: float, shift: np.ndarray, how: tuple, ts: np.ndarray,
+             ys: np.ndarray, fs: np.ndarray, n_rhs: int) -> Phase:
+        """Stand at ``until`` inside the phase just integrated: the same integration again
+        (same steps) with the time origin at ``until``, whose one dense sample is the
+        state there."""
+        p = self.params
+        lead, sw, u, frame = how
+        feet, active = self._shifted_feet(float(shift[2]))
+        one_t, one_y, one_f = np.empty(1), np.empty((1, 6)), np.empty((1, 2, 3))
+        du, pf, dpar = _NO_SEEDS
+        Y = self.y - shift
+        _out, _t, n1, nr, _h, _dtau = kn.run_phase(
+            Y, self.t - until, feet, active, lead, sw, u, frame, du, np.array(p.k),
+            np.array(p.l0), p.m, p.g, 0, pf, dpar, self.rtol, self.atol, kn.H_MAX,
+            kn.T_PHASE_MAX, _CUT_DT, h0, one_t, one_y, one_f, 0)
+        if n1 != 1:  # cannot happen: the phase was seen to end after `until`
+            raise RuntimeError(f"run_phase(until={until}): no state at the cut")
+        y_cut = one_y[0] + shift
+        keep = ts < until
+        self.t, self.y = float(until), y_cut
+        if len(self.feet) == 2:  # the leading leg is loaded iff compressed
+            lg = self.leading
+            length = float(np.linalg.norm(y_cut[:3] - self.feet[lg]))
+            self._active[lg] = length < p.l0[lg - 1]
+        f_end = self.forces()[None]
+        return Phase(np.append(ts[keep], self.t), np.vstack([ys[keep] + shift, y_cut[None]]),
+                     np.concatenate([fs[keep], f_end]), self.stance, None, None,
+                     int(n_rhs + nr))
 
     def run_stride(self, policy: Policy, dt_out: float | None = None) -> StrideResult:
         """Run the four phases of one stride from a section (SS on leg 1), placing each

@@ -6,6 +6,8 @@ contact, which is the kernel's (:class:`bslip_ros.model.Walker`).
 """
 
 from .records import (
+    DisturbanceKind,
+    DisturbanceRecord,
     EventKind,
     EventRecord,
     FailureRecord,
@@ -21,7 +23,8 @@ from .records import (
 from .walk import PlacementPolicy, SwingHook, WalkSession, frame_name, make_placement
 
 __all__ = [
-    "EventKind", "EventRecord", "FailureRecord", "PlacementPolicy", "PlacementRecord",
-    "PlacementSource", "Record", "Refusal", "Sample", "SessionState", "StrideRecord",
+    "DisturbanceKind", "DisturbanceRecord", "EventKind", "EventRecord", "FailureRecord",
+    "PlacementPolicy", "PlacementRecord", "PlacementSource", "Record", "Refusal", "Sample",
+    "SessionState", "StrideRecord",
     "SwingHook", "SwingRequest", "WalkSession", "frame_name", "make_placement",
 ]

@@ -160,6 +160,31 @@ class FailureRecord:
         return f"{text}: {self.detail}" if self.detail else text
 
 
+class DisturbanceKind(enum.Enum):
+    #: a velocity change of the CoM (:class:`bslip_ros.model.disturbance.Push`)
+    PUSH = "push"
+    #: a touchdown on ground of another height than the previous one (a step up or down)
+    GROUND_STEP = "ground_step"
+
+
+@dataclass(frozen=True)
+class DisturbanceRecord:
+    """A disturbance applied at ``t``: a ``push`` of ``dv`` (3,) (m/s, world; the request's
+    ``frame`` and Δv in it in ``requested``) or a ``ground_step``: touchdown ``step``
+    (0-based, on leg ``leg``) landed ``dh`` (m) above (> 0) or below the previous one, at
+    ground height ``height`` (m)."""
+
+    kind: DisturbanceKind
+    t: float
+    dv: np.ndarray
+    frame: str = "world"
+    requested: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    step: int = -1
+    leg: int = 0
+    dh: float = 0.0
+    height: float = 0.0
+
+
 Record = Sample | EventRecord | SwingRequest | PlacementRecord | Refusal | StrideRecord \
-    | FailureRecord
+    | FailureRecord | DisturbanceRecord
 

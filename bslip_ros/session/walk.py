@@ -16,6 +16,13 @@ with the kernel's reason, recorded as a :class:`Refusal`, and the leg's previous
 placement is applied instead, else the ``fallback`` policy, else the walk fails with reason
 "no valid placement" - never silently.
 
+Disturbances (:mod:`bslip_ros.model.disturbance`, docs/robustness.md): a
+:class:`~bslip_ros.model.disturbance.Schedule` given at the start (``disturbances``) or
+pushes added while walking (:meth:`WalkSession.add_push`). A push is applied at its exact
+instant (the phase is cut there; a phase push's time is found from its single support run
+ahead undisturbed), the ground of each touchdown is the schedule's; each applied push and
+each touchdown on ground of another height is a :class:`DisturbanceRecord`.
+
 Time is model time (s) throughout; nothing here sleeps or looks at a wall clock.
 """
 
@@ -31,12 +38,16 @@ from bslip_ros.model import (
     ParameterError,
     Placement,
     PlacementError,
+    Push,
+    Schedule,
     Walker,
     WalkerParams,
     state_to_xc,
 )
 
 from .records import (
+    DisturbanceKind,
+    DisturbanceRecord,
     EventKind,
     EventRecord,
     FailureRecord,
@@ -95,14 +106,18 @@ class WalkSession:
     event instants). ``max_strides`` > 0 ends the walk (state DONE) at that section.
     ``swing_hook`` (:data:`SwingHook`) runs at every swing start with the nominal parameters
     (:attr:`nominal`: the walker's at the start, then each :meth:`set_params`).
+    ``disturbances``: the pushes and the ground of the walk (model times relative to
+    nothing: absolute model time; strides counted from this start).
     """
 
     def __init__(self, walker: Walker, *, policy: PlacementPolicy | None = None,
                  fallback: PlacementPolicy | None = None, dt_out: float | None = None,
-                 max_strides: int = 0, swing_hook: SwingHook | None = None) -> None:
+                 max_strides: int = 0, swing_hook: SwingHook | None = None,
+                 disturbances: Schedule | None = None) -> None:
         self.policy = policy
         self.fallback = fallback
         self.swing_hook = swing_hook
+        self.disturbances = Schedule() if disturbances is None else disturbances
         self.dt_out = dt_out
         self.max_strides = int(max_strides)
         self._begin(walker)
@@ -117,7 +132,16 @@ class WalkSession:
                    **options)
 
     def _begin(self, walker: Walker) -> None:
+        if not self.disturbances.ground.flat:
+            walker.ground = self.disturbances.ground
         self.walker = walker
+        #: pushes not applied yet: (time, push) once the time is known, else (None, push)
+        self._pushes: list[tuple[float | None, Push]] = []
+        #: pushes applied since the start
+        self.pushes_applied = 0
+        self._phase_start = True
+        for push in self.disturbances.pushes:
+            self.add_push(push)
         #: the walker's parameters without what ``swing_hook`` changes per step
         self.nominal = walker.params
         self._hooked: tuple[float, int] | None = None
@@ -182,6 +206,19 @@ class WalkSession:
             self.state = SessionState.WALKING
             self._open_request()
 
+    def add_push(self, push: Push) -> None:
+        """Apply ``push`` at its time (now if that is past) or at its phase of a single
+        support (a phase in the past is never reached: the push is kept unapplied; strides
+        count from this walk's start)."""
+        if not isinstance(push, Push):
+            raise TypeError(f"push = {push!r} is not a Push")
+        self._pushes.append((push.t, push))
+
+    @property
+    def pending_pushes(self) -> int:
+        """Pushes not applied yet."""
+        return len(self._pushes)
+
     # --- stepping -----------------------------------------------------------------------
     def advance(self) -> list[Record]:
         """Integrate the next contact phase if the walk can go on (state WALKING) and return
@@ -228,15 +265,58 @@ class WalkSession:
         out, self._out = self._out, []
         return out
 
+    def _push_time(self) -> float | None:
+        """The earliest time of a pending push (phase pushes of the single support starting
+        now get their time from the phase run ahead undisturbed)."""
+        walker = self.walker
+        if self._phase_start and walker.swing_leg is not None:
+            stance = walker.stance[0]
+            for i, (t, push) in enumerate(self._pushes):
+                if t is None and push.leg == stance and push.stride == self.strides:
+                    probe = walker.copy()
+                    probe.run_phase()
+                    self._pushes[i] = (walker.t + push.phase * (probe.t - walker.t), push)
+        self._phase_start = False
+        times = [t for t, _ in self._pushes if t is not None]
+        return min(times) if times else None
+
+    def _apply_pushes(self) -> None:
+        """Apply every pending push due now."""
+        walker = self.walker
+        due = [(t, p) for t, p in self._pushes if t is not None and t <= walker.t]
+        self._pushes = [item for item in self._pushes if item not in due]
+        for _t, push in due:
+            dv = push.world_dv(walker.y[3:])
+            walker.push(dv)
+            self.pushes_applied += 1
+            self._out.append(DisturbanceRecord(DisturbanceKind.PUSH, float(walker.t), dv,
+                                               frame_name(push.frame), push.dv))
+        self._out.append(Sample(walker.t, walker.y.copy(), walker.forces(),
+                                self._contact_feet(), False))
+
+    def _ground_step(self, leg: int, t: float) -> None:
+        """A DisturbanceRecord if touchdown ``leg`` landed on other ground than the last."""
+        walker = self.walker
+        step = walker.touchdowns - 1
+        height = float(walker.feet[leg][2])
+        other = walker.feet.get(3 - leg)
+        before = float(other[2]) if other is not None else walker.ground.height(step - 1)
+        if height != before:
+            self._out.append(DisturbanceRecord(
+                DisturbanceKind.GROUND_STEP, t, np.zeros(3), step=step, leg=leg,
+                dh=height - before, height=height))
+
     def _run_phase(self) -> None:
         walker = self.walker
         feet = self._contact_feet()
-        phase = walker.run_phase(dt_out=self.dt_out)
+        until = self._push_time()
+        phase = walker.run_phase(dt_out=self.dt_out, until=until)
         n = len(phase.t)
         finite = np.isfinite(phase.y).all(axis=1) & np.isfinite(phase.forces).all(axis=(1, 2))
         good = n if finite.all() else int(np.argmin(finite))
         out = self._out
-        last = n - 1
+        cut = phase.event is None and phase.failure is None
+        last = n - 1 if not cut else -1
         for i, (t, y, f) in enumerate(zip(phase.t[:good].tolist(), phase.y, phase.forces,
                                           strict=False)):
             out.append(Sample(t, y, f, feet, i == last))
@@ -248,9 +328,15 @@ class WalkSession:
             self._fail(getattr(f.reason, "label", str(f.reason)), float(f.t), f.detail,
                        code=int(f.reason) if isinstance(f.reason, int) else None)
             return
+        if cut:
+            self._apply_pushes()
+            return
         ev = phase.event
+        self._phase_start = True
         self._out.append(EventRecord(EventKind(ev.kind), int(ev.leg), float(ev.t),
                                      np.array(ev.point, dtype=float), np.array(ev.y)))
+        if ev.kind == EventKind.TOUCHDOWN.value:
+            self._ground_step(int(ev.leg), float(ev.t))
         if ev.kind == EventKind.TAKEOFF.value and ev.leg == 2:
             self.strides += 1
             if self._pending_params is not None:
