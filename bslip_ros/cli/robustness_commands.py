@@ -235,27 +235,31 @@ def _push_summary(rows: list[dict[str, Any]]) -> dict[str, dict[str, float]]:
 def format_table(doc: dict[str, Any]) -> str:
     """The side-by-side table: one column per policy."""
     policies = list(doc["gaits"])
-    width = max(12, *(len(p) for p in policies))
-    lines = ["".ljust(28) + "".join(p.rjust(width + 2) for p in policies)]
+    labels = [p.rpartition(":")[2] for p in policies]  # a plug-in by its class name
+    width = max(12, *(len(p) for p in labels))
+    lines = ["".ljust(32) + "".join(p.rjust(width + 2) for p in labels)]
 
     def line(label: str, values: list[str]) -> None:
-        lines.append(label.ljust(28) + "".join(v.rjust(width + 2) for v in values))
+        lines.append(label.ljust(32) + "".join(v.rjust(width + 2) for v in values))
 
-    line("max |λ|", [f"{doc['gaits'][p]['max_abs_eigenvalue']:.4f}" for p in policies])
+    eig = [doc["gaits"][p]["max_abs_eigenvalue"] for p in policies]
+    line("max |λ|", ["n/a" if e is None else f"{e:.4f}" for e in eig])
     for d in (doc.get("push_summary") or {}).get(policies[0], {}):
         line(f"push {d} (min over phase)",
              [f"{doc['push_summary'][p][d]:.3f} m/s" for p in policies])
     for way in ("down", "up"):
         vals = [r for r in doc.get("step", []) if r["step"] == way]
         if vals:
-            line(f"step {way}", [f"{next(r for r in vals if r['policy'] == p)['dh_max']:.3f} m"
-                                 for p in policies])
+            mine = [next(r for r in vals if r["policy"] == p) for p in policies]
+            line(f"step {way} recovered", [f"{r['dh_max']:.4f} m" for r in mine])
+            line(f"step {way} survived", [f"{r['dh_survived']:.4f} m" for r in mine])
     for kind in ("linear", "simulated"):
         rows = doc.get("gsn")
         if rows:
             line(f"GSN {kind} [per m]",
                  [("n/a" if r[kind] is None else
-                   ("inf" if not math.isfinite(r[kind]["gsn"]) else f"{r[kind]['gsn']:.4g}"))
+                   ("inf" if r[kind]["gsn"] is None or not math.isfinite(r[kind]["gsn"])
+                    else f"{r[kind]['gsn']:.4g}"))
                   for r in rows])
     return "\n".join(lines)
 
@@ -290,8 +294,8 @@ def register(subparsers) -> None:
     p.add_argument("--grid", type=int, default=50, help="basin slice points per axis (50)")
     p.add_argument("--resume", action="store_true",
                    help="continue interrupted basin slices from their files in --out")
-    p.add_argument("--gsn-sigma", type=float, default=1e-3,
-                   help="ground-height noise of the simulated GSN [m] (1e-3)")
+    p.add_argument("--gsn-sigma", type=float, default=1e-4,
+                   help="ground-height noise of the simulated GSN [m] (1e-4)")
     p.add_argument("--gsn-strides", type=int, default=1000,
                    help="strides of the simulated GSN walk (1000)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")

@@ -45,13 +45,18 @@ def plot_push_polar(rows: list[dict[str, Any]], cases: dict, path: str | os.Path
                 ax.plot([a, a], [0, rmax * 1.05], color="0.6", lw=0.8, ls=":")
                 ax.annotate(name, (a, rmax * 1.08), ha="center", fontsize=8, color="0.4")
         ax.set_ylim(0, rmax * 1.15)
+        ticks = np.arange(8) / 8.0
+        ax.set_xticks(ticks * 2 * math.pi, [f"{t:g}" for t in ticks], fontsize=8)
+        ax.tick_params(axis="y", labelsize=7)
         eig = "" if case is None or not math.isfinite(case.max_abs_eigenvalue) else \
-            f"  |λ|max = {case.max_abs_eigenvalue:.3f}"
-        ax.set_title(f"{policy}{eig}", fontsize=10)
+            f"\n|λ|max = {case.max_abs_eigenvalue:.3f}"
+        ax.set_title(f"{policy.rpartition(':')[2]}{eig}", fontsize=9, pad=18)
         if i == 0:
-            ax.legend(loc="lower left", bbox_to_anchor=(-0.15, -0.15), fontsize=8)
-    fig.suptitle(title + "\n(angle: phase of the stride from the section, clockwise)",
+            fig.legend(*ax.get_legend_handles_labels(), loc="lower center", ncol=5,
+                       fontsize=8)
+    fig.suptitle(title + " (angle: phase of the stride from the section, clockwise)",
                  fontsize=11)
+    fig.subplots_adjust(top=0.78, bottom=0.12, wspace=0.35)
     return _save(fig, path)
 
 
