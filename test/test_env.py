@@ -122,7 +122,7 @@ def test_bad_arguments_are_named():
     with pytest.raises(ValueError, match="xc_noise"):
         WalkerEnv(xc_noise=-1.0)
     with pytest.raises(ValueError, match="render_mode"):
-        WalkerEnv(render_mode="human")
+        WalkerEnv(render_mode="video")
 
 
 def test_the_env_is_ros_free():

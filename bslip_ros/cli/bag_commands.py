@@ -7,7 +7,8 @@
   ``/clock`` is not replayed (it is regenerated), nor ``/bslip/walker`` unless asked for with
   ``--topics``. Data topics: RELIABLE, KEEP_LAST 5000, with the live durability: VOLATILE (a
   subscriber that matches late misses the start, hence ``--wait-subscribers N``, which counts
-  ``/clock`` too (M there with ``--wait-clock-subscribers M``), and ``--delay``), but
+  the replayed walker topics only (``/clock`` too with ``--wait-clock-subscribers M``), and
+  ``--delay``), but
   TRANSIENT_LOCAL for ``leg{N}/swing`` and ``leg{N}/placement`` as live
   (:mod:`bslip_ros.nodes.topic_qos`); before exiting it waits (<= 30 s) until every
   subscriber has acknowledged every message.
@@ -48,11 +49,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--delay", type=float, default=1.0,
                    help="seconds to wait for subscribers before the first message (>= 0)")
     p.add_argument("--wait-subscribers", type=int, default=0, metavar="N",
-                   help="first wait (up to 30 s) until every replayed topic and /clock "
-                        "has N subscribers")
+                   help="first wait (up to 30 s) until every replayed walker topic has N "
+                        "subscribers (/clock is not counted)")
     p.add_argument("--wait-clock-subscribers", type=int, default=None, metavar="M",
-                   help="with --wait-subscribers: wait for M subscribers on /clock instead of N "
-                        "(a use_sim_time node has two: its time source and a recorder)")
+                   help="also wait for M subscribers on /clock (a use_sim_time node has "
+                        "two: its time source and a recorder)")
     p.add_argument("--no-clock", action="store_true", help="do not publish /clock")
     p.set_defaults(func=cmd_replay)
 
@@ -251,20 +252,22 @@ def _replay(reader, args: argparse.Namespace) -> int:  # noqa: ANN001
     waited = dict(pubs) if clock_pub is None else {**pubs, "/clock": clock_pub}
     count = 0
     try:
-        if args.wait_subscribers > 0:
-            n_clock = (args.wait_subscribers if args.wait_clock_subscribers is None
-                       else args.wait_clock_subscribers)
-            wanted = {t: n_clock if t == "/clock" else args.wait_subscribers for t in waited}
+        wanted = {t: args.wait_subscribers for t in pubs}
+        if clock_pub is not None and args.wait_clock_subscribers:
+            wanted["/clock"] = args.wait_clock_subscribers
+        wanted = {t: n for t, n in wanted.items() if n > 0}
+        if wanted:
             deadline = time.monotonic() + 30.0
             while True:
-                missing = [t for t, p in waited.items()
-                           if p.get_subscription_count() < wanted[t]]
+                missing = [t for t, n in wanted.items()
+                           if waited[t].get_subscription_count() < n]
                 if not missing or time.monotonic() > deadline:
                     break
                 time.sleep(0.05)
             if missing:
-                print(f"bslip replay: warning: fewer than {args.wait_subscribers} subscribers "
-                      f"after 30 s on {', '.join(missing)}", file=sys.stderr)
+                print("bslip replay: warning: after 30 s fewer subscribers than asked for on "
+                      + ", ".join(f"{t} ({waited[t].get_subscription_count()} of "
+                                  f"{wanted[t]})" for t in missing), file=sys.stderr)
         time.sleep(args.delay)
         wall0 = time.monotonic()
         t0 = None

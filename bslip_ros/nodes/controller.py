@@ -2,9 +2,19 @@
 
 **Your controller is one method**: subclass :class:`PlacementController` and write
 ``placement(leg, state) -> (direction, frame)``; everything else (parameters, topics, stamps,
-QoS) is this node's. Run it with ``bslip-bringup --controller my_pkg.my_module:MyController``
-or ``ControllerNode(controller=MyController())`` (a plain function of ``(leg, state)`` works
-too).
+QoS) is this node's. Run it in its own process with
+``bslip-controller --controller my_pkg.my_module:MyController``, in one process with the
+simulator with ``bslip-bringup --controller my_pkg.my_module:MyController``, or build
+``ControllerNode(controller=MyController())`` (a plain function of ``(leg, state)`` works
+too). The controller gets its node as :attr:`PlacementController.node` before its first
+``configure``: its logger (:attr:`PlacementController.logger`), parameters
+(``self.node.declare_parameter``) and publishers for the controller's own debug topics
+(``self.node.create_publisher``).
+
+A controller that raises ends the walk: the node logs the traceback, sets ``failed`` with
+the exception's last traceback line (where and what) as the reason, and the process exits
+with status 3 (:func:`bslip_ros.nodes.runner.walk_status`); no placement is sent for that
+request.
 
 The placement contract (docs/placement.md): when leg N takes off, the simulator publishes a
 swing request on ``leg{N}/swing`` (nav_msgs/Odometry: the CoM state at takeoff, stamped at that
@@ -35,7 +45,10 @@ placements already sent (the last ``qos_depth`` per leg).
 
 from __future__ import annotations
 
+import contextlib
 import math
+import sys
+import traceback
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
@@ -66,6 +79,13 @@ class PlacementController:
     start-up and after every accepted parameter update."""
 
     params: WalkerParams | None = None
+    #: the node running this controller (set before the first :meth:`configure`)
+    node: Node | None = None
+
+    @property
+    def logger(self):
+        """The node's logger (``self.logger.info(...)``); None before the node is set."""
+        return None if self.node is None else self.node.get_logger()
 
     def configure(self, params: WalkerParams, values: Mapping[str, Value]) -> None:
         """New walker parameters ``params`` (and the flat parameter ``values``)."""
@@ -117,13 +137,24 @@ class ControllerNode(Node):
 
     def __init__(self, node_name: str = "bslip_controller",
                  controller: PlacementController | Callable | None = None,
-                 **kwargs: Any) -> None:
+                 source: str | None = None, **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
         if controller is None:
             controller = PolicyController()
         elif not isinstance(controller, PlacementController):
             controller = _FunctionController(controller)
         self.controller = controller
+        #: what runs the placements: "module:Class" (set by the loader) or the class name
+        self.source = source or _describe(controller)
+        #: set when the controller raised: the walk ends (runner: exit status 3)
+        self.finished = False
+        self.failed = False
+        self.reason = ""
+        for holder in (controller, getattr(getattr(controller, "function", None), "__self__",
+                                           None)):
+            with contextlib.suppress(AttributeError):  # e.g. __slots__: it gets no node
+                if holder is not None:
+                    holder.node = self
         values = declare_node_parameters(self, "bslip_controller")  # NodeParameterError
         self.walker_params = walker_from_values(values)
         self.cfg = values
@@ -141,7 +172,7 @@ class ControllerNode(Node):
         for leg in io.LEGS:
             self.create_subscription(Odometry, io.swing_topic(leg),
                                      lambda msg, leg=leg: self._on_request(leg, msg), qos)
-        self.get_logger().info(f"controller ready: {self.controller!r}")
+        self.get_logger().info(f"controller ready: {self.source}: {self.controller!r}")
 
     def _on_request(self, leg: int, msg: Odometry) -> None:
         self.requests[leg] += 1
@@ -154,9 +185,8 @@ class ControllerNode(Node):
         try:
             direction, frame = self.controller.placement(leg, state)
             u = [float(c) for c in direction]
-        except Exception as exc:  # noqa: BLE001 - a user's controller must not kill the node
-            self.get_logger().error(f"controller failed for leg {leg} at t = {state.t:.4f} s: "
-                                    f"{type(exc).__name__}: {exc}; no placement sent")
+        except Exception as exc:  # noqa: BLE001 - a user's controller ends the walk, cleanly
+            self._controller_raised(leg, state, exc)
             return
         if len(u) != 3 or not all(math.isfinite(c) for c in u):
             self.get_logger().warning(f"controller placement for leg {leg} is not 3 finite "
@@ -168,16 +198,69 @@ class ControllerNode(Node):
         self.pub_placement[leg].publish(answer)
         self.answers[leg] += 1
 
+    def _controller_raised(self, leg: int, state: SwingRequest, exc: Exception) -> None:
+        """The controller raised: log the traceback, end the walk with its last line."""
+        text = "".join(traceback.format_exception(exc))
+        self.reason = (f"controller {self.source} raised for the leg-{leg} swing request "
+                       f"stamped {state.t:.4f} s: {last_traceback_line(exc)}")
+        self.get_logger().error(f"{self.reason}; the walk ends\n{text}")
+        self.failed = self.finished = True
+
     def _after_set(self, params: list[Parameter]) -> None:
         values = walker_values(self)
         self.walker_params = walker_from_values(values)
         self.controller.configure(self.walker_params, values)
 
 
+def last_traceback_line(exc: BaseException) -> str:
+    """``"ZeroDivisionError: division by zero (my_controller.py:12 in placement)"``: the
+    exception and the innermost frame it was raised in."""
+    what = traceback.format_exception_only(exc)[-1].strip()
+    frames = traceback.extract_tb(exc.__traceback__)
+    if not frames:
+        return what
+    last = frames[-1]
+    return f"{what} ({last.filename}:{last.lineno} in {last.name})"
+
+
+def _describe(controller: object) -> str:
+    inner = getattr(controller, "function", None)
+    target = getattr(inner, "__self__", None) or inner or controller
+    cls = target if isinstance(target, type) else type(target)
+    if isinstance(controller, PolicyController):
+        return "built-in PolicyController"
+    return f"{cls.__module__}:{cls.__qualname__}"
+
+
 def main(args: list[str] | None = None) -> int:
-    """``bslip-controller`` / ``ros2 run bslip_ros controller``."""
-    return run_nodes([ControllerNode], "bslip-controller", args,
-                     description=__doc__.split("\n\n")[0])
+    """``bslip-controller [--controller MODULE:CLASS]`` / ``ros2 run bslip_ros controller``."""
+    from rclpy.utilities import remove_ros_args
+
+    from bslip_ros.nodes.controller_loader import ControllerLoadError, controller_factory
+    from bslip_ros.nodes.runner import preflight
+    from bslip_ros.parameters.entry import controller_parser, options_text
+
+    prog = "bslip-controller"
+    argv = list(sys.argv if args is None else args)
+    description = __doc__.split("\n\n")[0]
+    options = options_text(prog)
+    early = preflight(prog, argv, description, options)
+    if early is not None:
+        return early
+    try:
+        own = remove_ros_args(args=argv)[1:]
+    except RuntimeError as exc:  # unreadable --params-file, ...
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return 2
+    opts = controller_parser().parse_args(own)  # exits 2 with usage on a bad option
+    factory: Callable[[], Node] = ControllerNode
+    if opts.controller:
+        try:
+            factory = controller_factory(opts.controller)
+        except ControllerLoadError as exc:
+            print(f"{prog}: error: {exc}", file=sys.stderr)
+            return 2
+    return run_nodes([factory], prog, argv, description=description, options=options)
 
 
 if __name__ == "__main__":

@@ -1,4 +1,7 @@
-"""``bslip-bringup --controller my_pkg.my_module:MyController``: load a user's controller class.
+"""``--controller my_pkg.my_module:MyController``: load a user's controller class.
+
+The option of ``bslip-controller`` (the class in its own process) and ``bslip-bringup``
+(in one process with the simulator).
 
 The option names a class by import path, ``module.path:ClassName`` (as uvicorn or
 setuptools entry points spell it). The module is imported with the current working
@@ -93,7 +96,7 @@ def controller_factory(spec: str) -> Callable[[], Node]:
             controller = cls()
             if not isinstance(controller, PlacementController):
                 controller = controller.placement  # run as a function of (leg, state)
-            return ControllerNode(controller=controller)
+            return ControllerNode(controller=controller, source=spec)
         except Exception as exc:  # noqa: BLE001 - any constructor error: one clear line
             raise ControllerLoadError(f"{OPTION} {spec!r}: {cls.__name__}() failed: "
                                       f"{type(exc).__name__}: {exc}") from exc

@@ -72,11 +72,29 @@ def bringup_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def controller_parser() -> argparse.ArgumentParser:
+    """The own options of ``bslip-controller`` (ROS arguments follow ``--ros-args``)."""
+    parser = argparse.ArgumentParser(prog="bslip-controller", description=TARGETS[
+        "bslip-controller"][1], epilog="ROS arguments follow --ros-args")
+    parser.add_argument("--controller", metavar="MODULE:CLASS",
+                        help="run this controller class in the node (a PlacementController "
+                             "subclass, a class with placement(leg, state), or a Node) "
+                             "instead of the built-in policy; imported with the current "
+                             "directory on sys.path (e.g. "
+                             "examples.heading_controller:HeadingController)")
+    return parser
+
+
+#: the executables with options of their own
+_PARSERS = {"bslip-bringup": bringup_parser, "bslip-controller": controller_parser}
+
+
 def options_text(executable: str) -> str:
     """The executable's own options for ``--help`` ("" for the plain nodes)."""
-    if executable != "bslip-bringup":
+    if executable not in _PARSERS:
         return ""
-    return bringup_parser().format_help().split("options:", 1)[-1].split("ROS arguments")[0]
+    text = _PARSERS[executable]().format_help()
+    return text.split("options:", 1)[-1].split("ROS arguments")[0]
 
 
 def run(executable: str) -> int:

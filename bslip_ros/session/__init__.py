@@ -6,6 +6,7 @@ contact, which is the kernel's (:class:`bslip_ros.model.Walker`).
 """
 
 from .records import (
+    TERMINATIONS,
     EventKind,
     EventRecord,
     FailureRecord,
@@ -23,5 +24,5 @@ from .walk import PlacementPolicy, SwingHook, WalkSession, frame_name, make_plac
 __all__ = [
     "EventKind", "EventRecord", "FailureRecord", "PlacementPolicy", "PlacementRecord",
     "PlacementSource", "Record", "Refusal", "Sample", "SessionState", "StrideRecord",
-    "SwingHook", "SwingRequest", "WalkSession", "frame_name", "make_placement",
+    "SwingHook", "SwingRequest", "TERMINATIONS", "WalkSession", "frame_name", "make_placement",
 ]

@@ -108,13 +108,39 @@ class SwingRequest:
 @dataclass(frozen=True)
 class PlacementRecord:
     """The placement applied to the swing of ``leg`` requested at ``t``: ``direction`` (3,)
-    in ``frame`` ("world" | "heading"), chosen by ``source``."""
+    in ``frame`` ("world" | "heading"), chosen by ``source``; ``heading`` (rad) the CoM
+    velocity heading at the request (NaN if unknown)."""
 
     leg: int
     t: float
     direction: np.ndarray
     frame: str
     source: PlacementSource
+    heading: float = math.nan
+
+    @property
+    def alpha(self) -> float:
+        """Elevation of the leg below the horizontal, asin(-u_z) (rad)."""
+        return math.asin(max(-1.0, min(1.0, -float(self.direction[2]))))
+
+    @property
+    def beta(self) -> float:
+        """Azimuth of the leg towards the right of the heading (rad, docs/model.md): of the
+        heading frame for a ``heading`` placement, of the CoM velocity at the request for a
+        ``world`` one (NaN if :attr:`heading` is unknown)."""
+        u = self.direction
+        azimuth = math.atan2(float(u[1]), float(u[0]))
+        reference = 0.0 if self.frame == "heading" else self.heading
+        return math.remainder(reference - azimuth, 2.0 * math.pi)
+
+    def describe(self) -> str:
+        """``"leg-2 placement α = 80.0°, β = 3.0° (heading frame, request stamped 2.1000 s)"``."""
+        beta = self.beta
+        angles = f"α = {math.degrees(self.alpha):.1f}°"
+        if math.isfinite(beta):
+            angles += f", β = {math.degrees(beta):.1f}°"
+        return (f"leg-{self.leg} placement {angles} ({self.frame} frame, request stamped "
+                f"{self.t:.4f} s, {self.source.value})")
 
 
 @dataclass(frozen=True)
@@ -145,15 +171,32 @@ class StrideRecord:
     heading: float
 
 
+#: the stable termination codes of a failed walk (:attr:`FailureRecord.termination`)
+TERMINATIONS = ("fall", "flight", "no_touchdown", "no_takeoff", "leading_leg_unloaded",
+                "numerical", "no_valid_placement", "invalid_parameter")
+
+
 @dataclass(frozen=True)
 class FailureRecord:
     """The motion stopped being a walk at ``t``: ``reason`` (a short label: "fall",
-    "flight", "no touchdown", "no valid placement", ...) and a human-readable ``detail``."""
+    "flight", "no touchdown", "no valid placement", ...) and a human-readable ``detail``.
+
+    ``placement``: the placement the failing motion followed (the last one applied; None
+    if none or the failure is the placement itself); ``touchdown_t`` (s) when it touched
+    down (None: it had not)."""
 
     reason: str
     t: float
     detail: str = ""
     code: int | None = None
+    placement: PlacementRecord | None = None
+    touchdown_t: float | None = None
+
+    @property
+    def termination(self) -> str:
+        """The stable, machine-readable code (one of :data:`TERMINATIONS`), e.g.
+        ``"no_valid_placement"``."""
+        return self.reason.strip().replace(" ", "_").replace("-", "_").lower()
 
     def __str__(self) -> str:
         text = f"{self.reason} at t = {self.t:.4f} s"

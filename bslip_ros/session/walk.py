@@ -35,6 +35,7 @@ from bslip_ros.model import (
     WalkerParams,
     state_to_xc,
 )
+from bslip_ros.model.half_stride import run_half_stride
 
 from .records import (
     EventKind,
@@ -133,6 +134,8 @@ class WalkSession:
         #: the most recent :class:`Refusal` (None before the first)
         self.last_refusal: Refusal | None = None
         self._previous: dict[int, Placement] = {}
+        #: per leg: the last placement applied and when it touched down (None: not yet)
+        self._placed: dict[int, tuple[PlacementRecord, float | None]] = {}
         self._pending_params: WalkerParams | None = None
         self._out: list[Record] = []
         w = walker
@@ -197,7 +200,11 @@ class WalkSession:
         target = None if strides is None else self.strides + int(strides)
         out: list[Record] = []
         while self.state is SessionState.WALKING and (target is None or self.strides < target):
-            out += self.advance()
+            if self.dt_out is None and self.walker.swing_leg is not None:
+                self._run_half_stride()  # both phases of the step in one compiled call
+                out += self._take()
+            else:
+                out += self.advance()
         return out + self._take()
 
     def run_until_request(self) -> list[Record]:
@@ -223,6 +230,17 @@ class WalkSession:
                           if isinstance(c, (int, float)))
             return self._refused(request, shown, frame_name(frame), str(exc))
 
+    def refuse(self, direction: Sequence[float], frame: Frame | str,
+               reason: str) -> PlacementRecord | None:
+        """Refuse an answer for the open request that the front end ruled out (e.g. the
+        env's action outside its documented range), with its ``reason``: recorded as a
+        :class:`Refusal` and handled as the kernel's refusals (:meth:`answer`)."""
+        request = self.request
+        if request is None:
+            raise RuntimeError(f"no swing request is open (session {self.state.value})")
+        shown = tuple(float(c) for c in np.ravel(np.asarray(direction, dtype=float)))
+        return self._refused(request, shown, frame_name(frame), reason)
+
     # --- internals ----------------------------------------------------------------------
     def _take(self) -> list[Record]:
         out, self._out = self._out, []
@@ -244,20 +262,81 @@ class WalkSession:
             self._fail("numerical", float(phase.t[good]), "non-finite state from the integrator")
             return
         if phase.failure is not None:
-            f = phase.failure
-            self._fail(getattr(f.reason, "label", str(f.reason)), float(f.t), f.detail,
-                       code=int(f.reason) if isinstance(f.reason, int) else None)
+            self._phase_failed(phase.failure, len(phase.stance) == 1)
             return
         ev = phase.event
         self._out.append(EventRecord(EventKind(ev.kind), int(ev.leg), float(ev.t),
                                      np.array(ev.point, dtype=float), np.array(ev.y)))
-        if ev.kind == EventKind.TAKEOFF.value and ev.leg == 2:
+        self._after_event(ev.kind, int(ev.leg), float(ev.t))
+
+    def _after_event(self, kind: str, leg: int, t: float) -> None:
+        """Bookkeeping after an event: touchdown times, strides at the section, the next
+        request."""
+        if kind == EventKind.TOUCHDOWN.value:
+            self._touched_down(leg, t)
+        if kind == EventKind.TAKEOFF.value and leg == 2:
             self.strides += 1
             if self._pending_params is not None:
                 self.walker.params = self.nominal = self._pending_params
                 self._pending_params = None
             self._section()
         self._open_request()
+
+    def _run_half_stride(self) -> None:
+        """Both phases of a step (:func:`~bslip_ros.model.half_stride.run_half_stride`),
+        with the records two :meth:`_run_phase` calls (``dt_out`` None) would give."""
+        walker = self.walker
+        half = run_half_stride(walker)
+        out = self._out
+        for i, (event, feet) in enumerate(((half.touchdown, half.feet_single),
+                                           (half.takeoff, half.feet_double))):
+            if event is None:
+                break
+            out.append(Sample(event.t, event.y, half.forces[i], feet, True))
+            out.append(EventRecord(EventKind(event.kind), event.leg, event.t, event.point,
+                                   event.y))
+            if i == 0:
+                self._touched_down(event.leg, event.t)
+        if half.failure is not None:
+            out.append(Sample(walker.t, walker.y.copy(), walker.forces(), self._contact_feet(),
+                              True))
+            self._phase_failed(half.failure, half.touchdown is None)
+            return
+        self._after_event(half.takeoff.kind, half.takeoff.leg, half.takeoff.t)
+
+    def _touched_down(self, leg: int, t: float) -> None:
+        placed = self._placed.get(leg)
+        if placed is not None:
+            self._placed[leg] = (placed[0], t)
+
+    def _phase_failed(self, failure, single: bool) -> None:
+        """Fail the walk with the kernel's ``failure``, naming the placement it followed:
+        in single support the swing leg's (it did not touch down in time), with the stance
+        leg's touchdown as context; in double support the one that just touched down."""
+        reason = failure.reason
+        label = getattr(reason, "label", str(reason))
+        code = int(reason) if isinstance(reason, int) else None
+        walker = self.walker
+        t = float(failure.t)
+        primary = walker.swing_leg if single else walker.leading
+        detail = failure.detail
+        placed = self._placed.get(primary) if primary is not None else None
+        if placed is None:
+            self._fail(label, t, detail, code=code)
+            return
+        record, touchdown = placed
+        if touchdown is None:
+            height = -float(self.params.l0[record.leg - 1]) * float(record.direction[2])
+            detail += (f", {t - record.t:.2f} s after the {record.describe()}, before it "
+                       f"touched down (touchdown height l0 sin α = {height:.3f} m)")
+        else:
+            detail += (f", {t - touchdown:.2f} s after the {record.describe()} touched "
+                       f"down at {touchdown:.4f} s")
+        stance = self._placed.get(3 - primary) if single else None
+        if stance is not None and stance[1] is not None:
+            detail += (f"; stance leg {3 - primary} touched down at {stance[1]:.4f} s (the "
+                       f"{stance[0].describe()})")
+        self._fail(label, t, detail, code=code, placement=record, touchdown_t=touchdown)
 
     def _section(self) -> None:
         w = self.walker
@@ -305,8 +384,9 @@ class WalkSession:
         self.walker.place(request.leg, placement)
         record = PlacementRecord(request.leg, request.t,
                                  np.array(placement.direction, dtype=float),
-                                 frame_name(placement.frame), source)
+                                 frame_name(placement.frame), source, request.heading)
         self._previous[request.leg] = placement
+        self._placed[request.leg] = (record, None)
         self.request = None
         self.state = SessionState.WALKING
         self._out.append(record)
@@ -345,8 +425,10 @@ class WalkSession:
                    f"leg {request.leg}: " + "; ".join(reasons))
         return None
 
-    def _fail(self, reason: str, t: float, detail: str, code: int | None = None) -> None:
-        self.failure = FailureRecord(reason, t, detail, code)
+    def _fail(self, reason: str, t: float, detail: str, code: int | None = None,
+              placement: PlacementRecord | None = None,
+              touchdown_t: float | None = None) -> None:
+        self.failure = FailureRecord(reason, t, detail, code, placement, touchdown_t)
         self.state = SessionState.FAILED
         self.request = None
         self._out.append(self.failure)
