@@ -16,7 +16,7 @@
     policy: bo
     psi0_deg: 0.0
 
-bslip_simulator:
+/**/bslip_simulator:
   ros__parameters:
     leg_placement: external
     lockstep: true

@@ -21,7 +21,7 @@
     policy: bo           # bo | wo: the controller's (and the analyzer's) leg placement
     psi0_deg: 0.0        # WO world heading
 
-bslip_simulator:
+/**/bslip_simulator:
   ros__parameters:
     leg_placement: external   # bo | wo (in-process) | external (leg1/placement, leg2/placement)
     lockstep: true

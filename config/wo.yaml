@@ -26,7 +26,7 @@
     policy: wo
     psi0_deg: 0.0
 
-bslip_simulator:
+/**/bslip_simulator:
   ros__parameters:
     leg_placement: external
     lockstep: true

@@ -197,8 +197,12 @@ FILE_CASES: dict[str, tuple[str | bytes | None, tuple[str, ...]]] = {
                  ("not UTF-8 text", "0xff at offset 0")),
     "no-node": ("bslip_simulatr:\n  ros__parameters:\n    lockstep: true\n",
                 ("bslip_simulatr", "did you mean 'bslip_simulator'")),
-    "other-node-only": ("some_other_node:\n  ros__parameters:\n    rate: 2.0\n",
-                        ("names no node this executable runs", "some_other_node")),
+    # a file with bslip blocks that match no node here (a bare name under another namespace)
+    "other-ns-only": ("/robot9/bslip_simulator:\n  ros__parameters:\n    lockstep: true\n"
+                      "/robot9/bslip_controller:\n  ros__parameters:\n    policy: bo\n"
+                      "/robot9/bslip_analyzer:\n  ros__parameters:\n    record: true\n"
+                      "/robot9/bslip_heartbeat:\n  ros__parameters:\n    rate: 2.0\n",
+                      ("names no node this executable runs", "robot9")),
 }
 
 #: -p rows: name -> (-p argument, fragments on stderr)
@@ -212,16 +216,16 @@ P_CASES: dict[str, tuple[str, tuple[str, ...]]] = {
 
 COMMON = ("missing-file", "malformed-yaml", "string-for-number", "nan-energy",
           "unknown-config", "unknown-policy", "energy-too-low", "alpha-90", "typo-wildcard",
-          "not-utf8", "other-node-only")
+          "not-utf8", "other-ns-only")
 NODE_CASES = {
     "bslip-simulator": COMMON + ("k-negative", "l0-zero", "sim-placement", "sim-rate-zero",
                                  "sim-start", "sim-start-xc", "sim-rtf-string", "typo-sim-block",
                                  "no-node", "p-typo", "p-typo-node"),
     "bslip-controller": ("missing-file", "malformed-yaml", "string-for-number", "nan-energy",
                          "unknown-policy", "energy-too-low", "k-zero", "alpha-zero",
-                         "psi0-range", "typo-wildcard", "not-utf8", "other-node-only",
+                         "psi0-range", "typo-wildcard", "not-utf8", "other-ns-only",
                          "p-typo-policy"),
-    "bslip-heartbeat": ("missing-file", "not-utf8", "other-node-only", "p-typo-rate",
+    "bslip-heartbeat": ("missing-file", "not-utf8", "other-ns-only", "p-typo-rate",
                         "p-rate-range"),
     "bslip-analyzer": COMMON + ("inf-dk", "ana-executor", "ana-chunk", "ana-bag-name",
                                 "ana-output-dir", "ana-topics", "typo-ana-block"),

@@ -76,16 +76,24 @@ class StartupError(Exception):
     """A node cannot start with its configuration (e.g. no periodic gait); exit status 2."""
 
 
+#: the params-file notes printed so far (each once per process)
+_NOTED: set[str] = set()
+
+
 def preflight(prog: str, argv: Sequence[str], description: str, options: str = "") -> int | None:
     """``--help`` (print the parameters, return 0) and the ``--ros-args`` check (print why,
-    return 2) for executable ``prog``; None = go on. Touches no DDS."""
+    return 2; its notes once on stderr) for executable ``prog``; None = go on. Touches no DDS."""
     if handle_help(prog, description, argv, options):
         return EXIT_OK
     try:
-        check_ros_args(argv, EXECUTABLES[prog])
+        notes = check_ros_args(argv, EXECUTABLES[prog])
     except RosArgsError as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
+    for note in notes:
+        if note not in _NOTED:  # bslip-bringup checks twice: each note once
+            _NOTED.add(note)
+            print(f"{prog}: note: {note}", file=sys.stderr)
     return None
 
 

@@ -118,7 +118,9 @@ HEARTBEAT_PARAMS: tuple[Param, ...] = (
 )
 
 #: parameters every rclpy node has (declared by rclpy itself, never unknown)
-ROS_BUILTIN = (Param("use_sim_time", False, "take the time from /clock (rclpy's own)"),)
+ROS_BUILTIN = (Param("use_sim_time", False, "take the time from /clock (rclpy's own)"),
+               Param("start_type_description_service", True, "offer the type description "
+                     "service (rclpy's own; in every `ros2 param dump`)"))
 
 #: node name -> (group title, its parameters) in declaration order
 NODES: dict[str, tuple[tuple[str, tuple[Param, ...]], ...]] = {

@@ -3,15 +3,32 @@
 ROS-free (PyYAML only). rclpy keeps no public accessor for the overrides a node was given
 (only the private ``Node._parameter_overrides``), and ``rclpy.init`` reads a params file that
 is not UTF-8 as empty. So this module is the one place that reads the command line's ROS
-arguments itself, before ``rclpy.init``, and refuses (:class:`RosArgsError`, exit status 2):
+arguments itself, before ``rclpy.init``. A params file is one a lab shares between its nodes
+(docs/nodes.md "Params files"), so only what is certainly a mistake for *our* nodes is refused
+(:class:`RosArgsError`, exit status 2); the rest is returned as notes (printed once, on
+stderr) or left alone:
 
-- a params file that cannot be read, is not UTF-8 text, is not valid YAML, has no
-  ``<node>: ros__parameters:`` block, or whose blocks name no node this executable runs;
-- a block name close to one of our node names but not equal (``bslip_simulatr``);
-- a parameter that no node accepts: in a node's own block (``bslip_simulator:``), checked
-  against that node; in a wildcard block (``/**:``), against every bslip node (one file is
-  shared); in ``-p name:=value``, against the nodes of this process, in
-  ``-p node:name:=value`` against that node. Each with "did you mean '<closest>'?".
+- refused: a params file that cannot be read, is not UTF-8 text, is not valid YAML, has no
+  ``<node>: ros__parameters:`` block, or whose blocks match no node of this process although
+  they name bslip nodes (a namespace mismatch: ``bslip_simulator:`` under ``__ns:=/robot1``;
+  the hint says ``/**/bslip_simulator:``);
+- refused: a block name that is a near miss of one of our node names (``bslip_simulatr``;
+  :func:`near_miss`: a typo, not another package's ``controller_server``);
+- refused: in a block of one of our nodes (``/**/bslip_simulator:``, ``/robot1/bslip_simulator:``),
+  a parameter that node does not take, with "did you mean '<closest>'?";
+- refused: in a wildcard block (``/**:``) a key that is a near miss of a bslip parameter
+  (``enrgy``); any other unknown key there (``robot_name``) belongs to other nodes and is
+  noted once;
+- refused: a malformed ``qos_overrides.<topic>.<publisher|subscription>[_<id>].<policy>`` key
+  or value (rclpy would ignore the first and raise on the second); well-formed ones are
+  accepted anywhere (the nodes apply them, :mod:`bslip_ros.nodes.topic_qos`);
+- noted: a block that names one of this process's nodes (its last token) but matches none of
+  them (another walker's ``/robot2/bslip_simulator`` or a namespace mistake);
+- left alone: other nodes' blocks (``controller_server:``) and their keys; rclpy's own
+  parameters (``use_sim_time``, ``start_type_description_service``), so the output of
+  ``ros2 param dump`` of our nodes loads back;
+- ``-p name:=value``: checked against the nodes of this process, ``-p node:name:=value``
+  against that node (a near miss or unknown name refused).
 
 The values themselves are applied by rclpy and validated by the nodes
 (:func:`bslip_ros.nodes.parameters.declare_node_parameters`). Node names follow
@@ -118,18 +135,101 @@ def _blocks(tree: object, prefix: str = "") -> list[tuple[str, dict]]:
     return found
 
 
-def _flat(params: dict, prefix: str = "") -> list[str]:
-    """Parameter names of a ``ros__parameters`` mapping (nested maps as ``a.b``)."""
-    names = []
-    for key, value in params.items():
-        name = f"{prefix}{key}"
-        names += _flat(value, name + ".") if isinstance(value, dict) else [name]
-    return names
-
-
 def _suggest(word: str, candidates: Iterable[str]) -> str:
     close = difflib.get_close_matches(word, sorted(set(candidates)), n=1, cutoff=0.6)
     return f" (did you mean '{close[0]}'?)" if close else ""
+
+
+def edit_distance(a: str, b: str) -> int:
+    """Optimal-string-alignment distance: insertions, deletions, substitutions and swaps of
+    two neighbours each count 1 (``dbeta_dge`` -> ``dbeta_deg`` is 1)."""
+    prev2: list[int] = []
+    prev = list(range(len(b) + 1))
+    for i, ca in enumerate(a, 1):
+        row = [i] + [0] * len(b)
+        for j, cb in enumerate(b, 1):
+            row[j] = min(prev[j] + 1, row[j - 1] + 1, prev[j - 1] + (ca != cb))
+            if i > 1 and j > 1 and ca == b[j - 2] and a[i - 2] == cb:
+                row[j] = min(row[j], prev2[j - 2] + 1)
+        prev2, prev = prev, row
+    return prev[-1]
+
+
+def near_miss(word: str, candidates: Iterable[str]) -> str | None:
+    """The candidate ``word`` is a typo of, or None: ignoring case, at most one edit for words
+    of 4..7 characters, two from 8 on; shorter words (``k``, ``dt``) are never taken for typos
+    (another node's ``k`` is not our ``k1``)."""
+    if len(word) < 4:
+        return None
+    budget = 1 if len(word) < 8 else 2
+    best = None
+    for cand in sorted(set(candidates)):
+        if cand == word:
+            return None
+        d = edit_distance(word.lower(), cand.lower())
+        if d <= budget and (best is None or d < best[0]):
+            best = (d, cand)
+    return None if best is None else best[1]
+
+
+#: QoS policies of a ``qos_overrides`` key (rclpy.qos.QoSPolicyKind, lower case) -> the
+#: allowed values ("int" for a count, "ns" for a duration in nanoseconds, both >= 0)
+QOS_POLICIES: dict[str, tuple[str, ...] | str] = {
+    "history": ("keep_last", "keep_all", "system_default"),
+    "depth": "int",
+    "reliability": ("reliable", "best_effort", "system_default", "best_available"),
+    "durability": ("volatile", "transient_local", "system_default", "best_available"),
+    "deadline": "ns",
+    "lifespan": "ns",
+    "liveliness": ("automatic", "manual_by_topic", "system_default", "best_available"),
+    "liveliness_lease_duration": "ns",
+    "avoid_ros_namespace_conventions": "bool",
+}
+QOS_PREFIX = "qos_overrides."
+_ENTITY = re.compile(r"(publisher|subscription)(_[A-Za-z0-9_]+)?\Z")
+
+
+def check_qos_override(name: str, value: object = None, where: str = "") -> None:
+    """Refuse (:class:`RosArgsError`) a malformed ``qos_overrides.<topic>.<publisher|
+    subscription>[_<id>].<policy>`` parameter or a value that policy does not take
+    (``value`` None: the name only)."""
+    parts = name[len(QOS_PREFIX):].rsplit(".", 2)
+    form = ("must be qos_overrides.<topic>.<publisher|subscription>[_<id>].<policy>, "
+            "e.g. qos_overrides./odom.publisher.reliability")
+    if len(parts) != 3 or not parts[0]:
+        raise RosArgsError(f"{where}'{name}': {form}")
+    _topic, entity, policy = parts
+    if not _ENTITY.match(entity):
+        raise RosArgsError(f"{where}'{name}': '{entity}' {form}"
+                           f"{_suggest(entity, ('publisher', 'subscription'))}")
+    if policy not in QOS_POLICIES:
+        raise RosArgsError(f"{where}'{name}': unknown QoS policy '{policy}'"
+                           f"{_suggest(policy, QOS_POLICIES)}; one of {', '.join(QOS_POLICIES)}")
+    if value is None:
+        return
+    allowed = QOS_POLICIES[policy]
+    if isinstance(allowed, tuple):
+        ok = isinstance(value, str) and value.lower() in allowed
+        words = "one of " + ", ".join(allowed)
+    elif allowed == "bool":
+        ok, words = isinstance(value, bool), "true or false"
+    else:
+        ok = isinstance(value, int) and not isinstance(value, bool) and value >= 0
+        words = "an integer >= 0" + (" (nanoseconds)" if allowed == "ns" else "")
+    if not ok:
+        raise RosArgsError(f"{where}'{name}' = {value!r}: {policy} must be {words}")
+
+
+def _values(params: dict, prefix: str = "") -> dict[str, object]:
+    """Parameter name -> value of a ``ros__parameters`` mapping (nested maps as ``a.b``)."""
+    out: dict[str, object] = {}
+    for key, value in params.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            out.update(_values(value, name + "."))
+        else:
+            out[name] = value
+    return out
 
 
 def load_params_file(path: str) -> list[tuple[str, dict]]:
@@ -159,40 +259,67 @@ def load_params_file(path: str) -> list[tuple[str, dict]]:
     return blocks
 
 
-def check_ros_args(argv: Sequence[str], nodes: Sequence[str]) -> None:
+def check_ros_args(argv: Sequence[str], nodes: Sequence[str]) -> list[str]:
     """Refuse (:class:`RosArgsError`) what ``argv`` gives the ``nodes`` (names from
-    :data:`~bslip_ros.parameters.nodes.NODES`) that they cannot take (see module docstring)."""
+    :data:`~bslip_ros.parameters.nodes.NODES`) that they cannot take; return the notes
+    (each once) on what is left to other nodes (see module docstring)."""
     ros = parse_ros_args(argv)
     fqns = {node: node_fqn(node, ros.remaps) for node in nodes}
     every_node = set().union(*(known_names(n) for n in NODES))
     ours = set().union(*(known_names(n) for n in nodes))
+    notes: list[str] = []
     for path in ros.params_files:
         blocks = load_params_file(path)
         matched = False
+        foreign_keys: list[str] = []
         for block, params in blocks:
+            values = _values(params)
+            for key, value in values.items():
+                if key.startswith(QOS_PREFIX):
+                    check_qos_override(key, value, f"params file {path}: block "
+                                       f"'{block.lstrip('/')}': ")
             pattern = _pattern(block)
             targets = [n for n, fqn in fqns.items() if pattern.match(fqn)]
-            wildcard = "*" in block
+            name = block.strip("/").split("/")[-1]
+            wildcard = "*" in name  # any node (/**, /robot1/*); /**/bslip_simulator is one
             if not targets:
-                name = block.strip("/").split("/")[-1]
-                hint = _suggest(name, NODES)
-                if hint and name not in NODES:
+                typo = near_miss(name, NODES)
+                if typo:
                     raise RosArgsError(f"params file {path}: block '{block.lstrip('/')}' names "
-                                       f"no bslip node{hint}")
+                                       f"no bslip node (did you mean '{typo}'?)")
+                if name in fqns:
+                    notes.append(f"params file {path}: block '{block}' matches no node of this "
+                                 f"process ({', '.join(fqns.values())}): left to other nodes"
+                                 f"{_namespace_hint(block, name)}")
                 continue
             matched = True
-            for key in _flat(params):
-                allowed = every_node if wildcard else set().union(
-                    *(known_names(n) for n in targets))
-                if key not in allowed:
-                    where = "/**" if wildcard else ", ".join(targets)
+            allowed = every_node if wildcard else set().union(*(known_names(n) for n in targets))
+            for key in values:
+                if key in allowed or key.startswith(QOS_PREFIX):
+                    continue
+                if not wildcard:
                     raise RosArgsError(
-                        f"params file {path}: unknown parameter '{key}' in the {where} block"
-                        f"{_suggest(key, allowed)}")
+                        f"params file {path}: unknown parameter '{key}' in the "
+                        f"{', '.join(targets)} block{_suggest(key, allowed)}")
+                typo = near_miss(key, allowed)
+                if typo:
+                    raise RosArgsError(
+                        f"params file {path}: unknown parameter '{key}' in the {block} block "
+                        f"(did you mean '{typo}'?)")
+                foreign_keys.append(key)
+        if foreign_keys:
+            notes.append(f"params file {path}: no bslip node takes "
+                         f"{', '.join(sorted(set(foreign_keys)))} (wildcard block): left to "
+                         "other nodes")
         if not matched:
             names = ", ".join(b.lstrip("/") or "/" for b, _ in blocks)
-            raise RosArgsError(f"params file {path} names no node this executable runs "
-                               f"({', '.join(fqns.values())}); its blocks: {names}")
+            mine = [b for b, _ in blocks if b.strip("/").split("/")[-1] in NODES]
+            if mine:
+                hint = _namespace_hint(mine[0], mine[0].strip("/").split("/")[-1])
+                raise RosArgsError(f"params file {path} names no node this executable runs "
+                                   f"({', '.join(fqns.values())}); its blocks: {names}{hint}")
+            notes.append(f"params file {path} sets nothing for this process "
+                         f"({', '.join(fqns.values())}); its blocks: {names}")
     for node, name in ros.params:
         if node:
             targets = [n for n, fqn in fqns.items() if node in (n, fqn, fqn.lstrip("/"))]
@@ -201,6 +328,17 @@ def check_ros_args(argv: Sequence[str], nodes: Sequence[str]) -> None:
             allowed = set().union(*(known_names(n) for n in targets))
         else:
             allowed = ours
-        if name not in allowed:
+        if name.startswith(QOS_PREFIX):
+            check_qos_override(name, None, "-p ")
+        elif name not in allowed:
             raise RosArgsError(f"-p {(node + ':') if node else ''}{name}: unknown parameter"
                                f"{_suggest(name, allowed)}")
+    return list(dict.fromkeys(notes))
+
+
+def _namespace_hint(block: str, name: str) -> str:
+    """For a block of a bare node name: how to write it for any namespace."""
+    if block.strip("/") != name:
+        return ""
+    return (f" (a bare '{name}:' block matches that node in the root namespace only; "
+            f"write '/**/{name}:' to match it in any namespace)")
