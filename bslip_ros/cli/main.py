@@ -17,6 +17,7 @@ SUBCOMMAND_MODULES = (
     "bslip_ros.cli.figure_commands",  # map, gait, energy
     "bslip_ros.cli.bag_commands",  # replay, analyze-bag, bag-reindex
     "bslip_ros.cli.analysis_commands",  # continue, ranges, veer, predict
+    "bslip_ros.cli.live_command",  # live
 )
 
 

@@ -15,6 +15,9 @@ process then exits by itself after N strides and prints the result: the walker, 
 periodic solution and walking radius, and the radius and x_c measured from what the
 simulator published (stride poses, odometry, touchdown points).
 
+``--live`` also runs the ``bslip_live`` node (:mod:`bslip_ros.nodes.live`): the walker served
+to Foxglove over WebSocket on ``--live-host``:``--live-port`` (default 127.0.0.1:8765).
+
 ``--controller my_pkg.my_module:MyController`` runs that class (imported with the current
 directory on ``sys.path``) instead of the built-in controller node, in the same process
 (:mod:`bslip_ros.nodes.controller_loader`).
@@ -174,6 +177,16 @@ def main(args: list[str] | None = None) -> int:
     except ControllerLoadError as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
+    if opts.live:
+        from bslip_ros.live.view import LiveUnavailable, require_foxglove
+
+        if not 0 <= opts.live_port <= 65535:
+            parser.error(f"--live-port {opts.live_port}: must be in [0, 65535]")
+        try:
+            require_foxglove()
+        except LiveUnavailable as exc:
+            print(f"{PROG}: error: {exc}", file=sys.stderr)
+            return EXIT_USAGE
     overrides = []
     if opts.strides:
         overrides = [Parameter("max_strides", value=opts.strides),
@@ -186,6 +199,10 @@ def main(args: list[str] | None = None) -> int:
             factories.append(analyzer)
     if not opts.no_controller:
         factories.append(controller)
+    if opts.live:
+        from bslip_ros.nodes.live import LiveNode
+
+        factories.append(lambda: LiveNode(host=opts.live_host, port=opts.live_port))
     factories.append(lambda: SimulatorNode(parameter_overrides=overrides))
     summary = Summary()
     status = run_nodes(factories, PROG, argv, on_finished=summary.finished,

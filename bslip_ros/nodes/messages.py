@@ -33,6 +33,7 @@ from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
 
 from bslip_ros.interfaces import COM, WORLD  # also the frames other modules take from here
+from bslip_ros.live.view import FORCE_SCALE
 
 
 # --- time ----------------------------------------------------------------------------------
@@ -154,10 +155,14 @@ def walker_markers(
     trail: Iterable[Sequence[float]],
     frame_id: str = WORLD,
     namespace: str = "walker",
+    forces: Sequence[Sequence[float]] | None = None,
+    force_scale: float = FORCE_SCALE,
 ) -> MarkerArray:
     """The walker for RViz / Foxglove: CoM sphere (id 0), legs in stance as lines (id 1),
     recent footholds colored by leg (id 2: leg 1 (right) blue, leg 2 (left) orange), CoM trail
-    (id 3)."""
+    (id 3), and with ``forces`` ((2, 3), N, world) the force of each leg in stance as an arrow
+    starting at its foot (id 10 + leg; ``force_scale`` N drawn as 1 m; a leg in swing gets a
+    DELETE of its arrow)."""
     hdr = header(ns, frame_id)
     forever = Duration(sec=0, nanosec=0)
     com = Marker(header=hdr, ns=namespace, id=0, type=Marker.SPHERE, action=Marker.ADD,
@@ -190,7 +195,33 @@ def walker_markers(
     markers = [com, legs, holds]
     if len(path.points) >= 2:  # a LINE_STRIP needs two points
         markers.append(path)
+    if forces is not None:
+        markers += force_arrows(hdr, feet, forces, force_scale, namespace)
     return MarkerArray(markers=markers)
+
+
+def force_arrows(hdr: Header, feet: dict[int, Sequence[float]],
+                 forces: Sequence[Sequence[float]], force_scale: float = FORCE_SCALE,
+                 namespace: str = "walker") -> list[Marker]:
+    """One ARROW marker per leg (id 10 + leg) from the foot along the leg's force (the
+    ground reaction force acts at the foot); DELETE for a leg in swing."""
+    out = []
+    for leg in (1, 2):
+        arrow = Marker(header=hdr, ns=namespace, id=10 + leg, type=Marker.ARROW,
+                       lifetime=Duration(sec=0, nanosec=0))
+        foot = feet.get(leg)
+        f = np.asarray(forces[leg - 1], dtype=float)
+        if foot is None or not np.any(f):
+            arrow.action = Marker.DELETE
+        else:
+            arrow.action = Marker.ADD
+            arrow.pose.orientation.w = 1.0
+            tip = np.asarray(foot, dtype=float) + f / float(force_scale)
+            arrow.points = [point(foot), point(tip)]
+            arrow.scale = Vector3(x=0.02, y=0.05, z=0.08)  # shaft, head diameter, head length
+            arrow.color = LEG_COLORS[leg]
+        out.append(arrow)
+    return out
 
 
 class StateMessages:

@@ -66,6 +66,13 @@ def bringup_parser() -> argparse.ArgumentParser:
                              "built-in one; imported with the current directory on sys.path "
                              "(e.g. examples.heading_controller:HeadingController)")
     parser.add_argument("--no-analyzer", action="store_true", help="do not start the analyzer")
+    parser.add_argument("--live", action="store_true",
+                        help="also serve the walker to Foxglove over WebSocket (needs "
+                        "foxglove-sdk; docs/simulator.md 'Live view')")
+    parser.add_argument("--live-port", type=int, default=8765, metavar="PORT",
+                        help="--live: WebSocket port (default 8765; 0 = a free one, printed)")
+    parser.add_argument("--live-host", default="127.0.0.1", metavar="HOST",
+                        help="--live: address to serve on (default 127.0.0.1)")
     parser.add_argument("--executor", choices=("single", "events"), default="single",
                         help="executor of the three nodes (default single: the policy "
                         "measured by bench/bench_executor.py, docs/nodes.md)")
