@@ -175,7 +175,8 @@ def test_the_spec_and_the_help_entry_never_import_rclpy():
     import subprocess
     import sys
 
-    code = ("import sys, bslip_ros.parameters.entry, bslip_ros.parameters.cli, bslip_ros.parameters.ros_args, "
+    code = ("import sys, bslip_ros.parameters.entry, bslip_ros.parameters.cli, "
+            "bslip_ros.parameters.ros_args, "
             "bslip_ros.parameters.docs, bslip_ros.cli.jsonout; "
             "assert 'rclpy' not in sys.modules, 'rclpy imported'")
     subprocess.run([sys.executable, "-c", code], check=True, timeout=60)

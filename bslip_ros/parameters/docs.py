@@ -1,7 +1,7 @@
 """Write the parameter reference: ``python -m bslip_ros.parameters.docs > docs/parameters.md``.
 
-Generated from the spec (:mod:`bslip_ros.parameters.nodes`); ``test/test_parameters.py`` fails when the
-committed file differs from this output.
+Generated from the spec (:mod:`bslip_ros.parameters.nodes`); ``test/test_parameters.py`` fails
+when the committed file differs from this output.
 """
 
 from __future__ import annotations

@@ -6,12 +6,9 @@ contact, which is the kernel's (:class:`bslip_ros.model.Walker`).
 """
 
 from .records import (
-<<<<<<< HEAD
+    TERMINATIONS,
     DisturbanceKind,
     DisturbanceRecord,
-=======
-    TERMINATIONS,
->>>>>>> ctrl
     EventKind,
     EventRecord,
     FailureRecord,
@@ -27,14 +24,8 @@ from .records import (
 from .walk import PlacementPolicy, SwingHook, WalkSession, frame_name, make_placement
 
 __all__ = [
-<<<<<<< HEAD
-    "DisturbanceKind", "DisturbanceRecord", "EventKind", "EventRecord", "FailureRecord",
-    "PlacementPolicy", "PlacementRecord", "PlacementSource", "Record", "Refusal", "Sample",
-    "SessionState", "StrideRecord",
-    "SwingHook", "SwingRequest", "WalkSession", "frame_name", "make_placement",
-=======
-    "EventKind", "EventRecord", "FailureRecord", "PlacementPolicy", "PlacementRecord",
-    "PlacementSource", "Record", "Refusal", "Sample", "SessionState", "StrideRecord",
-    "SwingHook", "SwingRequest", "TERMINATIONS", "WalkSession", "frame_name", "make_placement",
->>>>>>> ctrl
+    "TERMINATIONS", "DisturbanceKind", "DisturbanceRecord", "EventKind", "EventRecord",
+    "FailureRecord", "PlacementPolicy", "PlacementRecord", "PlacementSource", "Record",
+    "Refusal", "Sample", "SessionState", "StrideRecord", "SwingHook", "SwingRequest",
+    "WalkSession", "frame_name", "make_placement",
 ]
