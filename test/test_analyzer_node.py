@@ -294,7 +294,7 @@ def test_end_to_end_simulator_controller_analyzer(launch, ros_node, tmp_path):
     # 8 placements to that discovery race when they were VOLATILE)
     # the file's node block would win over -p: write the run's settings into a copy
     cfg = yaml.safe_load(CIRCLE.read_text())
-    cfg["bslip_simulator"]["ros__parameters"].update(
+    cfg["/**/bslip_simulator"]["ros__parameters"].update(
         max_strides=n_strides, shutdown_on_done=True, real_time_factor=1.0,
         wait_for_subscribers=1, wait_for_all_topics=True)
     run_yaml = tmp_path / "run.yaml"

@@ -272,7 +272,7 @@ def test_placements_are_recorded_without_loss_through_a_recorder_stall(launch, t
     controller = launch(node_args("bslip-controller", CTRL, "walker.yaml"), "controller")
     cfg = yaml.safe_load((CONFIG / "walker.yaml").read_text())
     strides = 6
-    cfg["bslip_simulator"]["ros__parameters"].update(
+    cfg["/**/bslip_simulator"]["ros__parameters"].update(
         max_strides=strides, shutdown_on_done=True, real_time_factor=1.0,
         publish_rate=1000.0, wait_for_subscribers=1, wait_for_all_topics=True)
     run_yaml = tmp_path / "run.yaml"

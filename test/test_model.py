@@ -109,7 +109,7 @@ def test_wo_yaml_holds_the_transfer_of_the_bo_gait(solutions):
     import yaml
 
     cfg = yaml.safe_load((Path(__file__).parents[1] / "config" / "wo.yaml").read_text())
-    walker, sim = cfg["/**"]["ros__parameters"], cfg["bslip_simulator"]["ros__parameters"]
+    walker, sim = cfg["/**"]["ros__parameters"], cfg["/**/bslip_simulator"]["ros__parameters"]
     sol = solutions[("A", 0.05)]
     assert (walker["config"], walker["beta0"], walker["energy"]) == ("A", 0.05, sol.params.energy)
     tr = wo_transfer(sol)

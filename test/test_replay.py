@@ -39,7 +39,7 @@ def _wait_text(proc, text: str, timeout: float = 30.0) -> bool:
 
 def test_replay_into_fresh_analyzer_gives_the_live_radius(launch, ros_node, tmp_path):
     cfg = yaml.safe_load((REPO / "config" / "circle.yaml").read_text())
-    cfg["bslip_simulator"]["ros__parameters"].update(
+    cfg["/**/bslip_simulator"]["ros__parameters"].update(
         leg_placement="bo", lockstep=False, max_strides=6, shutdown_on_done=True,
         real_time_factor=2.0, wait_for_subscribers=1)
     params = tmp_path / "run.yaml"

@@ -339,7 +339,7 @@ def test_launch_files_start_the_documented_nodes(install):
     assert execs["external_controller.launch.xml"] == ["analyzer", "simulator"]
     # the external setup's default file leaves the leg placement to an outside controller
     walker = yaml.safe_load((share / "config" / "walker.yaml").read_text())
-    assert walker["bslip_simulator"]["ros__parameters"]["leg_placement"] == "external"
+    assert walker["/**/bslip_simulator"]["ros__parameters"]["leg_placement"] == "external"
 
 
 if __name__ == "__main__":
