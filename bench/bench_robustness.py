@@ -55,7 +55,8 @@ def _timed(fn):
 
 class _Naive:
     """The baseline's trial: the session alone for all N strides (no compiled strides, no
-    early stop); recovered = within ε at the end and the gait there stable."""
+    early stop); recovered = within ε over the last HOLD strides and the gait there
+    stable."""
 
     def __init__(self, case):
         self.case = case
@@ -79,8 +80,8 @@ class _Naive:
             return False
         from bslip_ros.model import state_to_xc
 
-        return rb._deviation(state_to_xc(y, foot), float(np.arctan2(y[4], y[3])),
-                             target) <= case.spec.eps
+        return all(rb._deviation(state_to_xc(y, f), float(np.arctan2(y[4], y[3])), target)
+                   <= case.spec.eps for y, f in sections[-rb.HOLD:])
 
 
 class _SessionOnly:
@@ -121,9 +122,11 @@ def main() -> int:
                                                    progress=False))
     trials = sum(r["trials"] for r in rows)
     bspec = BasinSpec(spec, "z", "zdot", args.grid)
-    with tempfile.TemporaryDirectory() as tmp, engine_context(args.workers) as engine:
-        (points, _), b_wall, b_cpu = _timed(lambda: compute_slice(
-            bspec, Path(tmp) / "basin.csv", engine, progress=False))
+    def basin() -> list:
+        with tempfile.TemporaryDirectory() as tmp, engine_context(args.workers) as engine:
+            return compute_slice(bspec, Path(tmp) / "basin.csv", engine, progress=False)[0]
+
+    points, b_wall, b_cpu = _timed(basin)  # the CPU of the workers once they are joined
     # the baseline, serially: sampled cells replayed the naive way at the magnitudes the
     # bisection probed (the same decisions), and sampled slice rows
     naive = _Naive(case)

@@ -296,7 +296,7 @@ def test_cli_robustness_json(capsys):
                  "--strides", "20", "--workers", "1", "--json"])
     assert code == 0
     doc = json.loads(capsys.readouterr().out)
-    assert doc["schema"] == "bslip-robustness/1"
+    assert doc["schema"] == "bslip_robustness/1"
     rows = doc["push"]
     assert {(r["policy"], r["direction"], r["phase"]) for r in rows} == {
         (p, "left", f) for p in ("bo", "wo") for f in (0.0, 0.5)}

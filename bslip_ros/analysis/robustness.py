@@ -5,9 +5,10 @@ Poincaré section is disturbed during its first stride (a :class:`~bslip_ros.mod
 :class:`~bslip_ros.model.GroundStep`) or starts off the gait (a basin point). Its section
 state after stride n is s_n, its deviation ``d_n = max |s_n - s*|``. It *recovers* when,
 within ``N`` strides and without failing, d_n comes within ``ε`` of a periodic gait s* that
-is stable (every |λ| < 1 there, so it stays within reach: the linear regime); ``strides``
-is that n. For a controller plug-in, whose own state the eigenvalues do not see, "stable"
-means d stays within ε for :data:`HOLD` more strides.
+is stable (every |λ| < 1 there; for a controller plug-in, whose own state the eigenvalues do
+not see, this is not checked) and stays within ε for :data:`HOLD` strides (a weakly damped
+complex pair makes d_n beat: one stride within ε is not yet recovered); ``strides`` is the
+first n of those.
 
 - ``s`` is x_c = [z, ż, |v|, l1, ζ] (m, m/s, m/s, m, rad; z above the ground the walker
   stands on) for BO, whose gaits are free in heading (they recover their x_c, not their
@@ -72,8 +73,9 @@ from bslip_ros.model.stride import param_arrays, policy_frame, stride_fast
 EPS = 1e-3
 #: strides N a disturbed walk is followed at most
 STRIDES = 200
-#: strides a plug-in's deviation must stay within ε (its stability is not known)
-HOLD = 20
+#: strides the deviation must stay within ε (two turns of A(0.05)'s complex pair, 5.1
+#: strides per turn)
+HOLD = 10
 #: bisection of the largest disturbance: first probe, growth factor, cap, resolution
 PUSH_START, PUSH_CAP, PUSH_TOL = 0.1, 6.4, 0.005  # m/s
 STEP_START, STEP_CAP, STEP_TOL = 0.02, 0.5, 0.001  # m
@@ -361,8 +363,8 @@ def walk_sections(case: Case, schedule: Schedule, xc0: np.ndarray | None = None)
     walker = Walker.from_xc(case.params, xc, heading=case.heading)
     session = WalkSession(walker, policy=case.policy(), disturbances=schedule)
     level_from = schedule.ground.level_from()
-    y = foot = None
-    while True:
+    y, foot = walker.y.copy(), walker.feet[1].copy()
+    while not (case.compiled and schedule.empty):  # nothing to apply: compiled at once
         records = session.run(1)
         settled = not session.pending_pushes and walker.touchdowns > level_from
         for r in records:
@@ -432,7 +434,7 @@ def run_trial(case: Case, schedule: Schedule, strides: int | None = None,
             d = _deviation(state_to_xc(y, foot), math.atan2(y[4], y[3]), target)
             dev.append(d)
             held = held + 1 if d <= eps else 0
-            if not survive and (held and target.stable or held > HOLD):
+            if not survive and held >= HOLD:
                 return Outcome(True, "recovered", n - held + 1, tuple(dev), energy)
         if n == n_max:
             break

@@ -30,7 +30,7 @@ from bslip_ros.cli.jsonout import dumps
 
 PERTURBATIONS = ("push", "step", "basin", "gsn")
 #: the JSON summary's schema version (docs/robustness.md)
-SCHEMA = "bslip-robustness/1"
+SCHEMA = "bslip_robustness/1"
 
 
 def _policies(text: list[str]) -> list[str]:
