@@ -309,3 +309,11 @@ def test_cli_robustness_bad_policy(capsys):
 
     assert main(["robustness", "--policy", "nope", "--json"]) == 2
     assert "--policy" in capsys.readouterr().err
+
+
+def test_touchdowns_are_counted_on_both_session_paths(gait):
+    """The compiled half stride (no disturbance) and the phase loop (a push pending) count
+    the touchdowns the ground profile is indexed by."""
+    for schedule in (None, Schedule(pushes=(Push((0, 0, 0), t=10.0),))):
+        session, _ = _walk(gait.params, gait.xc, schedule, 2)
+        assert session.walker.touchdowns == 4

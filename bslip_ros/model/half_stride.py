@@ -130,7 +130,8 @@ def _param_arrays(params) -> tuple[np.ndarray, np.ndarray]:
 def run_half_stride(walker) -> HalfStride:
     """Run ``walker`` (a :class:`~.walker.Walker` in single support with its swing leg
     placed) through one half stride and update it exactly as two
-    :meth:`~.walker.Walker.run_phase` calls would (state, time, feet, failure)."""
+    :meth:`~.walker.Walker.run_phase` calls would (state, time, feet, touchdown count,
+    failure)."""
     from .policies import Frame
     from .results import Event, StrideFailure
 
@@ -167,6 +168,7 @@ def run_half_stride(walker) -> HalfStride:
         feet_double = {s: foot_s, w: foot_w}
         touchdown = Event("touchdown", w, float(ev_t[0]), foot_w, ev_y[0].copy())
         del walker.placements[w]
+        walker.touchdowns += 1
     if out == kn.OK:
         takeoff = Event("takeoff", s, float(ev_t[1]), foot_s, Y.copy())
         walker.feet = {w: feet_double[w]}
