@@ -317,3 +317,42 @@ def test_touchdowns_are_counted_on_both_session_paths(gait):
     for schedule in (None, Schedule(pushes=(Push((0, 0, 0), t=10.0),))):
         session, _ = _walk(gait.params, gait.xc, schedule, 2)
         assert session.walker.touchdowns == 4
+
+
+def test_env_takes_disturbances_in_reset_and_between_steps(gait):
+    from bslip_ros.envs.walker_env import WalkerEnv
+
+    env = WalkerEnv(gait.params)
+    obs, info = env.reset(options={"pushes": [{"dv": [0, 0.05, 0], "frame": "world",
+                                               "t": 0.2}],
+                                   "ground": {"steps": [[-0.004, 1]]}})
+    assert info["disturbances"] == []
+    seen = []
+    for _ in range(4):
+        obs, _r, terminated, _tr, info = env.step(env.bo_action(info["leg"]))
+        assert not terminated
+        seen += info["disturbances"]
+        if len(seen) == 2:
+            env.push([0.02, 0, 0], "heading", delay=0.1)
+    kinds = [d["kind"] for d in seen]
+    assert kinds == ["push", "ground_step", "push"], seen
+    assert seen[0]["t"] == pytest.approx(0.2) and seen[0]["dv"] == [0.0, 0.05, 0.0]
+    assert seen[1]["step"] == 1 and seen[1]["dh"] == pytest.approx(-0.004)
+    # the same disturbances through the plain session give the same walk
+    _s, records = _walk(gait.params, gait.xc, Schedule(
+        pushes=(Push((0, 0.05, 0), Frame.WORLD, t=0.2),
+                Push.along("forward", 0.02, t=seen[2]["t"])),
+        ground=GroundProfile(steps=(GroundStep(-0.004, 1),))), 2)
+    assert np.allclose(_sections(records)[-1].y, env.session.y, atol=1e-9)
+    with pytest.raises(ValueError, match="reset option 'ground'"):
+        env.reset(options={"ground": {"stairs": [1]}})
+    with pytest.raises(ValueError, match="reset option 'pushes'"):
+        env.reset(options={"pushes": [{"dv": [0, 1, 0]}]})
+
+
+def test_vector_env_refuses_disturbances(gait):
+    from bslip_ros.envs.vector_env import WalkerVectorEnv
+
+    venv = WalkerVectorEnv(2, params=gait.params)
+    with pytest.raises(ValueError, match="use WalkerEnv"):
+        venv.reset(options={"pushes": [{"dv": [0, 1, 0], "t": 0.1}]})

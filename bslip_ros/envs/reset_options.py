@@ -65,6 +65,42 @@ def _xc(spec: StartSpec, value: Any) -> StartSpec:
     return replace(spec, xc=xc)
 
 
+def _pushes(spec: StartSpec, value: Any) -> StartSpec:
+    from bslip_ros.model import DisturbanceError, Push
+
+    items = [value] if isinstance(value, (Push, Mapping)) else list(value)
+    pushes = []
+    for item in items:
+        try:
+            pushes.append(item if isinstance(item, Push) else Push(**dict(item)))
+        except (DisturbanceError, TypeError) as exc:
+            raise ValueError(f"reset option 'pushes': {item!r}: {exc} (a Push or a dict of "
+                             "dv (m/s), frame (world | heading), and t (s) or leg, phase, "
+                             "stride)") from None
+    return replace(spec, extra={**spec.extra, "pushes": tuple(pushes)})
+
+
+def _ground(spec: StartSpec, value: Any) -> StartSpec:
+    from bslip_ros.model import DisturbanceError, GroundProfile, GroundStep
+
+    try:
+        if isinstance(value, GroundProfile):
+            ground = value
+        else:
+            value = dict(value)
+            steps = tuple(s if isinstance(s, GroundStep) else
+                          GroundStep(**s) if isinstance(s, Mapping) else GroundStep(*s)
+                          for s in value.pop("steps", ()))
+            ground = GroundProfile(steps=steps, heights=tuple(value.pop("heights", ())))
+            if value:
+                raise DisturbanceError("ground", f"unknown keys {sorted(value)}")
+    except (DisturbanceError, TypeError, ValueError) as exc:
+        raise ValueError(f"reset option 'ground' = {value!r}: {exc} (a GroundProfile or a dict "
+                         "of steps [[dh (m), from_step], ...] and heights [m per touchdown])"
+                         ) from None
+    return replace(spec, extra={**spec.extra, "ground": ground})
+
+
 #: the known options, by name (extend here)
 RESET_OPTIONS: dict[str, ResetOption] = {
     option.name: option for option in (
@@ -72,6 +108,10 @@ RESET_OPTIONS: dict[str, ResetOption] = {
                     _heading),
         ResetOption("xc", "the start section state [z, zdot, |v|, l1, zeta] (m, m/s, m/s, m, "
                     "rad)", _xc),
+        ResetOption("pushes", "pushes of the episode (bslip_ros.model.Push or dicts: dv, "
+                    "frame, t or leg/phase/stride; docs/robustness.md)", _pushes),
+        ResetOption("ground", "the ground under each touchdown (bslip_ros.model.GroundProfile "
+                    "or a dict of steps [[dh, from_step]] and heights)", _ground),
     )
 }
 

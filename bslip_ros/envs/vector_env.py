@@ -131,7 +131,10 @@ class WalkerVectorEnv(VectorEnv):
             if len(seeds) != self.num_envs:
                 raise ValueError(f"seed: {len(seeds)} seeds for {self.num_envs} envs")
             self._rngs = [seeding.np_random(s)[0] for s in seeds]
-        parse_reset_options(options)  # an unknown key: refused once, before any start
+        start = parse_reset_options(options)  # an unknown key: refused once, before any start
+        if start.extra.get("pushes") or start.extra.get("ground"):
+            raise ValueError("reset options 'pushes' / 'ground': the vector env steps flat, "
+                             "undisturbed walkers in one compiled call; use WalkerEnv")
         for i in range(self.num_envs):
             self._start(i, options)
         none = np.zeros(self.num_envs, dtype=np.bool_)

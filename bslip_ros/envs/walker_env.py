@@ -65,7 +65,10 @@ perturbation of [z (m), z' (m/s), l1 (m), zeta (rad)], |v| then follows from the
 ``heading_noise`` (half-width of a uniform start heading, rad) randomise the start from
 ``self.np_random``; both are 0 by default (the start is the periodic gait).
 ``options={"heading": rad, "xc": [5 values]}`` fix the start heading / section state;
-an unknown option is refused with the known ones listed (:mod:`.reset_options`).
+``options={"pushes": [...], "ground": {...}}`` disturb the episode (docs/robustness.md), and
+:meth:`WalkerEnv.push` pushes between steps; ``info["disturbances"]`` lists those applied in
+the step (:meth:`bslip_ros.session.DisturbanceRecord.as_dict`). An unknown option is refused
+with the known ones listed (:mod:`.reset_options`).
 """
 
 from __future__ import annotations
@@ -80,6 +83,9 @@ import numpy as np
 from gymnasium import spaces
 
 from bslip_ros.model import (
+    GroundProfile,
+    Push,
+    Schedule,
     WalkerParams,
     find_periodic,
     heading_direction,
@@ -88,6 +94,7 @@ from bslip_ros.model import (
     xc_from_reduced,
 )
 from bslip_ros.session import (
+    DisturbanceRecord,
     EventKind,
     EventRecord,
     FailureRecord,
@@ -108,6 +115,11 @@ BOUND_MARGIN = 1.01
 START_TRIES = 100
 
 RewardFn = Callable[["WalkerEnv", np.ndarray, Mapping[str, Any], bool], float]
+
+
+def disturbance_info(records) -> list[dict[str, Any]]:
+    """The disturbances applied in ``records`` (:meth:`DisturbanceRecord.as_dict`)."""
+    return [r.as_dict() for r in records if isinstance(r, DisturbanceRecord)]
 
 #: the elevation range an action may give (rad, open interval): a leg below the horizontal
 #: and in front of or behind the CoM in the plane of its azimuth
@@ -268,9 +280,13 @@ class WalkerEnv(gym.Env[np.ndarray, np.ndarray]):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
               ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
-        xc, heading = self._start_state(parse_reset_options(options))
-        self.session = WalkSession.from_xc(self.params, xc, heading=heading)
-        self.session.run_until_request()
+        start = parse_reset_options(options)
+        xc, heading = self._start_state(start)
+        schedule = Schedule(pushes=start.extra.get("pushes", ()),
+                            ground=start.extra.get("ground", GroundProfile()))
+        self.session = WalkSession.from_xc(self.params, xc, heading=heading,
+                                           disturbances=schedule)
+        first = self.session.run_until_request()
         self.steps = 0
         self.target = heading if self.heading_target is None else float(self.heading_target)
         self._leg = self.session.request.leg if self.session.request else 2
@@ -279,7 +295,22 @@ class WalkerEnv(gym.Env[np.ndarray, np.ndarray]):
         self._placed = {}
         if self.render_mode == "human":
             self.render()
-        return self._observe()
+        obs, info = self._observe()
+        info["disturbances"] = disturbance_info(first)
+        return obs, info
+
+    def push(self, dv: Sequence[float], frame: str = "heading", delay: float = 0.0) -> None:
+        """Push the CoM by ``dv`` (3,) (m/s) in ``frame`` ("heading": x along the horizontal
+        CoM velocity at the push, y left; "world") ``delay`` (s, >= 0) after the open swing
+        request, i.e. during the next step (docs/robustness.md); it is listed in that step's
+        ``info["disturbances"]``."""
+        session = self.session
+        if session is None or session.request is None:
+            raise RuntimeError("push() needs an open swing request: call reset() first")
+        if not (math.isfinite(delay) and delay >= 0.0):
+            raise ValueError(f"delay = {delay!r} is out of range: must be a finite number >= 0 "
+                             "(s)")
+        session.add_push(Push(tuple(dv), frame, t=session.t + float(delay)))
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         session = self.session
@@ -304,6 +335,7 @@ class WalkerEnv(gym.Env[np.ndarray, np.ndarray]):
         self.steps += 1
         obs, info = self._observe()
         info["refusal"] = refusal
+        info["disturbances"] = disturbance_info(records)
         sections = [r for r in records if isinstance(r, StrideRecord)]
         if sections:
             info["xc"] = np.array(sections[-1].xc, dtype=float)

@@ -227,6 +227,15 @@ class DisturbanceRecord:
     dh: float = 0.0
     height: float = 0.0
 
+    def as_dict(self) -> dict:
+        """JSON-ready: ``kind``, ``t`` and, for a push, ``dv`` (world), ``frame`` and
+        ``requested``; for a ground step ``step``, ``leg``, ``dh``, ``height``."""
+        if self.kind is DisturbanceKind.PUSH:
+            return {"kind": self.kind.value, "t": self.t, "dv": [float(c) for c in self.dv],
+                    "frame": self.frame, "requested": [float(c) for c in self.requested]}
+        return {"kind": self.kind.value, "t": self.t, "step": self.step, "leg": self.leg,
+                "dh": self.dh, "height": self.height}
+
 
 Record = Sample | EventRecord | SwingRequest | PlacementRecord | Refusal | StrideRecord \
     | FailureRecord | DisturbanceRecord
