@@ -33,6 +33,26 @@ def read_ros2_messages(path: str):
         yield from make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages()
 
 
+def chunk_counts(mcap: Path) -> list[tuple[int, int, int]]:
+    """[(offset, length, messages)] of every chunk of an intact ``mcap``, per the mcap library
+    (summary chunk index, message-index records), not our reader."""
+    from mcap.reader import make_reader
+    from mcap.records import Chunk, MessageIndex
+    from mcap.stream_reader import StreamReader
+
+    with open(mcap, "rb") as f:
+        spans = [(c.chunk_start_offset, c.chunk_length)
+                 for c in make_reader(f).get_summary().chunk_indexes]
+    counts: list[int] = []
+    with open(mcap, "rb") as f:
+        for record in StreamReader(f, emit_chunks=True).records:
+            if isinstance(record, Chunk):
+                counts.append(0)
+            elif isinstance(record, MessageIndex):
+                counts[-1] += len(record.records)
+    return [(o, n, c) for (o, n), c in zip(spans, counts, strict=True)]
+
+
 def _stamp_ns(msgtype: str, msg: object) -> int | None:
     if msgtype == "rosgraph_msgs/msg/Clock":
         s = msg.clock

@@ -16,10 +16,9 @@ import shutil
 from pathlib import Path
 
 import pytest
-from bag_checks import check_bag, write_circle_bag
+from bag_checks import check_bag, chunk_counts, write_circle_bag
 from mcap.reader import make_reader
-from mcap.records import Chunk, MessageIndex
-from mcap.stream_reader import CRCValidationError, StreamReader
+from mcap.stream_reader import CRCValidationError
 
 from bslip_ros.bags.integrity import scan_mcap
 from bslip_ros.cli.main import main as cli_main
@@ -31,20 +30,10 @@ def clean(tmp_path_factory) -> dict:
     bag = tmp_path_factory.mktemp("clean") / "walk"
     info = write_circle_bag(bag, n=1200, chunk_bytes=4096)
     mcap = bag / "walk.mcap"
-    with open(mcap, "rb") as f:
-        summary = make_reader(f).get_summary()
-        spans = [(c.chunk_start_offset, c.chunk_length) for c in summary.chunk_indexes]
-    counts: list[int] = []
-    with open(mcap, "rb") as f:
-        for record in StreamReader(f, emit_chunks=True).records:
-            if isinstance(record, Chunk):
-                counts.append(0)
-            elif isinstance(record, MessageIndex):
-                counts[-1] += len(record.records)
-    assert len(spans) == len(counts) == info["chunks"] > 20
-    assert sum(counts) == info["messages"]
-    return {"bag": bag, "data": mcap.read_bytes(), "info": info,
-            "chunks": [(o, n, c) for (o, n), c in zip(spans, counts, strict=True)],
+    chunks = chunk_counts(mcap)
+    assert len(chunks) == info["chunks"] > 20
+    assert sum(c for _, _, c in chunks) == info["messages"]
+    return {"bag": bag, "data": mcap.read_bytes(), "info": info, "chunks": chunks,
             "report": _json(_run(capsys=None, args=["analyze-bag", str(bag), "--json"]))}
 
 
@@ -186,7 +175,7 @@ def test_truncated_file(clean, tmp_path, fraction, capsys):
         assert json.loads(out)["strides"]["n"] <= clean["report"]["strides"]["n"]
     status, out, err = _run(capsys, ["bag-reindex", str(bag)])
     first_offset, first_length, _ = clean["chunks"][0]
-    if cut < first_offset + first_length:  # the schemas are in the first chunk: nothing left
+    if cut < first_offset + first_length:  # no complete chunk: no message left
         _one_line_error((status, out, err), "no readable MCAP records")
         return
     assert status == 0, err  # a torn tail is what a kill leaves: repaired, not an error

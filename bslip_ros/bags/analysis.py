@@ -314,6 +314,10 @@ def analyze(bag: WalkerBag) -> dict:
                             "relative_max_abs_deviation": float(np.max(np.abs(e - e[0])) /
                                                                 abs(e[0]))}
     report["walker"] = bag.walker
+    if bag.run is not None:  # one run of a bag that holds several (analyze-bag --run N)
+        report["run"] = {"n": bag.run, "of": bag.runs}
+    if bag.integrity is not None:  # --allow-corrupt: what the analysis is missing
+        report["integrity"] = bag.integrity
     return report
 
 

@@ -10,6 +10,17 @@ mcap's: :func:`scan_mcap` walks the file from the magic to the footer and checks
 - the data-end record's ``data_section_crc`` (CRC-32 of everything before it) and the
   footer's ``summary_crc``; the summary's chunk count and message count against the data.
 
+Schema and channel records may appear anywhere: in a chunk, between chunks (our recorder
+repeats them there, :mod:`bslip_ros.bags.recorder`) and in the summary. A message is
+resolved to its channel after the whole file was read, so a chunk whose channel record was
+in a damaged chunk is still read when any other copy of the record is intact; a channel id
+defined twice differently is an error; a message whose channel no intact record defines is
+counted in :attr:`McapScan.unresolved`.
+
+Bounded: a chunk may declare at most :data:`MAX_CHUNK_BYTES` uncompressed bytes, and is
+decompressed by a streaming decoder that stops at its declared size (a 65 KB zstd "bomb"
+cannot inflate to gigabytes); a record outside chunks may be at most 256 MiB long.
+
 Messages come only from intact chunks. A damaged chunk is skipped (:attr:`McapScan.chunks`
 says where and why, and how many messages its message-index records promised); after a
 record whose length is broken the scan resumes at the next chunk listed in the summary's
@@ -20,10 +31,14 @@ recorder was killed or the disk filled up) is *truncated*, not corrupt.
 from __future__ import annotations
 
 import mmap
+import os
+import stat
 import struct
 import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
+
+from bslip_ros.bounded_io import BoundedReadError, file_kind, open_regular
 
 MAGIC = b"\x89MCAP0\r\n"
 
@@ -35,6 +50,11 @@ _U16 = struct.Struct("<H")
 _U32 = struct.Struct("<I")
 _U64 = struct.Struct("<Q")
 _REC = struct.Struct("<BQ")
+
+#: Largest uncompressed size [bytes] a chunk may declare (our recorder writes 128 KiB chunks,
+#: ``bag-reindex`` 1 MiB, rosbags and rosbag2 about 1-4 MiB): a bound on the memory one chunk
+#: can take, checked before decompressing.
+MAX_CHUNK_BYTES = 64 << 20
 
 
 class McapFormatError(ValueError):
@@ -48,15 +68,24 @@ class BagFileError(ValueError):
 def find_mcap(bag: str | Path) -> Path:
     """The single ``.mcap`` file of a bag directory (or ``bag`` itself if it is a file)."""
     bag = Path(bag)
-    if bag.is_file():
+    try:
+        mode = os.stat(bag).st_mode
+    except OSError:
+        raise BagFileError(f"{bag}: no such bag directory") from None
+    if stat.S_ISREG(mode):
         return bag
-    if not bag.is_dir():
-        raise BagFileError(f"{bag}: no such bag directory")
-    files = sorted(bag.glob("*.mcap"))
+    if not stat.S_ISDIR(mode):
+        raise BagFileError(f"{bag}: is {file_kind(mode)}, not a bag directory or an MCAP file")
+    every = sorted(bag.glob("*.mcap"))
+    files = [p for p in every if not p.name.startswith(".")] or every  # hidden: last resort
     if len(files) != 1:
         raise BagFileError(f"{bag}: expected exactly one .mcap file, found {len(files)}")
-    if not files[0].is_file():
-        raise BagFileError(f"{files[0]}: is a directory, not an MCAP file")
+    try:
+        mode = os.stat(files[0]).st_mode
+    except OSError as exc:  # e.g. a dangling symlink
+        raise BagFileError(f"{files[0]}: cannot open: {exc.strerror}") from None
+    if not stat.S_ISREG(mode):
+        raise BagFileError(f"{files[0]}: is {file_kind(mode)}, not an MCAP file")
     return files[0]
 
 
@@ -79,11 +108,23 @@ class McapScan:
     profile: str = ""
     #: schema id -> (name, encoding)
     schemas: dict[int, tuple[str, str]] = field(default_factory=dict)
+    #: schema id -> the schema's data (the message definition text for ``ros2msg``)
+    schema_data: dict[int, bytes] = field(default_factory=dict)
     #: channel id -> (topic, schema id)
     channels: dict[int, tuple[str, int]] = field(default_factory=dict)
     #: (channel id, log_time ns, message bytes); only with ``collect=True``
     messages: list[tuple[int, int, bytes]] = field(default_factory=list)
     n_messages: int = 0
+    #: messages per channel id (intact chunks and records outside chunks)
+    channel_counts: dict[int, int] = field(default_factory=dict)
+    #: per channel id: how often its log time went back in file order (a second run in
+    #: the bag: a restarted simulator), and the first (earlier, later) such pair [ns]
+    time_resets: dict[int, int] = field(default_factory=dict)
+    first_reset: dict[int, tuple[int, int]] = field(default_factory=dict)
+    #: messages on a channel that no intact record defines (dropped)
+    unresolved: int = 0
+    #: the statistics record's message count (None: no intact summary statistics)
+    statistics_count: int | None = None
     chunks: list[ChunkInfo] = field(default_factory=list)
     #: problems outside chunks (bad magic, broken record, CRC of data section / summary)
     errors: list[str] = field(default_factory=list)
@@ -132,6 +173,32 @@ class McapScan:
         topic, schema_id = self.channels[channel_id]
         return topic, self.schemas.get(schema_id, ("", ""))[0]
 
+    def topic_counts(self) -> dict[str, int]:
+        """Messages per topic (channels of one topic added up)."""
+        out: dict[str, int] = {}
+        for cid in self.channels:
+            topic = self.channels[cid][0]
+            out[topic] = out.get(topic, 0) + self.channel_counts.get(cid, 0)
+        return out
+
+    def topic_types(self) -> dict[str, str]:
+        """topic -> message type (schema name) of every channel."""
+        return dict(self.topic_of(cid) for cid in self.channels)
+
+    def runs(self) -> int:
+        """Runs in the file: 1 + the most time resets of any channel (0 without messages)."""
+        if not self.n_messages:
+            return 0
+        return 1 + max(self.time_resets.values(), default=0)
+
+    def _count(self, cid: int, log_time: int, last: dict[int, int]) -> None:
+        self.channel_counts[cid] = self.channel_counts.get(cid, 0) + 1
+        prev = last.get(cid)
+        if prev is not None and log_time < prev:
+            self.time_resets[cid] = self.time_resets.get(cid, 0) + 1
+            self.first_reset.setdefault(cid, (prev, log_time))
+        last[cid] = log_time
+
 
 class _Buf:
     """Bounds-checked little-endian reads from a bytes-like object."""
@@ -168,47 +235,62 @@ class _Buf:
 
 
 def _decompress(compression: str, data: memoryview, size: int) -> bytes:
+    """The decompressed records, at most ``size + 1`` bytes produced (a longer output is the
+    caller's size mismatch, never a memory blow-up)."""
+    if size > MAX_CHUNK_BYTES:
+        raise McapFormatError(f"uncompressed_size {size} above the limit of "
+                              f"{MAX_CHUNK_BYTES >> 20} MiB per chunk")
     if compression == "":
         return bytes(data)
     if compression == "zstd":
         try:
             import zstandard
 
-            return zstandard.ZstdDecompressor().decompress(bytes(data), max_output_size=size)
+            with zstandard.ZstdDecompressor().stream_reader(bytes(data)) as r:
+                return r.read(size + 1)
         except ImportError:
             from backports import zstd  # rosbags' dependency
 
-            return zstd.decompress(bytes(data))
+            return zstd.ZstdDecompressor().decompress(bytes(data), max_length=size + 1)
     if compression == "lz4":
         import lz4.frame
 
-        return lz4.frame.decompress(bytes(data))
+        return lz4.frame.LZ4FrameDecompressor().decompress(bytes(data), max_length=size + 1)
     raise McapFormatError(f"unknown compression {compression[:20]!r}")
 
 
-def _schema(rec: _Buf, scan: McapScan) -> None:
+def _schema(rec: _Buf, data: dict[int, bytes]) -> tuple[int, tuple[str, str]]:
+    """(id, (name, encoding)) of a schema record; its data goes into ``data``."""
     sid = rec.u16()
     name = rec.string()
     encoding = rec.string()
-    rec.take(rec.u32())
+    text = bytes(rec.take(rec.u32()))
     if sid == 0:
         raise McapFormatError("schema id 0")
-    scan.schemas[sid] = (name, encoding)
+    data.setdefault(sid, text)
+    return sid, (name, encoding)
 
 
-def _channel(rec: _Buf, scan: McapScan) -> None:
+def _channel(rec: _Buf) -> tuple[int, tuple[str, int]]:
     cid = rec.u16()
     sid = rec.u16()
     topic = rec.string()
     rec.string()  # message encoding
     rec.take(rec.u32())  # metadata map
-    if sid not in scan.schemas and sid != 0:
-        raise McapFormatError(f"channel {cid} names unknown schema {sid}")
-    scan.channels[cid] = (topic, sid)
+    return cid, (topic, sid)
 
 
-def _chunk(body: memoryview, scan: McapScan, collect: bool) -> int:
-    """Check one chunk record's body; returns its message count (adds messages to ``scan``)."""
+def _define(table: dict, key: int, value: tuple, what: str) -> None:
+    """Add a schema / channel definition; a repeated one must be identical (MCAP spec)."""
+    old = table.setdefault(key, value)
+    if old != value:
+        raise McapFormatError(f"{what} {key} defined twice differently ({old[0]!r}, "
+                              f"{value[0]!r})")
+
+
+def _chunk(body: memoryview, scan: McapScan, collect: bool, last: dict[int, int]) -> int:
+    """Check one chunk record's body; returns its message count (adds its messages, schemas
+    and channels to ``scan`` only if the whole chunk is intact)."""
     rec = _Buf(body, "chunk")
     start, end, usize, crc = rec.u64(), rec.u64(), rec.u64(), rec.u32()
     compression = rec.string()
@@ -222,17 +304,18 @@ def _chunk(body: memoryview, scan: McapScan, collect: bool) -> int:
         raise McapFormatError("CRC mismatch")
     inner = _Buf(data, "chunk records")
     messages: list[tuple[int, int, bytes]] = []
+    schemas: dict[int, tuple[str, str]] = dict(scan.schemas)
+    schema_data: dict[int, bytes] = dict(scan.schema_data)
+    channels: dict[int, tuple[str, int]] = dict(scan.channels)
     while inner.pos < len(data):
         op, length = _REC.unpack(inner.take(9))
         part = _Buf(inner.take(length), f"record {op} in chunk")
         if op == OP_SCHEMA:
-            _schema(part, scan)
+            _define(schemas, *_schema(part, schema_data), "schema")
         elif op == OP_CHANNEL:
-            _channel(part, scan)
+            _define(channels, *_channel(part), "channel")
         elif op == OP_MESSAGE:
             cid, _seq, log_time, _pub = part.u16(), part.u32(), part.u64(), part.u64()
-            if cid not in scan.channels:
-                raise McapFormatError(f"message on unknown channel {cid}")
             if not start <= log_time <= end:
                 raise McapFormatError(f"message time {log_time} outside the chunk's "
                                       f"[{start}, {end}]")
@@ -241,6 +324,11 @@ def _chunk(body: memoryview, scan: McapScan, collect: bool) -> int:
             raise McapFormatError(f"unexpected record opcode {op}")
     if messages and (min(m[1] for m in messages) != start or max(m[1] for m in messages) != end):
         raise McapFormatError("chunk start/end time does not match its messages")
+    scan.schemas.update(schemas)
+    scan.schema_data.update(schema_data)
+    scan.channels.update(channels)
+    for cid, log_time, _ in messages:
+        scan._count(cid, log_time, last)
     if collect:
         scan.messages += messages
     scan.n_messages += len(messages)
@@ -276,11 +364,16 @@ def _summary_chunks(mm: mmap.mmap | bytes, size: int) -> list[int] | None:
 def scan_mcap(path: str | Path, collect: bool = True) -> McapScan:
     """Check ``path`` (module docstring); ``collect``: keep the intact messages.
 
-    Raises ``OSError`` only for a file that cannot be opened (e.g. a directory); everything
-    wrong inside the file is reported in the result."""
+    Raises ``OSError`` only for a file that cannot be opened, :class:`BagFileError` for one
+    that is not a regular file (a directory, FIFO, device: refused without blocking);
+    everything wrong inside the file is reported in the result."""
     path = Path(path)
     scan = McapScan(path)
-    with open(path, "rb") as f:
+    try:
+        f = open_regular(path, "MCAP file")
+    except BoundedReadError as exc:
+        raise BagFileError(str(exc)) from None
+    with f:
         size = scan.size = f.seek(0, 2)
         if size == 0:
             scan.truncated_at = 0
@@ -290,7 +383,29 @@ def scan_mcap(path: str | Path, collect: bool = True) -> McapScan:
         _scan(mm, size, scan, collect)
     finally:
         mm.close()
+    _resolve(scan, collect)
     return scan
+
+
+def _resolve(scan: McapScan, collect: bool) -> None:
+    """Drop (and count) the messages whose channel, or its schema, no intact record defines."""
+    known = {cid for cid, (_, sid) in scan.channels.items() if sid == 0 or sid in scan.schemas}
+    lost = {cid: n for cid, n in scan.channel_counts.items() if cid not in known}
+    for cid in set(scan.channels) - known:
+        del scan.channels[cid]
+    if not lost:
+        return
+    scan.unresolved = sum(lost.values())
+    scan.n_messages -= scan.unresolved
+    for cid in lost:
+        del scan.channel_counts[cid]
+        scan.time_resets.pop(cid, None)
+        scan.first_reset.pop(cid, None)
+    if collect:
+        scan.messages = [m for m in scan.messages if m[0] in known]
+    scan.errors.append(f"{scan.unresolved} messages on channel(s) "
+                       f"{', '.join(map(str, sorted(lost)))} that no intact channel or schema "
+                       "record defines")
 
 
 def _scan(mm: mmap.mmap, size: int, scan: McapScan, collect: bool) -> None:  # noqa: C901
@@ -308,6 +423,7 @@ def _scan(mm: mmap.mmap, size: int, scan: McapScan, collect: bool) -> None:  # n
     in_summary = False
     summary_chunks = 0
     statistics_count: int | None = None
+    last: dict[int, int] = {}  # channel id -> last log time (file order)
     while pos < size:
         if pos + 9 > size:
             scan.truncated_at = pos
@@ -335,17 +451,18 @@ def _scan(mm: mmap.mmap, size: int, scan: McapScan, collect: bool) -> None:  # n
                     raise McapFormatError("header record not at the start")
                 scan.profile = _Buf(body, "header").string()
             elif op == OP_SCHEMA:
-                _schema(_Buf(body, "schema"), scan)
+                _define(scan.schemas, *_schema(_Buf(body, "schema"), scan.schema_data),
+                        "schema")
             elif op == OP_CHANNEL:
-                _channel(_Buf(body, "channel"), scan)
+                _define(scan.channels, *_channel(_Buf(body, "channel")), "channel")
             elif op == OP_CHUNK and not in_summary:
                 chunk = ChunkInfo(pos)
                 promised = 0
                 scan.chunks.append(chunk)
                 try:
-                    chunk.messages = _chunk(body, scan, collect)
+                    chunk.messages = _chunk(body, scan, collect, last)
                 except (McapFormatError, zlib.error, struct.error, ValueError,
-                        RuntimeError) as exc:
+                        RuntimeError, MemoryError) as exc:
                     chunk.error = str(exc) or type(exc).__name__
                     chunk.messages = None
             elif op == OP_MESSAGE_INDEX:
@@ -360,10 +477,9 @@ def _scan(mm: mmap.mmap, size: int, scan: McapScan, collect: bool) -> None:  # n
             elif op == OP_MESSAGE and not in_summary:
                 rec = _Buf(body, "message")
                 cid, _seq, log_time, _pub = rec.u16(), rec.u32(), rec.u64(), rec.u64()
-                if cid not in scan.channels:
-                    raise McapFormatError(f"message on unknown channel {cid}")
                 if collect:
                     scan.messages.append((cid, log_time, bytes(rec.rest())))
+                scan._count(cid, log_time, last)
                 scan.n_messages += 1
             elif op == OP_DATA_END:
                 crc = _U32.unpack_from(body, 0)[0] if length >= 4 else 0
@@ -376,7 +492,7 @@ def _scan(mm: mmap.mmap, size: int, scan: McapScan, collect: bool) -> None:  # n
             elif op == OP_CHUNK_INDEX:
                 summary_chunks += 1
             elif op == OP_STATISTICS:
-                statistics_count = _U64.unpack_from(body, 0)[0]
+                statistics_count = scan.statistics_count = _U64.unpack_from(body, 0)[0]
             elif op == OP_FOOTER:
                 summary_start, _, summary_crc = struct.unpack_from("<QQI", body, 0)
                 start = summary_start or pos

@@ -9,12 +9,25 @@ closed chunk is on disk (``bslip bag-reindex`` then rebuilds the summary and met
 
 Bag timestamps are the messages' own header stamps (sim time), read from the CDR bytes
 without deserializing (:func:`header_stamp_ns`).
+
+Self-describing beyond the first chunk: rosbags writes each schema and channel record once,
+into the chunk that is open when the topic is added (and again in the summary at close), so
+one damaged byte in that chunk of a torn file left no definition of any topic. Before each
+chunk, the schema and channel records of the channels it uses are written again as plain
+records of the data section when they were not repeated within the last
+:data:`REPEAT_DEFINITIONS_CHUNKS` chunks: a reader (``bslip bag-reindex``) then finds an intact
+copy whatever single record is damaged (cost: < 1 % of the file at 1 kHz).
+
+A recording bag is locked: the recorder holds an exclusive ``flock`` on its ``.mcap`` until it
+closes (released by the kernel when the process dies, so a killed recorder leaves no lock);
+:func:`bag_is_being_recorded` tests it (``bag-reindex`` refuses such a bag).
 """
 
 from __future__ import annotations
 
 import contextlib
 import errno
+import fcntl
 import functools
 import os
 import re
@@ -26,7 +39,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
-from rosbags.rosbag2.storage_mcap import McapWriter
+from rosbags.rosbag2.storage_mcap import McapWriter, write_channel, write_schema
 from rosbags.typesys import Stores, get_typestore
 
 from bslip_ros.interfaces import WALKER_TOPICS
@@ -56,6 +69,10 @@ MAX_SUFFIX = 10_000
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 
+#: A chunk's schemas and channels are repeated before it unless written within this many
+#: chunks (module docstring).
+REPEAT_DEFINITIONS_CHUNKS = 16
+
 
 class BagNameError(ValueError):
     """A bag name that would leave ``output_dir`` (``..``, ``/``) or is not a plain name."""
@@ -77,6 +94,35 @@ class _ClaimingWriter(Writer):
     def open(self) -> None:
         os.mkdir(self.path, 0o755)
         self.storage = self.STORAGE_PLUGINS[self.storage_plugin](self.path, self.compression_mode)
+
+    def close(self) -> None:
+        """rosbags' close, with its ``metadata.yaml.tmp`` created by us first (exclusive, no
+        symlink followed): an entry planted there is removed, never written through."""
+        tmp = self.metapath.with_suffix(".yaml.tmp")
+        if os.path.lexists(tmp):
+            if os.path.isdir(tmp) and not os.path.islink(tmp):
+                shutil.rmtree(tmp)
+            else:
+                os.unlink(tmp)
+        os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o644))
+        super().close()
+
+
+def bag_is_being_recorded(mcap: str | Path) -> bool:
+    """True if a live recorder holds the lock of the ``.mcap`` file ``mcap`` (module doc)."""
+    try:
+        fd = os.open(mcap, os.O_RDONLY | os.O_NONBLOCK | os.O_NOCTTY)
+    except OSError:
+        return False
+    try:
+        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+    except BlockingIOError:
+        return True
+    except OSError:
+        return False
+    finally:
+        os.close(fd)
+    return False
 
 
 def check_bag_name(name: str) -> str:
@@ -163,10 +209,26 @@ def create_bag(output_dir: str | Path, bag_name: str, min_free_bytes: int = 0,
     raise StorageError(f"bag_name {bag_name!r}: {MAX_SUFFIX} suffixes taken in {output_dir}")
 
 
+def inodes_exhausted(path: str | Path) -> bool:
+    """True if the filesystem of ``path`` (or of its nearest existing parent) has no free
+    inode: ENOSPC then means "no inode", not "no bytes"."""
+    p = Path(path)
+    while not os.path.exists(p) and p != p.parent:
+        p = p.parent
+    try:
+        st = os.statvfs(p)
+    except OSError:
+        return False
+    return st.f_files > 0 and st.f_favail == 0
+
+
 def describe_os_error(exc: BaseException) -> str:
-    """A short reason for a storage error: ``no space left on device`` for ENOSPC / EDQUOT."""
+    """A short reason for a storage error: ``no space left on device`` for ENOSPC / EDQUOT
+    (``no free inode left`` when the filesystem has bytes but no inode)."""
     where = f" ({exc.filename})" if isinstance(exc, OSError) and exc.filename else ""
     if isinstance(exc, OSError) and exc.errno in (errno.ENOSPC, errno.EDQUOT):
+        if exc.filename and inodes_exhausted(exc.filename):
+            return f"no free inode left on the filesystem (every inode in use){where}"
         return f"no space left on device{where}"
     if isinstance(exc, OSError) and exc.strerror:
         return f"{exc.strerror.lower()}{where} [errno {exc.errno}]"
@@ -246,6 +308,8 @@ class _SmallChunkMcapWriter(McapWriter):
         self.chunk_bytes = chunk_bytes
         self.chunk_opened = 0.0  # wall (monotonic) time of the pending chunk's first message
         self.chunks_written = 0
+        #: channel id -> chunks_written when its definition was last repeated before a chunk
+        self.repeated: dict[int, int] = {}
         #: file offset after the last chunk (with its message indexes) pushed to the OS: the
         #: file is a readable (torn) MCAP up to here whatever happens later
         self.good_offset = self.bio.tell()
@@ -260,6 +324,7 @@ class _SmallChunkMcapWriter(McapWriter):
     def close_chunk(self) -> None:
         """rosbags' chunk record, then its ``uncompressed_crc`` (at byte 1 + 8 + 24 of the
         record: opcode, length, start/end time, uncompressed size) patched in."""
+        self.repeat_definitions()
         crc = zlib.crc32(self.chunk.bio.getbuffer())
         start = self.bio.tell()
         super().close_chunk()
@@ -267,6 +332,20 @@ class _SmallChunkMcapWriter(McapWriter):
         self.bio.seek(start + 33)
         self.bio.write(crc.to_bytes(4, "little"))
         self.bio.seek(end)
+
+    def repeat_definitions(self) -> None:
+        """Write the schema and channel records of the pending chunk's channels as plain
+        records before it, unless repeated within REPEAT_DEFINITIONS_CHUNKS chunks."""
+        due = [c for c in self.channels if c.id in self.chunk.msgs
+               and self.chunks_written - self.repeated.get(c.id, -REPEAT_DEFINITIONS_CHUNKS)
+               >= REPEAT_DEFINITIONS_CHUNKS]
+        names = {c.schema for c in due}
+        for schema in self.schemas:
+            if schema.name in names:
+                write_schema(self.bio, schema)
+        for channel in due:
+            write_channel(self.bio, channel, self.schemas)
+            self.repeated[channel.id] = self.chunks_written
 
     def flush_chunk(self) -> None:
         """Close the pending chunk (if it holds messages) and push it to the OS."""
@@ -389,6 +468,7 @@ class BagRecorder:
         try:
             storage = self._writer.storage
             storage.bio.flush()  # the MCAP header is on disk from the start
+            fcntl.flock(storage.bio.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)  # "recording"
             st = os.fstat(storage.bio.fileno())
             self._inode = (st.st_dev, st.st_ino)
         except OSError as exc:  # e.g. no space for the header: remove the empty bag again
@@ -482,14 +562,15 @@ class BagRecorder:
         """A string stored in metadata.yaml's ``custom_data`` (lost on a hard kill)."""
         self._writer.set_custom_data(key, value)
 
-    def add_topic(self, topic: str, msgtype: str) -> None:
-        """Register ``topic`` (absolute name) with ``msgtype`` (e.g. ``nav_msgs/msg/Odometry``)."""
+    def add_topic(self, topic: str, msgtype: str, typestore=None) -> None:  # noqa: ANN001
+        """Register ``topic`` (absolute name) with ``msgtype`` (e.g. ``nav_msgs/msg/Odometry``),
+        a type of ``typestore`` (default: :data:`TYPESTORE`)."""
         if topic in self._connections:
             if self._types[topic] != msgtype:
                 raise ValueError(f"topic {topic} already recorded as {self._types[topic]}")
             return
-        self._connections[topic] = self._writer.add_connection(topic, msgtype,
-                                                               typestore=TYPESTORE)
+        self._connections[topic] = self._writer.add_connection(
+            topic, msgtype, typestore=TYPESTORE if typestore is None else typestore)
         self._types[topic] = msgtype
         self.counts[topic] = 0
 

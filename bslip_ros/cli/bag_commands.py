@@ -11,15 +11,21 @@
   TRANSIENT_LOCAL for ``leg{N}/swing`` and ``leg{N}/placement`` as live
   (:mod:`bslip_ros.nodes.topic_qos`); before exiting it waits (<= 30 s) until every
   subscriber has acknowledged every message.
-- ``analyze-bag BAG [--json] [--plot DIR] [--allow-corrupt]``: offline gait report, no ROS
-  graph (:func:`bslip_ros.bags.analysis.analyze`); PNGs of the top-view path and the leg
-  forces. The .mcap is checked first (CRCs, structure): a damaged bag exits 2 naming the
-  corrupt chunk's offset, unless ``--allow-corrupt`` (then the intact chunks are analysed).
+- ``analyze-bag BAG [--json] [--plot DIR] [--allow-corrupt] [--run N]``: offline gait report,
+  no ROS graph (:func:`bslip_ros.bags.analysis.analyze`); PNGs of the top-view path and the
+  leg forces. The .mcap is checked first (CRCs, structure, metadata.yaml against the file's
+  own counts and types): a damaged bag exits 2 naming the corrupt chunk's offset, unless
+  ``--allow-corrupt`` (then the intact chunks are analysed, and the report's ``integrity``
+  says what was lost; nothing left of the walker's topics: exit 2). A bag holding several
+  runs (time goes back: a restarted simulator) is refused unless ``--run N`` picks one.
 - ``bag-reindex BAG [--output DIR]``: rebuild the MCAP summary and metadata.yaml of a bag
   whose recorder was killed or whose disk filled up, skipping corrupt chunks
   (:func:`bslip_ros.bags.reindex.reindex_bag`).
 
-``replay`` refuses a damaged bag like ``analyze-bag``. Every failure: exit 2, one line.
+``replay`` refuses a damaged bag like ``analyze-bag``, and a bag with several runs; every
+replayed topic must have a valid name and a message type of the installed message packages
+(:mod:`bslip_ros.bags.topics`), the walker's topics their contract types. Every failure:
+exit 2, one line.
 """
 
 from __future__ import annotations
@@ -64,6 +70,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     a.add_argument("--allow-corrupt", action="store_true",
                    help="analyse the intact chunks of a damaged or torn bag (default: refuse "
                         "it, exit 2, naming the corrupt chunk's offset)")
+    a.add_argument("--run", type=int, default=None, metavar="N",
+                   help="analyse run N (1 = first) of a bag that holds several runs (a "
+                        "restarted simulator: time goes back)")
     a.set_defaults(func=cmd_analyze)
 
     r = subparsers.add_parser("bag-reindex",
@@ -83,7 +92,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     from bslip_ros.bags.reader import BagReadError, read_walker_bag
 
     try:
-        bag = read_walker_bag(args.bag, allow_corrupt=args.allow_corrupt)
+        bag = read_walker_bag(args.bag, allow_corrupt=args.allow_corrupt, run=args.run)
     except BagReadError as exc:
         raise UsageError(str(exc)) from exc
     try:
@@ -137,6 +146,14 @@ def format_report(r: dict) -> str:
                      f"({_fmt(e['relative_max_abs_deviation'], '', 3)} relative)")
     for p in r.get("plots", []):
         lines.append(f"plot: {p}")
+    if r.get("run"):
+        lines.append(f"run: {r['run']['n']} of {r['run']['of']} in the bag")
+    if r.get("integrity"):
+        i = r["integrity"]
+        lost = "an unknown number of" if i["dropped_messages"] is None \
+            else str(i["dropped_messages"])
+        lines.append(f"integrity: damaged bag, {i['corrupt_chunks']} of {i['chunks']} chunks "
+                     f"corrupt, {lost} messages lost ({i['problem']})")
     return "\n".join(lines)
 
 
@@ -203,37 +220,82 @@ def cmd_replay(args: argparse.Namespace) -> int:
     if args.wait_clock_subscribers is not None and args.wait_clock_subscribers < 0:
         raise UsageError(f"--wait-clock-subscribers = {args.wait_clock_subscribers} is out of "
                          "range: must be an integer >= 0")
-    from bslip_ros.bags.reader import BagReadError, open_reader
+    from bslip_ros.bags.reader import (
+        BagReadError,
+        check_bag,
+        open_reader,
+        refuse_without_metadata,
+    )
 
     path = Path(args.bag)
     if not path.exists():
         raise UsageError(f"{path}: no such bag")
     try:
-        reader = open_reader(path)
+        refuse_without_metadata(path)
+        scan = check_bag(path)
+        reader = open_reader(path, scan)
         reader.open()
     except BagReadError as exc:
         raise UsageError(str(exc)) from exc
+    except Exception as exc:  # noqa: BLE001 - rosbags raises several types
+        raise UsageError(f"{path}: cannot open bag: {' '.join(str(exc).split())}") from exc
     try:
-        return _replay(reader, args)
+        chosen, classes = _replayed_topics(path, scan, reader, args)
+        return _replay(reader, args, chosen, classes)
     finally:
         reader.close()
 
 
-def _replay(reader, args: argparse.Namespace) -> int:  # noqa: ANN001
+def _replayed_topics(path: Path, scan, reader, args: argparse.Namespace):  # noqa: ANN001, ANN202
+    """(topics to replay, their message classes); UsageError for a bag with several runs or
+    a chosen topic whose type is not installed or not its contract type."""
+    from bslip_ros.bags.reader import runs_problem
+    from bslip_ros.bags.topics import check_topics
+
+    problem = runs_problem(path, scan, "replay would interleave them (messages are sent in "
+                                       "time order)")
+    if problem is not None:
+        raise UsageError(problem)
+    topics = sorted({c.topic for c in reader.connections if c.topic != "/clock"})
+    if args.topics is None:  # the recorder's own metadata topic is replayed only on request
+        from bslip_ros.bags.recorder import WALKER_INFO_TOPIC
+
+        topics = [t for t in topics if t != WALKER_INFO_TOPIC]
+    chosen = set(_select(topics, args.topics))
+    types = {c.topic: c.msgtype for c in reader.connections if c.topic in chosen}
+    problem = check_topics(types)
+    if problem is not None:
+        raise UsageError(f"{path}: cannot replay: {problem}"
+                         + ("; leave the topic out with --topics" if args.topics is None
+                            else ""))
+    return chosen, _message_classes(types)
+
+
+def _message_classes(types: dict[str, str]) -> dict[str, type]:
+    """topic -> rclpy message class of each (allow-listed: ``check_topics``) type."""
     import importlib
 
+    classes = {}
+    for topic, msgtype in types.items():
+        pkg, kind, name = msgtype.split("/")
+        try:
+            classes[topic] = getattr(importlib.import_module(f"{pkg}.{kind}"), name)
+        except (ImportError, AttributeError) as exc:
+            raise UsageError(f"cannot replay {topic}: its type {msgtype} has no Python "
+                             f"message class installed ({type(exc).__name__}); leave it out "
+                             "with --topics") from None
+    return classes
+
+
+def _replay(reader, args: argparse.Namespace, chosen: set[str],  # noqa: ANN001
+            classes: dict[str, type]) -> int:
     import rclpy
     from builtin_interfaces.msg import Time
     from rclpy.executors import ExternalShutdownException
     from rosgraph_msgs.msg import Clock
 
-    from bslip_ros.bags.recorder import WALKER_INFO_TOPIC
     from bslip_ros.nodes.topic_qos import stream_qos, topic_qos
 
-    topics = sorted({c.topic for c in reader.connections if c.topic != "/clock"})
-    if args.topics is None:  # the recorder's own metadata topic is replayed only on request
-        topics = [t for t in topics if t != WALKER_INFO_TOPIC]
-    chosen = set(_select(topics, args.topics))
     conns = [c for c in reader.connections if c.topic in chosen]
 
     rclpy.init(args=[sys.argv[0]])
@@ -243,9 +305,8 @@ def _replay(reader, args: argparse.Namespace) -> int:  # noqa: ANN001
     pubs = {}
     for c in conns:
         if c.topic not in pubs:
-            pkg, kind, name = c.msgtype.split("/")
-            cls = getattr(importlib.import_module(f"{pkg}.{kind}"), name)
-            pubs[c.topic] = node.create_publisher(cls, c.topic, topic_qos(c.topic, REPLAY_DEPTH))
+            pubs[c.topic] = node.create_publisher(classes[c.topic], c.topic,
+                                                  topic_qos(c.topic, REPLAY_DEPTH))
     clock_pub = None if args.no_clock else node.create_publisher(Clock, "/clock",
                                                                 stream_qos(REPLAY_DEPTH))
     waited = dict(pubs) if clock_pub is None else {**pubs, "/clock": clock_pub}

@@ -61,6 +61,20 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"bslip {args.command}: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # `bslip ... | head -1`: the reader left; no traceback
+        _silence_stdout()
+        return 141  # 128 + SIGPIPE, as a shell reports a pipe writer killed by it
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null so the interpreter's final flush cannot fail again."""
+    import os
+
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass
 
 
 if __name__ == "__main__":

@@ -5,7 +5,10 @@ ROS-free (PyYAML only). rclpy keeps no public accessor for the overrides a node 
 is not UTF-8 as empty. So this module is the one place that reads the command line's ROS
 arguments itself, before ``rclpy.init``, and refuses (:class:`RosArgsError`, exit status 2):
 
-- a params file that cannot be read, is not UTF-8 text, is not valid YAML, has no
+- a params file that cannot be read, is not a regular file (a FIFO or device: refused by
+  type, without blocking), is larger than :data:`MAX_PARAMS_FILE_BYTES`, holds an alias
+  bomb or a recursive alias (:func:`bslip_ros.bounded_io.load_yaml`), is not UTF-8 text,
+  is not valid YAML, has no
   ``<node>: ros__parameters:`` block, or whose blocks name no node this executable runs;
 - a block name close to one of our node names but not equal (``bslip_simulatr``);
 - a parameter that no node accepts: in a node's own block (``bslip_simulator:``), checked
@@ -28,7 +31,11 @@ from pathlib import Path
 
 import yaml
 
+from bslip_ros.bounded_io import BoundedReadError, load_yaml, read_limited
 from bslip_ros.parameters.nodes import NODES, known_names
+
+#: largest params file read (ours are ~2 KB)
+MAX_PARAMS_FILE_BYTES = 1 << 20
 
 #: ROS options that take one argument (everything else after --ros-args is a flag)
 _WITH_ARGUMENT = {"-r", "--remap", "-p", "--param", "--params-file", "-e", "--enclave",
@@ -136,7 +143,9 @@ def load_params_file(path: str) -> list[tuple[str, dict]]:
     """The blocks of one params file; :class:`RosArgsError` unless it is UTF-8 YAML with at
     least one ``<node>: ros__parameters:`` block."""
     try:
-        raw = Path(path).read_bytes()
+        raw = read_limited(Path(path), MAX_PARAMS_FILE_BYTES, "params file")
+    except BoundedReadError as exc:
+        raise RosArgsError(f"{exc}: refused") from None
     except OSError as exc:
         raise RosArgsError(f"params file {path}: cannot read it: {exc.strerror}") from None
     try:
@@ -146,7 +155,9 @@ def load_params_file(path: str) -> list[tuple[str, dict]]:
             f"params file {path}: not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset "
             f"{exc.start}); save it as UTF-8 YAML") from None
     try:
-        tree = yaml.safe_load(text)
+        tree = load_yaml(text)
+    except BoundedReadError as exc:
+        raise RosArgsError(f"params file {path}: refused: {exc}") from None
     except yaml.YAMLError as exc:
         where = getattr(exc, "problem_mark", None)
         line = f" (line {where.line + 1})" if where is not None else ""
