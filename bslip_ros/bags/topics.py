@@ -15,6 +15,11 @@ is refused here with one line naming the topic.
   rosbags' ROS 2 Jazzy store defines (every message of the installed ROS message packages
   this package uses: common_interfaces, diagnostic_msgs, rosgraph_msgs, ...). Nothing is
   imported by name from a bag or a parameter.
+- :func:`parse_topic_list`: the recorder's ``topics`` parameter: ``name`` (a walker topic,
+  its contract type) or ``name:pkg/msg/Type``; names relative or absolute, valid after
+  expansion in the node's namespace, types from the allow-list, no topic twice.
+- :func:`frame_id_problem`: a ``header.frame_id`` parameter: 1 to :data:`MAX_FRAME_ID`
+  printable ASCII characters, no whitespace, no leading ``/`` (tf2 refuses it).
 - :func:`contract_type_problem`: a walker topic (``odom``, ``leg1/wrench`` ..., matched by its
   relative name like the reader does) must carry its contract type
   (:data:`bslip_ros.interfaces.WALKER_TOPICS`).
@@ -123,3 +128,61 @@ def check_topics(topics: dict[str, str], known_types: bool = True,
             if problem is not None:
                 return problem
     return None
+
+
+#: longest accepted frame id (tf2 has no limit; every message carries it)
+MAX_FRAME_ID = 255
+
+
+def frame_id_problem(frame: object) -> str | None:
+    """Why ``frame`` cannot be a ``header.frame_id``, or None (module docstring)."""
+    if not isinstance(frame, str) or not frame:
+        return "must be a non-empty frame name"
+    if len(frame) > MAX_FRAME_ID:
+        return f"has {len(frame)} characters, at most {MAX_FRAME_ID} allowed"
+    bad = next((c for c in frame if not (c.isascii() and c.isprintable()) or c.isspace()),
+               None)
+    if bad is not None:
+        return f"contains {bad!r}: only printable ASCII characters without whitespace"
+    if frame.startswith("/"):
+        return "must not start with '/' (tf2 frame ids are relative)"
+    return None
+
+
+def expand_topic(name: str, namespace: str = "/") -> str:
+    """The absolute name of ``name`` in ``namespace`` (``odom`` in ``/robot1`` ->
+    ``/robot1/odom``; an absolute name stays)."""
+    if name.startswith("/"):
+        return name
+    return namespace.rstrip("/") + "/" + name
+
+
+def parse_topic_list(entries: list[str], namespace: str = "/") -> list[tuple[str, str]]:
+    """[(name as given, type)] of the ``topics`` entries (module docstring); ValueError
+    naming the first bad entry: invalid name, unknown or malformed type, a duplicate."""
+    out: list[tuple[str, str]] = []
+    seen: dict[str, str] = {}
+    for entry in entries:
+        if not isinstance(entry, str):
+            raise ValueError(f"topics entry {entry!r} is not a string")
+        name, sep, msgtype = entry.partition(":")
+        if not sep:
+            msgtype = WALKER_TOPIC_TYPES.get(name, "")
+            if not msgtype:
+                raise ValueError(f"topics entry {entry!r} refused: give a walker topic "
+                                 f"({', '.join(WALKER_TOPIC_TYPES)}) or 'name:pkg/msg/Type'")
+        full = expand_topic(name, namespace)
+        problem = topic_name_problem(full) if name and not name.startswith("~") \
+            else "must be a plain topic name"
+        if problem is not None:
+            raise ValueError(f"topics entry {entry!r} refused: {name!r} is not a valid topic "
+                             f"name: it {problem}")
+        problem = type_problem(msgtype) or contract_type_problem(full, msgtype)
+        if problem is not None:
+            raise ValueError(f"topics entry {entry!r} refused: {problem}")
+        if full in seen:
+            raise ValueError(f"topics entry {entry!r} refused: {full} is listed twice "
+                             f"({seen[full]!r} and {entry!r}); each topic is recorded once")
+        seen[full] = entry
+        out.append((name, msgtype))
+    return out
