@@ -16,6 +16,13 @@ with the kernel's reason, recorded as a :class:`Refusal`, and the leg's previous
 placement is applied instead, else the ``fallback`` policy, else the walk fails with reason
 "no valid placement" - never silently.
 
+Disturbances (:mod:`bslip_ros.model.disturbance`, docs/robustness.md): a
+:class:`~bslip_ros.model.disturbance.Schedule` given at the start (``disturbances``) or
+pushes added while walking (:meth:`WalkSession.add_push`). A push is applied at its exact
+instant (the phase is cut there; a phase push's time is found from its single support run
+ahead undisturbed), the ground of each touchdown is the schedule's; each applied push and
+each touchdown on ground of another height is a :class:`DisturbanceRecord`.
+
 Time is model time (s) throughout; nothing here sleeps or looks at a wall clock.
 """
 
@@ -31,12 +38,17 @@ from bslip_ros.model import (
     ParameterError,
     Placement,
     PlacementError,
+    Push,
+    Schedule,
     Walker,
     WalkerParams,
     state_to_xc,
 )
+from bslip_ros.model.half_stride import run_half_stride
 
 from .records import (
+    DisturbanceKind,
+    DisturbanceRecord,
     EventKind,
     EventRecord,
     FailureRecord,
@@ -95,14 +107,18 @@ class WalkSession:
     event instants). ``max_strides`` > 0 ends the walk (state DONE) at that section.
     ``swing_hook`` (:data:`SwingHook`) runs at every swing start with the nominal parameters
     (:attr:`nominal`: the walker's at the start, then each :meth:`set_params`).
+    ``disturbances``: the pushes and the ground of the walk (model times relative to
+    nothing: absolute model time; strides counted from this start).
     """
 
     def __init__(self, walker: Walker, *, policy: PlacementPolicy | None = None,
                  fallback: PlacementPolicy | None = None, dt_out: float | None = None,
-                 max_strides: int = 0, swing_hook: SwingHook | None = None) -> None:
+                 max_strides: int = 0, swing_hook: SwingHook | None = None,
+                 disturbances: Schedule | None = None) -> None:
         self.policy = policy
         self.fallback = fallback
         self.swing_hook = swing_hook
+        self.disturbances = Schedule() if disturbances is None else disturbances
         self.dt_out = dt_out
         self.max_strides = int(max_strides)
         self._begin(walker)
@@ -117,7 +133,16 @@ class WalkSession:
                    **options)
 
     def _begin(self, walker: Walker) -> None:
+        if not self.disturbances.ground.flat:
+            walker.ground = self.disturbances.ground
         self.walker = walker
+        #: pushes not applied yet: (time, push) once the time is known, else (None, push)
+        self._pushes: list[tuple[float | None, Push]] = []
+        #: pushes applied since the start
+        self.pushes_applied = 0
+        self._phase_start = True
+        for push in self.disturbances.pushes:
+            self.add_push(push)
         #: the walker's parameters without what ``swing_hook`` changes per step
         self.nominal = walker.params
         self._hooked: tuple[float, int] | None = None
@@ -133,6 +158,8 @@ class WalkSession:
         #: the most recent :class:`Refusal` (None before the first)
         self.last_refusal: Refusal | None = None
         self._previous: dict[int, Placement] = {}
+        #: per leg: the last placement applied and when it touched down (None: not yet)
+        self._placed: dict[int, tuple[PlacementRecord, float | None]] = {}
         self._pending_params: WalkerParams | None = None
         self._out: list[Record] = []
         w = walker
@@ -182,6 +209,19 @@ class WalkSession:
             self.state = SessionState.WALKING
             self._open_request()
 
+    def add_push(self, push: Push) -> None:
+        """Apply ``push`` at its time (now if that is past) or at its phase of a single
+        support (a phase in the past is never reached: the push is kept unapplied; strides
+        count from this walk's start)."""
+        if not isinstance(push, Push):
+            raise TypeError(f"push = {push!r} is not a Push")
+        self._pushes.append((push.t, push))
+
+    @property
+    def pending_pushes(self) -> int:
+        """Pushes not applied yet."""
+        return len(self._pushes)
+
     # --- stepping -----------------------------------------------------------------------
     def advance(self) -> list[Record]:
         """Integrate the next contact phase if the walk can go on (state WALKING) and return
@@ -197,7 +237,11 @@ class WalkSession:
         target = None if strides is None else self.strides + int(strides)
         out: list[Record] = []
         while self.state is SessionState.WALKING and (target is None or self.strides < target):
-            out += self.advance()
+            if self._plain_half_stride():
+                self._run_half_stride()  # both phases of the step in one compiled call
+                out += self._take()
+            else:
+                out += self.advance()
         return out + self._take()
 
     def run_until_request(self) -> list[Record]:
@@ -223,20 +267,74 @@ class WalkSession:
                           if isinstance(c, (int, float)))
             return self._refused(request, shown, frame_name(frame), str(exc))
 
+    def refuse(self, direction: Sequence[float], frame: Frame | str,
+               reason: str) -> PlacementRecord | None:
+        """Refuse an answer for the open request that the front end ruled out (e.g. the
+        env's action outside its documented range), with its ``reason``: recorded as a
+        :class:`Refusal` and handled as the kernel's refusals (:meth:`answer`)."""
+        request = self.request
+        if request is None:
+            raise RuntimeError(f"no swing request is open (session {self.state.value})")
+        shown = tuple(float(c) for c in np.ravel(np.asarray(direction, dtype=float)))
+        return self._refused(request, shown, frame_name(frame), reason)
+
     # --- internals ----------------------------------------------------------------------
     def _take(self) -> list[Record]:
         out, self._out = self._out, []
         return out
 
+    def _push_time(self) -> float | None:
+        """The earliest time of a pending push (phase pushes of the single support starting
+        now get their time from the phase run ahead undisturbed)."""
+        walker = self.walker
+        if self._phase_start and walker.swing_leg is not None:
+            stance = walker.stance[0]
+            for i, (t, push) in enumerate(self._pushes):
+                if t is None and push.leg == stance and push.stride == self.strides:
+                    probe = walker.copy()
+                    probe.run_phase()
+                    self._pushes[i] = (walker.t + push.phase * (probe.t - walker.t), push)
+        self._phase_start = False
+        times = [t for t, _ in self._pushes if t is not None]
+        return min(times) if times else None
+
+    def _apply_pushes(self) -> None:
+        """Apply every pending push due now."""
+        walker = self.walker
+        due = [(t, p) for t, p in self._pushes if t is not None and t <= walker.t]
+        self._pushes = [item for item in self._pushes if item not in due]
+        for _t, push in due:
+            dv = push.world_dv(walker.y[3:])
+            walker.push(dv)
+            self.pushes_applied += 1
+            self._out.append(DisturbanceRecord(DisturbanceKind.PUSH, float(walker.t), dv,
+                                               frame_name(push.frame), push.dv))
+        self._out.append(Sample(walker.t, walker.y.copy(), walker.forces(),
+                                self._contact_feet(), False))
+
+    def _ground_step(self, leg: int, t: float) -> None:
+        """A DisturbanceRecord if touchdown ``leg`` landed on other ground than the last."""
+        walker = self.walker
+        step = walker.touchdowns - 1
+        height = float(walker.feet[leg][2])
+        other = walker.feet.get(3 - leg)
+        before = float(other[2]) if other is not None else walker.ground.height(step - 1)
+        if height != before:
+            self._out.append(DisturbanceRecord(
+                DisturbanceKind.GROUND_STEP, t, np.zeros(3), step=step, leg=leg,
+                dh=height - before, height=height))
+
     def _run_phase(self) -> None:
         walker = self.walker
         feet = self._contact_feet()
-        phase = walker.run_phase(dt_out=self.dt_out)
+        until = self._push_time()
+        phase = walker.run_phase(dt_out=self.dt_out, until=until)
         n = len(phase.t)
         finite = np.isfinite(phase.y).all(axis=1) & np.isfinite(phase.forces).all(axis=(1, 2))
         good = n if finite.all() else int(np.argmin(finite))
         out = self._out
-        last = n - 1
+        cut = phase.event is None and phase.failure is None
+        last = n - 1 if not cut else -1
         for i, (t, y, f) in enumerate(zip(phase.t[:good].tolist(), phase.y, phase.forces,
                                           strict=False)):
             out.append(Sample(t, y, f, feet, i == last))
@@ -244,20 +342,94 @@ class WalkSession:
             self._fail("numerical", float(phase.t[good]), "non-finite state from the integrator")
             return
         if phase.failure is not None:
-            f = phase.failure
-            self._fail(getattr(f.reason, "label", str(f.reason)), float(f.t), f.detail,
-                       code=int(f.reason) if isinstance(f.reason, int) else None)
+            self._phase_failed(phase.failure, len(phase.stance) == 1)
+            return
+        if cut:
+            self._apply_pushes()
             return
         ev = phase.event
+        self._phase_start = True
         self._out.append(EventRecord(EventKind(ev.kind), int(ev.leg), float(ev.t),
                                      np.array(ev.point, dtype=float), np.array(ev.y)))
-        if ev.kind == EventKind.TAKEOFF.value and ev.leg == 2:
+        self._after_event(ev.kind, int(ev.leg), float(ev.t))
+
+    def _after_event(self, kind: str, leg: int, t: float) -> None:
+        """Bookkeeping after an event: touchdown times and ground steps, strides at the
+        section, the next request."""
+        if kind == EventKind.TOUCHDOWN.value:
+            self._touched_down(leg, t)
+            self._ground_step(leg, t)
+        if kind == EventKind.TAKEOFF.value and leg == 2:
             self.strides += 1
             if self._pending_params is not None:
                 self.walker.params = self.nominal = self._pending_params
                 self._pending_params = None
             self._section()
         self._open_request()
+
+    def _plain_half_stride(self) -> bool:
+        """Whether the next step may run as one compiled half stride: a swing leg to place,
+        no samples wanted, no push pending and flat ground (disturbances need the phase
+        loop, which cuts a phase at a push and shifts the feet to their ground)."""
+        walker = self.walker
+        return (self.dt_out is None and walker.swing_leg is not None and not self._pushes
+                and walker.ground.flat)
+
+    def _run_half_stride(self) -> None:
+        """Both phases of a step (:func:`~bslip_ros.model.half_stride.run_half_stride`),
+        with the records two :meth:`_run_phase` calls (``dt_out`` None) would give."""
+        walker = self.walker
+        half = run_half_stride(walker)
+        out = self._out
+        for i, (event, feet) in enumerate(((half.touchdown, half.feet_single),
+                                           (half.takeoff, half.feet_double))):
+            if event is None:
+                break
+            out.append(Sample(event.t, event.y, half.forces[i], feet, True))
+            out.append(EventRecord(EventKind(event.kind), event.leg, event.t, event.point,
+                                   event.y))
+            if i == 0:
+                self._touched_down(event.leg, event.t)
+        if half.failure is not None:
+            out.append(Sample(walker.t, walker.y.copy(), walker.forces(), self._contact_feet(),
+                              True))
+            self._phase_failed(half.failure, half.touchdown is None)
+            return
+        self._after_event(half.takeoff.kind, half.takeoff.leg, half.takeoff.t)
+
+    def _touched_down(self, leg: int, t: float) -> None:
+        placed = self._placed.get(leg)
+        if placed is not None:
+            self._placed[leg] = (placed[0], t)
+
+    def _phase_failed(self, failure, single: bool) -> None:
+        """Fail the walk with the kernel's ``failure``, naming the placement it followed:
+        in single support the swing leg's (it did not touch down in time), with the stance
+        leg's touchdown as context; in double support the one that just touched down."""
+        reason = failure.reason
+        label = getattr(reason, "label", str(reason))
+        code = int(reason) if isinstance(reason, int) else None
+        walker = self.walker
+        t = float(failure.t)
+        primary = walker.swing_leg if single else walker.leading
+        detail = failure.detail
+        placed = self._placed.get(primary) if primary is not None else None
+        if placed is None:
+            self._fail(label, t, detail, code=code)
+            return
+        record, touchdown = placed
+        if touchdown is None:
+            height = -float(self.params.l0[record.leg - 1]) * float(record.direction[2])
+            detail += (f", {t - record.t:.2f} s after the {record.describe()}, before it "
+                       f"touched down (touchdown height l0 sin α = {height:.3f} m)")
+        else:
+            detail += (f", {t - touchdown:.2f} s after the {record.describe()} touched "
+                       f"down at {touchdown:.4f} s")
+        stance = self._placed.get(3 - primary) if single else None
+        if stance is not None and stance[1] is not None:
+            detail += (f"; stance leg {3 - primary} touched down at {stance[1]:.4f} s (the "
+                       f"{stance[0].describe()})")
+        self._fail(label, t, detail, code=code, placement=record, touchdown_t=touchdown)
 
     def _section(self) -> None:
         w = self.walker
@@ -305,8 +477,9 @@ class WalkSession:
         self.walker.place(request.leg, placement)
         record = PlacementRecord(request.leg, request.t,
                                  np.array(placement.direction, dtype=float),
-                                 frame_name(placement.frame), source)
+                                 frame_name(placement.frame), source, request.heading)
         self._previous[request.leg] = placement
+        self._placed[request.leg] = (record, None)
         self.request = None
         self.state = SessionState.WALKING
         self._out.append(record)
@@ -345,8 +518,10 @@ class WalkSession:
                    f"leg {request.leg}: " + "; ".join(reasons))
         return None
 
-    def _fail(self, reason: str, t: float, detail: str, code: int | None = None) -> None:
-        self.failure = FailureRecord(reason, t, detail, code)
+    def _fail(self, reason: str, t: float, detail: str, code: int | None = None,
+              placement: PlacementRecord | None = None,
+              touchdown_t: float | None = None) -> None:
+        self.failure = FailureRecord(reason, t, detail, code, placement, touchdown_t)
         self.state = SessionState.FAILED
         self.request = None
         self._out.append(self.failure)
