@@ -187,9 +187,11 @@ def bag_report(bag: WalkerBag) -> BagReport:
         peak[f"leg{leg}"] = (float(np.max(np.linalg.norm(w.values["force"], axis=1)))
                              if w is not None and len(w) else None)
     es = energy_series(bag)
+    if bag.run is not None:  # one run of a bag that holds several (analyze-bag --run N)
+        fields["run"] = {"n": bag.run, "of": bag.runs}
     return BagReport(bag=str(bag.path), topics=topics, peak_force=peak,
                      energy=None if es is None else EnergyCheck.of(es[1]), walker=bag.walker,
-                     **fields)
+                     integrity=bag.integrity, **fields)
 
 
 def analyze(bag: WalkerBag) -> dict:

@@ -79,6 +79,17 @@ class Failure(Record):
     detail: str = value("human-readable detail", kind="str")
     code: int = value("the compiled kernel's outcome code (0: not a kernel outcome)",
                       kind="int")
+    touchdown_t: float | None = value("when the placement the failing motion followed "
+                                      "touched down (null: it had not, or none)", "s",
+                                      default=None)
+    #: the walk session's placement the failing motion followed (its PlacementRecord; None
+    #: if none or the failure is the placement itself; not serialised: see ``detail``)
+    placement: object | None = None
+
+    @property
+    def termination(self) -> str:
+        """The stable, machine-readable code: the ``reason`` (the env's ``termination``)."""
+        return self.reason
 
     def __str__(self) -> str:
         text = f"{self.reason} at t = {self.t:.4f} s"

@@ -93,6 +93,11 @@ class BagReport(Record):
                                        kind="record", record=EnergyCheck, default=None)
     walker: Mapping | None = value("the recorded /bslip/walker document", kind="mapping",
                                    default=None)
+    run: Mapping[str, int] | None = value("{n, of}: the run analysed of a bag that holds "
+                                          "several (analyze-bag --run N; null: the whole bag)",
+                                          kind="mapping", default=None)
+    integrity: Mapping | None = value("--allow-corrupt: what the analysis is missing (null: "
+                                      "an intact bag)", kind="mapping", default=None)
     plots: tuple[str, ...] = value("PNG files written (--plot)", kind="list")
 
 

@@ -95,7 +95,9 @@ _DEFAULTS = {"float": lambda: math.nan, "int": lambda: 0, "bool": lambda: False,
 
 
 def _num(x: Any) -> float | None:
-    """A JSON number: None for NaN and ±inf."""
+    """A JSON number: None for None, NaN and ±inf."""
+    if x is None:
+        return None
     x = float(x)
     return x if math.isfinite(x) else None
 
@@ -291,7 +293,7 @@ def _to_flat(name: str, meta: Mapping[str, Any], v: Any) -> dict[str, Any]:
         parts = [p for e in vals for p in (e.real, e.imag)]
         return dict(zip(_flat_names(name, meta), map(float, parts), strict=True))
     if kind == "float":
-        return {name: float(v)}
+        return {name: math.nan if v is None else float(v)}
     if kind == "int":
         return {name: int(v)}
     if kind == "bool":

@@ -10,16 +10,20 @@ time order; at one instant the order is: the last sample of a phase, its event, 
 from __future__ import annotations
 
 import enum
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from bslip_ros.results import Event, Failure, heading
+from bslip_ros.results import FAILURE_REASONS, Event, Failure, heading
 
 #: the session's events and failures are the results layer's records (the model's too);
 #: the old names stay until every front end says Event / Failure
 EventRecord = Event
 FailureRecord = Failure
+#: the stable termination codes of a failed walk (:attr:`Failure.termination`): the
+#: results layer's failure reasons (docs/results.md)
+TERMINATIONS = tuple(FAILURE_REASONS)
 
 
 class SessionState(enum.Enum):
@@ -98,13 +102,39 @@ class SwingRequest:
 @dataclass(frozen=True)
 class PlacementRecord:
     """The placement applied to the swing of ``leg`` requested at ``t``: ``direction`` (3,)
-    in ``frame`` ("world" | "heading"), chosen by ``source``."""
+    in ``frame`` ("world" | "heading"), chosen by ``source``; ``heading`` (rad) the CoM
+    velocity heading at the request (NaN if unknown)."""
 
     leg: int
     t: float
     direction: np.ndarray
     frame: str
     source: PlacementSource
+    heading: float = math.nan
+
+    @property
+    def alpha(self) -> float:
+        """Elevation of the leg below the horizontal, asin(-u_z) (rad)."""
+        return math.asin(max(-1.0, min(1.0, -float(self.direction[2]))))
+
+    @property
+    def beta(self) -> float:
+        """Azimuth of the leg towards the right of the heading (rad, docs/model.md): of the
+        heading frame for a ``heading`` placement, of the CoM velocity at the request for a
+        ``world`` one (NaN if :attr:`heading` is unknown)."""
+        u = self.direction
+        azimuth = math.atan2(float(u[1]), float(u[0]))
+        reference = 0.0 if self.frame == "heading" else self.heading
+        return math.remainder(reference - azimuth, 2.0 * math.pi)
+
+    def describe(self) -> str:
+        """``"leg-2 placement α = 80.0°, β = 3.0° (heading frame, request stamped 2.1000 s)"``."""
+        beta = self.beta
+        angles = f"α = {math.degrees(self.alpha):.1f}°"
+        if math.isfinite(beta):
+            angles += f", β = {math.degrees(beta):.1f}°"
+        return (f"leg-{self.leg} placement {angles} ({self.frame} frame, request stamped "
+                f"{self.t:.4f} s, {self.source.value})")
 
 
 @dataclass(frozen=True)
@@ -135,5 +165,40 @@ class StrideRecord:
     heading: float
 
 
-Record = Sample | Event | SwingRequest | PlacementRecord | Refusal | StrideRecord | Failure
+class DisturbanceKind(enum.Enum):
+    #: a velocity change of the CoM (:class:`bslip_ros.model.disturbance.Push`)
+    PUSH = "push"
+    #: a touchdown on ground of another height than the previous one (a step up or down)
+    GROUND_STEP = "ground_step"
+
+
+@dataclass(frozen=True)
+class DisturbanceRecord:
+    """A disturbance applied at ``t``: a ``push`` of ``dv`` (3,) (m/s, world; the request's
+    ``frame`` and Δv in it in ``requested``) or a ``ground_step``: touchdown ``step``
+    (0-based, on leg ``leg``) landed ``dh`` (m) above (> 0) or below the previous one, at
+    ground height ``height`` (m)."""
+
+    kind: DisturbanceKind
+    t: float
+    dv: np.ndarray
+    frame: str = "world"
+    requested: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    step: int = -1
+    leg: int = 0
+    dh: float = 0.0
+    height: float = 0.0
+
+    def as_dict(self) -> dict:
+        """JSON-ready: ``kind``, ``t`` and, for a push, ``dv`` (world), ``frame`` and
+        ``requested``; for a ground step ``step``, ``leg``, ``dh``, ``height``."""
+        if self.kind is DisturbanceKind.PUSH:
+            return {"kind": self.kind.value, "t": self.t, "dv": [float(c) for c in self.dv],
+                    "frame": self.frame, "requested": [float(c) for c in self.requested]}
+        return {"kind": self.kind.value, "t": self.t, "step": self.step, "leg": self.leg,
+                "dh": self.dh, "height": self.height}
+
+
+Record = Sample | Event | SwingRequest | PlacementRecord | Refusal | StrideRecord | Failure \
+    | DisturbanceRecord
 
