@@ -59,6 +59,10 @@ RENAMES: tuple[tuple[str, str, str], ...] = (
     ("`bslip ranges --json`", "`{case: {...}}`", "`{\"cases\": {case: {...}}}`"),
     ("`bslip predict --json` and CSV", "`max_abs_eigenvalue`", "`max_abs_eig`"),
     ("`bslip veer --json`", "`walker.max_abs_eigenvalue`", "`walker.max_abs_eig`"),
+    ("`bslip robustness --json`", "`gaits.<policy>.xc` (a list), `.max_abs_eigenvalue`",
+     "`gaits.<policy>.x_c` (an object), `.max_abs_eig`"),
+    ("`bslip analyze-bag --json`", "`run`, `integrity` only when set", "always (null when "
+     "not set), plus `plots`"),
     ("`bslip gait` CSV metadata", "`xc`, `max_abs_eigenvalue`",
      "`solution` (a Solution document)"),
     ("`bslip table1 --json`", "`{case: {...}}`", "`{\"cases\": {case: {...}}}`"),
