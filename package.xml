@@ -35,14 +35,16 @@
   <!-- numba: the stride map's compiler (Debian/Ubuntu package python3-numba).
        rosbags writes rosbag2 MCAP directories (rosbag2 itself is not used: it has no PyPI
        wheels); it is not packaged by Debian/Ubuntu, hence rosdep's pip key.
-       `bslip bag-reindex` uses `mcap`, which has no rosdep key; the key `mcap-ros2-support`
-       (no python3- prefix; pip) depends on it and brings it in (the tests also read bags back
-       with mcap-ros2-support, independently of rosbags). dask.distributed (only for the sweeps' Dask scheduler option) has no rosdep key either:
-       it is optional, install it with `pip install -r requirements.txt`.
+       gymnasium: bslip_ros.envs (the Gymnasium environment), rosdep's pip key.
+       The package reads MCAP with its own reader (bslip_ros.bags.integrity); only the tests
+       read bags back with mcap / mcap-ros2-support (test_depend below, the key without a
+       python3- prefix; pip). Optional, without rosdep keys, from requirements.txt:
+       dask.distributed (the sweeps' Dask scheduler option) and foxglove-sdk (`bslip live`;
+       it says how to install it when absent).
        Every key here resolves in rosdistro's rosdep/*.yaml (test/test_workspace.py). -->
   <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
-  <exec_depend>mcap-ros2-support</exec_depend>
+  <exec_depend>python3-gymnasium-pip</exec_depend>
 
   <!-- launch/*.launch.xml (`ros2 launch bslip_ros walker.launch.xml`): the XML front end and
        the Node action. Not needed by the executables themselves. -->
@@ -52,6 +54,10 @@
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-pytest-timeout</test_depend>
+  <test_depend>mcap-ros2-support</test_depend>
+  <!-- test/test_live.py: a Foxglove WebSocket client decoding the live view -->
+  <test_depend>python3-websockets</test_depend>
+  <test_depend>python3-protobuf</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

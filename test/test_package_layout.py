@@ -5,6 +5,7 @@ These tests read the repo's own files and the installed .venv; no ROS graph need
 
 from __future__ import annotations
 
+import ast
 import configparser
 import importlib.metadata
 import importlib.util
@@ -36,7 +37,11 @@ ROS_EXEC_DEPENDS = {
 PY_EXEC_DEPENDS = {"python3-numpy", "python3-scipy", "python3-yaml", "python3-matplotlib",
                    "python3-numba"}
 #: rosdep keys as spelt in rosdistro (test_workspace.py resolves every key with rosdep)
-BAG_EXEC_DEPENDS = {"python3-rosbags-pip", "mcap-ros2-support"}
+BAG_EXEC_DEPENDS = {"python3-rosbags-pip"}
+#: imported by the package (bslip_ros.envs): rosdep's pip key
+ENV_EXEC_DEPENDS = {"python3-gymnasium-pip"}
+#: only the tests read bags with mcap / mcap-ros2-support (the package never imports them)
+TEST_ONLY_DEPENDS = {"mcap-ros2-support"}
 
 
 @pytest.fixture(scope="module")
@@ -71,9 +76,41 @@ def test_package_xml_is_format3_ament_python_with_the_dependencies():
     assert root.findtext("name") == "bslip_ros"
     assert root.findtext("export/build_type") == "ament_python"
     exec_depends = {e.text for e in root.findall("exec_depend")}
-    missing = (ROS_EXEC_DEPENDS | PY_EXEC_DEPENDS | BAG_EXEC_DEPENDS) - exec_depends
+    missing = (ROS_EXEC_DEPENDS | PY_EXEC_DEPENDS | BAG_EXEC_DEPENDS | ENV_EXEC_DEPENDS) \
+        - exec_depends
     assert not missing, f"package.xml lacks exec_depend {sorted(missing)}"
-    assert "python3-pytest" in {e.text for e in root.findall("test_depend")}
+    test_depends = {e.text for e in root.findall("test_depend")}
+    assert {"python3-pytest"} | TEST_ONLY_DEPENDS <= test_depends
+    assert not TEST_ONLY_DEPENDS & exec_depends, "a test-only dependency is an exec_depend"
+
+
+def test_package_imports_only_declared_third_party_modules():
+    """Every third-party top-level module imported by bslip_ros/ is declared in package.xml
+    (by its rosdep key) or is an optional import (foxglove: no rosdep key, pip only)."""
+    declared = {"numpy": "python3-numpy", "scipy": "python3-scipy", "yaml": "python3-yaml",
+                "matplotlib": "python3-matplotlib", "tqdm": "python3-tqdm",
+                "numba": "python3-numba", "rosbags": "python3-rosbags-pip",
+                "gymnasium": "python3-gymnasium-pip",
+                # installed with those: rosbags' compression modules, matplotlib's toolkits
+                "backports": "python3-rosbags-pip", "lz4": "python3-rosbags-pip",
+                "zstandard": "python3-rosbags-pip", "mpl_toolkits": "python3-matplotlib"}
+    optional = {"foxglove", "dask", "distributed", "psutil"}
+    root = ET.parse(REPO / "package.xml").getroot()
+    keys = {e.text for e in root.findall("exec_depend")}
+    stdlib = set(sys.stdlib_module_names)
+    found = set()
+    for path in (REPO / "bslip_ros").rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Import):
+                found |= {a.name.split(".")[0] for a in node.names}
+            elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                found.add(node.module.split(".")[0])
+    ros = {e.replace("-", "_") for e in keys} | {"rclpy", "builtin_interfaces", "rosidl_runtime_py"}
+    third_party = {n for n in found - stdlib - {"bslip_ros", "__future__"}
+                   if not n.endswith("_msgs") and not n.endswith("_srvs") and n not in ros}
+    for name in sorted(third_party - optional):
+        assert name in declared and declared[name] in keys, \
+            f"bslip_ros imports {name}, not declared in package.xml"
     for tag in ("version", "description", "maintainer", "license"):
         assert (root.findtext(tag) or "").strip(), f"package.xml: empty <{tag}>"
 
@@ -107,8 +144,10 @@ def test_installed_entry_points_match_setup_py(setup_kwargs):
     for name in expected:
         assert (VENV_BIN / name).is_file(), f"{name} not in {VENV_BIN}"
     for name in ("bslip", "bslip-simulator", "bslip-controller", "bslip-analyzer",
-                 "bslip-bringup", "simulator", "controller", "analyzer", "bringup"):
+                 "bslip-bringup", "bslip-heartbeat"):
         assert name in expected, f"setup.py lacks console script {name}"
+    assert not {"simulator", "controller", "analyzer", "bringup"} & set(expected), \
+        "the ROS names belong to lib/bslip_ros (colcon), not the venv"
 
 
 def test_import_bslip_ros_is_this_checkout():
@@ -163,8 +202,10 @@ def test_colcon_style_install_puts_executables_where_ros2_run_looks(setup_kwargs
         cwd=REPO, capture_output=True, text=True, timeout=120, stdin=subprocess.DEVNULL,
     )
     assert result.returncode == 0, result.stderr
-    for name in console_scripts(setup_kwargs):
-        assert (prefix / "lib" / "bslip_ros" / name).is_file(), f"lib/bslip_ros/{name} missing"
+    ros_names = {"bslip", "simulator", "controller", "analyzer", "bringup", "heartbeat"}
+    installed = sorted(p.name for p in (prefix / "lib" / "bslip_ros").iterdir())
+    assert installed == sorted(ros_names), f"lib/bslip_ros holds {installed}: each exe once"
+    assert len(console_scripts(setup_kwargs)) == len(ros_names)
     assert (prefix / "share/ament_index/resource_index/packages/bslip_ros").is_file()
     assert (prefix / "share/bslip_ros/package.xml").is_file()
     for config in (REPO / "config").glob("*.yaml"):

@@ -175,10 +175,11 @@ def _ignore(_dir: str, names: list[str]) -> list[str]:
     return [n for n in names if n in ("__pycache__", ".pytest_cache") or n.endswith(".egg-info")]
 
 
-def seed_numba_cache(ws: Path, source: Path = REPO / "bslip_ros") -> int:
+def seed_numba_cache(ws: Path, source: Path = REPO / "bslip_ros",
+                     skip: Path | None = None) -> int:
     """Copy the source tree's compiled kernels (Numba's cache files, ``__pycache__/*.nbi``
-    and ``*.nbc`` next to the modules) to every copy of the package under ``ws`` (src, build,
-    install); returns the number of files copied.
+    and ``*.nbc`` next to the modules) to every copy of the package under ``ws`` (build,
+    install; src too unless it is ``skip``); returns the number of files copied.
 
     Numba (0.68) keys an in-tree cache entry by the SHA-256 of the module's source text (not
     its path or mtime), the function's bytecode, its signature and the CPU, so a byte-identical
@@ -188,7 +189,8 @@ def seed_numba_cache(ws: Path, source: Path = REPO / "bslip_ros") -> int:
     this module); cold, the installed copy compiles as before, just slower."""
     cached = [p for p in source.rglob("__pycache__/*")
               if p.suffix in (".nbi", ".nbc") or p.name == JIT_STAMP]
-    copies = [p.parent.parent for p in ws.rglob("bslip_ros/model/kernel.py")]
+    copies = [p.parent.parent for p in ws.rglob("bslip_ros/model/kernel.py")
+              if skip is None or not p.is_relative_to(skip)]
     n = 0
     for root in copies:
         for path in cached:
@@ -208,7 +210,9 @@ def seed_numba_cache(ws: Path, source: Path = REPO / "bslip_ros") -> int:
 @pytest.fixture(scope="module")
 def workspace(tmp_path_factory) -> Path:
     """A colcon workspace with a copy of the package in src/, built (``colcon build``), with
-    the source tree's compiled kernels seeded into every copy (:func:`seed_numba_cache`)."""
+    the source tree's compiled kernels seeded into the built and installed copies
+    (:func:`seed_numba_cache`; not src/, which ``colcon test`` imports: it adopts the
+    installed tree's, :func:`bslip_ros.model.jit_cache.prepare_cache`)."""
     colcon = tool("colcon")
     ws = tmp_path_factory.mktemp("ws")
     src = ws / "src" / "bslip_ros"
@@ -220,7 +224,7 @@ def workspace(tmp_path_factory) -> Path:
             shutil.copy2(REPO / item, src / item)
     env = {**os.environ, "COLCON_HOME": str(ws / ".colcon")}
     run([colcon, "build", "--packages-select", "bslip_ros"], cwd=ws, env=env)
-    seed_numba_cache(ws)
+    seed_numba_cache(ws, skip=ws / "src")
     return ws
 
 
@@ -283,6 +287,22 @@ def test_colcon_test_runs_the_core_tests(workspace):
     suite = suite if suite.tag == "testsuite" else suite.find("testsuite")
     counts = {k: int(suite.get(k)) for k in ("tests", "failures", "errors")}
     assert counts["tests"] >= 3 and counts["failures"] == counts["errors"] == 0, counts
+    # colcon test (cwd src/: `python -m pytest` imports that copy) reused the installed tree's
+    # compiled kernel (copied: same files, same mtimes); it compiled nothing itself
+    (site,) = (workspace / "install" / "bslip_ros").glob("lib/python3*/site-packages")
+    installed = site / "bslip_ros" / "model" / "__pycache__"
+    src = workspace / "src" / "bslip_ros" / "bslip_ros" / "model" / "__pycache__"
+    theirs = {p.name: p.stat().st_mtime for p in installed.glob("kernel.*.nb[ic]")}
+    ours = {p.name: p.stat().st_mtime for p in src.glob("kernel.*.nb[ic]")}
+    if theirs:  # the installed tree was seeded (the source tree's cache was warm)
+        assert ours, "colcon test imported no src/ copy that used the kernel"
+        assert {n: theirs.get(n) for n in ours} == ours, "colcon test compiled the kernel"
+
+
+def test_colcon_build_installs_each_executable_once(install):
+    names = sorted(p.name for p in (install / "lib" / "bslip_ros").iterdir())
+    assert names == ["analyzer", "bringup", "bslip", "controller", "heartbeat", "simulator"], \
+        names
 
 
 # ---------------------------------------------------------------------------------------------

@@ -16,6 +16,7 @@ from .disturbance import (
     Schedule,
 )
 from .gait import GaitMetrics, curvature_from_sections, gait_metrics, radius_from_curvature
+from .jit_cache import prepare_cache as _prepare_cache
 from .mirror import mirror_section, mirrored
 from .params import CONFIGS, ParameterError, WalkerParams, reference_walker
 from .periodic import (
@@ -50,6 +51,10 @@ from .stability import FullStability, WOTransfer, full_state_eigenvalues, stabil
 from .stride import stride
 from .trajectory import Trajectory, simulate
 from .walker import Walker, leg_forces
+
+# the kernel compiles lazily, on first call: before that, reuse the compiled kernel of an
+# identical copy (colcon test) or say on stderr that it compiles now (jit_cache)
+_prepare_cache()
 
 __all__ = [
     "BO", "CONFIGS", "DIRECTIONS", "DisturbanceError", "GroundProfile", "GroundStep", "Push",

@@ -24,6 +24,25 @@ mcap-ros2-support:
     pip:
       packages:
       - mcap-ros2-support
+python3-gymnasium-pip:
+  debian:
+    pip:
+      packages:
+      - gymnasium
+  fedora:
+    pip:
+      packages:
+      - gymnasium
+  osx:
+    pip:
+      packages:
+      - gymnasium
+  ubuntu:
+    '*':
+      pip:
+        packages:
+        - gymnasium
+    focal: null
 python3-matplotlib:
   alpine:
   - py3-matplotlib
@@ -87,6 +106,25 @@ python3-numpy:
   - python%{python3_pkgversion}-numpy
   ubuntu:
   - python3-numpy
+python3-protobuf:
+  alpine:
+  - py3-protobuf
+  debian:
+  - python3-protobuf
+  fedora:
+  - python3-protobuf
+  gentoo:
+  - dev-python/protobuf-python
+  nixos:
+  - python3Packages.protobuf
+  openembedded:
+  - python3-protobuf@meta-python
+  rhel:
+    '*':
+    - python3-protobuf
+    '7': null
+  ubuntu:
+  - python3-protobuf
 python3-pytest:
   alpine:
   - py3-pytest
@@ -197,6 +235,23 @@ python3-tqdm:
   ubuntu:
     '*':
     - python3-tqdm
+python3-websockets:
+  arch:
+  - python-websockets
+  debian:
+  - python3-websockets
+  fedora:
+  - python3-websockets
+  gentoo:
+  - dev-python/websockets
+  nixos:
+  - python3Packages.websockets
+  openembedded:
+  - python3-websockets@openembedded-core
+  rhel:
+  - python3-websockets
+  ubuntu:
+  - python3-websockets
 python3-yaml:
   alpine:
   - py3-yaml
