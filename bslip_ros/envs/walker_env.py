@@ -251,13 +251,15 @@ class WalkerEnv(gym.Env[np.ndarray, np.ndarray]):
         stance = 3 - leg
         feet = session.walker.feet
         foot = feet.get(stance, feet.get(leg))
-        foot = np.array([y[0], y[1], 0.0] if foot is None else foot, dtype=float)
-        psi = math.atan2(y[4], y[3])
+        x, yy, z, vx, vy, vz = y.tolist()  # plain floats: the step is hot
+        fx, fy, fz = (x, yy, 0.0) if foot is None else np.asarray(foot, dtype=float).tolist()
+        foot = np.array([fx, fy, fz])
+        psi = math.atan2(vy, vx)
         c, s = math.cos(psi), math.sin(psi)
-        d = foot[:2] - y[:2]
+        dx, dy = fx - x, fy - yy
         error = wrap_angle(psi - self.target)
-        obs = np.array([float(leg), y[2], y[5], math.hypot(y[3], y[4]), wrap_angle(psi),
-                        error, c * d[0] + s * d[1], -s * d[0] + c * d[1]])
+        obs = np.array([float(leg), z, vz, math.hypot(vx, vy), wrap_angle(psi), error,
+                        c * dx + s * dy, -s * dx + c * dy])
         info = {"t": float(t), "leg": int(leg), "y": y, "stance_foot": foot,
                 "strides": int(session.strides), "steps": self.steps,
                 "heading": psi, "heading_error": error, "heading_target": self.target,
@@ -289,7 +291,7 @@ class WalkerEnv(gym.Env[np.ndarray, np.ndarray]):
         leg = session.request.leg
         self._leg = leg
         refusals = session.refusals
-        dalpha, beta = (float(a) for a in np.asarray(action, dtype=float).reshape(2))
+        dalpha, beta = np.asarray(action, dtype=float).reshape(2).tolist()
         alpha = self.params.alpha[leg - 1] + dalpha
         direction = heading_direction(alpha, beta)
         refused = action_refusal(alpha, beta)

@@ -30,11 +30,12 @@ def heading(v: Sequence[float]) -> float:
 
 def state_to_xc(y: Sequence[float], foot1: Sequence[float]) -> np.ndarray:
     """Euclidean state at the section (SS on leg 1 with foot ``foot1``) -> x_c (5,)."""
-    y = np.asarray(y, dtype=float)
-    d = y[:3] - np.asarray(foot1, dtype=float)
-    l1 = float(np.linalg.norm(d))
-    zeta = wrap_angle(heading(y[3:]) - math.atan2(-d[1], -d[0]))
-    return np.array([y[2], y[5], float(np.linalg.norm(y[3:])), l1, zeta])
+    x, yy, z, vx, vy, vz = np.asarray(y, dtype=float).tolist()  # plain floats: it is hot
+    fx, fy, fz = np.asarray(foot1, dtype=float).tolist()
+    dx, dy, dz = x - fx, yy - fy, z - fz
+    l1 = math.sqrt(dx * dx + dy * dy + dz * dz)
+    zeta = wrap_angle(math.atan2(vy, vx) - math.atan2(-dy, -dx))
+    return np.array([z, vz, math.sqrt(vx * vx + vy * vy + vz * vz), l1, zeta])
 
 
 def xc_to_state(xc: Sequence[float], heading: float = 0.0,

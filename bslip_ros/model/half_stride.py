@@ -20,6 +20,8 @@ import numpy as np
 from numba import njit, prange
 
 from . import kernel as kn
+from .policies import Frame
+from .results import StrideFailure
 
 #: the phase a half stride failed in (``phase`` output)
 PHASE_SINGLE = 0
@@ -97,19 +99,25 @@ def half_strides(Y, t, feet, active, w, u, frame, k, l0, m, g, rtol, atol, h, ru
 
 
 class HalfStride:
-    """What :func:`run_half_stride` did: the touchdown and takeoff (None if not reached),
-    the failure (None on success), the legs ``w`` (swing) and ``s`` (stance), and
-    ``feet_single`` / ``feet_double``: the contact feet of the two phases."""
+    """What :func:`run_half_stride` did (plain slots, no copies: the arrays are new):
+    legs ``w`` (swing) and ``s`` (stance), ``ev_t`` (2,), ``ev_y`` (2, 6), ``ev_f`` (2, 2, 3)
+    the time, CoM state and leg forces at the touchdown of w and the takeoff of s (NaN if
+    not reached), ``foot_w`` the touchdown point (None if none), ``foot_s`` the stance foot,
+    ``failure`` (a :class:`~.results.StrideFailure`, None on success), ``phase`` where it
+    failed."""
 
-    __slots__ = ("w", "s", "touchdown", "takeoff", "forces", "failure", "phase",
-                 "feet_single", "feet_double", "n_rhs")
+    __slots__ = ("w", "s", "ev_t", "ev_y", "ev_f", "foot_w", "foot_s", "failure", "phase",
+                 "n_rhs")
 
-    def __init__(self, w, s, touchdown, takeoff, forces, failure, phase, feet_single,
-                 feet_double, n_rhs):
-        self.w, self.s = w, s
-        self.touchdown, self.takeoff, self.forces = touchdown, takeoff, forces
-        self.failure, self.phase, self.n_rhs = failure, phase, n_rhs
-        self.feet_single, self.feet_double = feet_single, feet_double
+    def __init__(self, w, s, ev_t, ev_y, ev_f, foot_w, foot_s, failure, phase, n_rhs):
+        self.w, self.s, self.ev_t, self.ev_y, self.ev_f = w, s, ev_t, ev_y, ev_f
+        self.foot_w, self.foot_s, self.failure, self.phase, self.n_rhs = (foot_w, foot_s,
+                                                                          failure, phase,
+                                                                          n_rhs)
+
+    @property
+    def touched_down(self) -> bool:
+        return self.foot_w is not None
 
 
 _ARRAYS: dict[int, tuple] = {}
@@ -117,13 +125,12 @@ _ARRAYS: dict[int, tuple] = {}
 
 def _param_arrays(params) -> tuple[np.ndarray, np.ndarray]:
     """(k, l0) arrays of ``params``, cached per parameter object (they are frozen)."""
-    key = id(params)
-    hit = _ARRAYS.get(key)
+    hit = _ARRAYS.get(id(params))
     if hit is None or hit[0] is not params:
         if len(_ARRAYS) > 64:
             _ARRAYS.clear()
-        hit = _ARRAYS[key] = (params, np.array(params.k, dtype=float),
-                              np.array(params.l0, dtype=float))
+        hit = _ARRAYS[id(params)] = (params, np.array(params.k, dtype=float),
+                                     np.array(params.l0, dtype=float))
     return hit[1], hit[2]
 
 
@@ -131,17 +138,15 @@ def run_half_stride(walker) -> HalfStride:
     """Run ``walker`` (a :class:`~.walker.Walker` in single support with its swing leg
     placed) through one half stride and update it exactly as two
     :meth:`~.walker.Walker.run_phase` calls would (state, time, feet, failure)."""
-    from .policies import Frame
-    from .results import Event, StrideFailure
-
-    w = walker.swing_leg
-    if w is None or w not in walker.placements:
-        raise RuntimeError("a half stride starts in single support with the swing leg placed")
-    if walker.failure is not None:
-        raise RuntimeError(f"the walker has failed ({walker.failure}); it cannot continue")
-    s = 3 - w
-    placement = walker.placements[w]
-    foot_s = walker.feet[s]
+    feet_now = walker.feet
+    if len(feet_now) != 1 or walker.failure is not None:
+        raise RuntimeError("a half stride starts in single support, the walker not failed")
+    s = next(iter(feet_now))
+    w = 3 - s
+    placement = walker.placements.get(w)
+    if placement is None:
+        raise RuntimeError(f"leg {w} needs a placement: call place(leg, placement)")
+    foot_s = feet_now[s]
     feet = np.zeros((2, 3))
     feet[s - 1] = foot_s
     active = np.zeros(2, dtype=np.bool_)
@@ -158,25 +163,19 @@ def run_half_stride(walker) -> HalfStride:
                                           walker.rtol, walker.atol, walker._h, ev_t, ev_y,
                                           ev_f)
     walker._h = h
-    walker.t, walker.y = float(t), Y
-    feet_single = {s: foot_s}
-    touchdown = takeoff = failure = None
-    feet_double = None
+    walker.t, walker.y = t, Y
+    foot_w = failure = None
     if out == kn.OK or phase == PHASE_DOUBLE:
-        foot_w = feet[w - 1].copy()
-        feet_double = {s: foot_s, w: foot_w}
-        touchdown = Event("touchdown", w, float(ev_t[0]), foot_w, ev_y[0].copy())
+        foot_w = feet[w - 1]
         del walker.placements[w]
     if out == kn.OK:
-        takeoff = Event("takeoff", s, float(ev_t[1]), foot_s, Y.copy())
-        walker.feet = {w: feet_double[w]}
+        walker.feet = {w: foot_w}
         walker._active = {w: True}
         walker.leading = None
     else:
         failure = walker.failure = StrideFailure.from_code(out, t, s, w)
         if phase == PHASE_DOUBLE:
-            walker.feet = dict(feet_double)
+            walker.feet = {s: foot_s, w: foot_w}
             walker._active = {s: bool(active[s - 1]), w: bool(active[w - 1])}
             walker.leading = w
-    return HalfStride(w, s, touchdown, takeoff, ev_f, failure, phase, feet_single,
-                      feet_double, int(n_rhs))
+    return HalfStride(w, s, ev_t, ev_y, ev_f, foot_w, foot_s, failure, phase, n_rhs)

@@ -15,7 +15,7 @@ from __future__ import annotations
 import hashlib
 from pathlib import Path
 
-#: the modules whose compiled functions depend on each other (half_stride: the env's step)
+#: the modules whose compiled functions depend on each other
 SOURCES = ("kernel.py", "sensitivity.py")
 STAMP = "bslip_jit_sources.sha256"
 

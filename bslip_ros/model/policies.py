@@ -48,7 +48,8 @@ class Placement:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "direction", np.array(self.direction, dtype=float).reshape(-1))
-        object.__setattr__(self, "frame", Frame(self.frame))
+        if type(self.frame) is not Frame:
+            object.__setattr__(self, "frame", Frame(self.frame))
 
     def world_direction(self, v: np.ndarray) -> np.ndarray:
         """The world-frame direction for CoM velocity ``v`` (m/s) at touchdown."""
@@ -71,9 +72,10 @@ def validate_placement(placement: Placement, z_now: float, l0: float) -> Placeme
     u = placement.direction
     if u.shape != (3,):
         raise PlacementError(f"placement direction has shape {u.shape}: must be (3,)")
-    if not np.all(np.isfinite(u)):
+    u0, u1, u2 = float(u[0]), float(u[1]), float(u[2])
+    if not (math.isfinite(u0) and math.isfinite(u1) and math.isfinite(u2)):
         raise PlacementError(f"placement direction {u.tolist()} is not finite")
-    norm = float(np.linalg.norm(u))
+    norm = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)  # plain floats: the env's step is hot
     if abs(norm - 1.0) > 1e-6:
         raise PlacementError(f"placement direction {u.tolist()} is not a unit vector "
                              f"(|u| = {norm:.9g}; must be within 1e-6 of 1)")

@@ -69,18 +69,22 @@ def frame_name(frame: Frame | str) -> str:
     return str(getattr(frame, "value", frame))
 
 
+_FRAMES = {f.value: f for f in Frame}
+
+
 def make_placement(direction: Sequence[float], frame: Frame | str) -> Placement:
     """A kernel :class:`Placement` from a direction (3,) and a frame name or :class:`Frame`.
 
     Raises ValueError naming what is wrong (not 3 numbers, an unknown frame); the physical
     checks (unit, pointing down, reachable) are the kernel's, in :meth:`Walker.place`."""
     try:
-        frame_value = frame if isinstance(frame, Frame) else Frame(str(frame))
+        frame_value = frame if isinstance(frame, Frame) else _FRAMES.get(frame) \
+            or Frame(str(frame))
     except ValueError:
         allowed = ", ".join(frame_name(f) for f in Frame)
         raise ValueError(f"frame {frame!r} is unknown: must be one of {allowed}") from None
     try:
-        u = np.asarray(direction, dtype=float).reshape(3)
+        u = np.array(direction, dtype=float).reshape(3)
     except (TypeError, ValueError):
         raise ValueError(f"direction {direction!r} is not 3 numbers") from None
     return Placement(u, frame_value)
@@ -288,21 +292,24 @@ class WalkSession:
         walker = self.walker
         half = run_half_stride(walker)
         out = self._out
-        for i, (event, feet) in enumerate(((half.touchdown, half.feet_single),
-                                           (half.takeoff, half.feet_double))):
-            if event is None:
-                break
-            out.append(Sample(event.t, event.y, half.forces[i], feet, True))
-            out.append(EventRecord(EventKind(event.kind), event.leg, event.t, event.point,
-                                   event.y))
-            if i == 0:
-                self._touched_down(event.leg, event.t)
+        w, s = half.w, half.s
+        feet_single = {s: half.foot_s}
+        if half.foot_w is not None:
+            t_td = float(half.ev_t[0])
+            y_td = half.ev_y[0]
+            out.append(Sample(t_td, y_td, half.ev_f[0], feet_single, True))
+            out.append(EventRecord(EventKind.TOUCHDOWN, w, t_td, half.foot_w.copy(), y_td))
+            self._touched_down(w, t_td)
         if half.failure is not None:
             out.append(Sample(walker.t, walker.y.copy(), walker.forces(), self._contact_feet(),
                               True))
-            self._phase_failed(half.failure, half.touchdown is None)
+            self._phase_failed(half.failure, half.foot_w is None)
             return
-        self._after_event(half.takeoff.kind, half.takeoff.leg, half.takeoff.t)
+        t_to = float(half.ev_t[1])
+        y_to = half.ev_y[1]
+        out.append(Sample(t_to, y_to, half.ev_f[1], {s: half.foot_s, w: half.foot_w}, True))
+        out.append(EventRecord(EventKind.TAKEOFF, s, t_to, half.foot_s.copy(), y_to))
+        self._after_event(EventKind.TAKEOFF.value, s, t_to)
 
     def _touched_down(self, leg: int, t: float) -> None:
         placed = self._placed.get(leg)
@@ -346,19 +353,20 @@ class WalkSession:
 
     def _open_request(self) -> None:
         walker = self.walker
-        if not walker.needs_placement:
+        swing = walker.needs_placement
+        if not swing:
             return
         if self.max_strides and self.strides >= self.max_strides:
             self.state = SessionState.DONE
             return
-        if self.swing_hook is not None and self._hooked != (walker.t, walker.swing_leg):
-            self._hooked = (walker.t, walker.swing_leg)  # once per swing
+        if self.swing_hook is not None and self._hooked != (walker.t, swing):
+            self._hooked = (walker.t, swing)  # once per swing
             try:
-                self.swing_hook(walker, int(walker.swing_leg), self.nominal)
+                self.swing_hook(walker, int(swing), self.nominal)
             except ParameterError as exc:  # e.g. a noise draw outside the valid range
                 self._fail("invalid_parameter", float(walker.t), f"swing hook: {exc}")
                 return
-        request = SwingRequest(int(walker.swing_leg), float(walker.t), walker.y.copy())
+        request = SwingRequest(int(swing), float(walker.t), walker.y.copy())
         self.request = request
         self.requests += 1
         self.state = SessionState.AWAITING_PLACEMENT
@@ -382,9 +390,9 @@ class WalkSession:
                source: PlacementSource) -> PlacementRecord:
         """Place the requested leg (the kernel validates: PlacementError if impossible)."""
         self.walker.place(request.leg, placement)
-        record = PlacementRecord(request.leg, request.t,
-                                 np.array(placement.direction, dtype=float),
-                                 frame_name(placement.frame), source, request.heading)
+        # the Placement's own (fresh, never modified) direction array
+        record = PlacementRecord(request.leg, request.t, placement.direction,
+                                 placement.frame.value, source, request.heading)
         self._previous[request.leg] = placement
         self._placed[request.leg] = (record, None)
         self.request = None
