@@ -37,8 +37,9 @@ def half_stride(Y, t, feet, active, w, u, frame, k, l0, m, g, rtol, atol, h, ev_
                 ev_f):
     """One half stride of swing leg ``w`` (kernel index), in place on ``Y``, ``feet``,
     ``active``; ``ev_t`` (2,), ``ev_y`` (2, 6), ``ev_f`` (2, 2, 3) receive the time, CoM
-    state and leg forces (with the contact state of the phase that ends there) at the
-    touchdown and the takeoff (NaN if not reached).
+    state and leg forces at the touchdown (the stance leg's) and the takeoff (the leading
+    leg's: the contact state after it, as :meth:`~.walker.Walker.run_phase`); NaN if not
+    reached.
 
     Returns ``(outcome, phase, t, h, n_rhs)``: ``outcome`` 0 or the kernel's failure code,
     ``phase`` where it failed (:data:`PHASE_SINGLE` / :data:`PHASE_DOUBLE`), ``t`` the end
@@ -65,7 +66,6 @@ def half_stride(Y, t, feet, active, w, u, frame, k, l0, m, g, rtol, atol, h, ev_
     ev_t[ROW_TOUCHDOWN] = t
     ev_y[ROW_TOUCHDOWN] = Y
     kn.sample_forces(Y.reshape(1, 6), 1, feet, single, k, l0, ev_f, ROW_TOUCHDOWN)
-    both = active.copy()
     out, t, _n, n2, h, _d = kn.run_phase(
         Y, t, feet, active, w, -1, u, frame, du, k, l0, m, g, nc, pf, dpar, rtol, atol,
         kn.H_MAX, kn.T_PHASE_MAX, 0.0, h, ts, ys, fs, 0)
@@ -73,8 +73,8 @@ def half_stride(Y, t, feet, active, w, u, frame, k, l0, m, g, rtol, atol, h, ev_
         return out, PHASE_DOUBLE, t, h, n1 + n2
     ev_t[ROW_TAKEOFF] = t
     ev_y[ROW_TAKEOFF] = Y
-    both[w] = True  # the leading leg is loaded at the takeoff (else the phase failed)
-    kn.sample_forces(Y.reshape(1, 6), 1, feet, both, k, l0, ev_f, ROW_TAKEOFF)
+    # with the contact state after the takeoff (the trailing leg off), as Walker.run_phase
+    kn.sample_forces(Y.reshape(1, 6), 1, feet, active, k, l0, ev_f, ROW_TAKEOFF)
     return out, PHASE_DOUBLE, t, h, n1 + n2
 
 
