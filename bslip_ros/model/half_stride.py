@@ -137,7 +137,8 @@ def _param_arrays(params) -> tuple[np.ndarray, np.ndarray]:
 def run_half_stride(walker) -> HalfStride:
     """Run ``walker`` (a :class:`~.walker.Walker` in single support with its swing leg
     placed) through one half stride and update it exactly as two
-    :meth:`~.walker.Walker.run_phase` calls would (state, time, feet, failure)."""
+    :meth:`~.walker.Walker.run_phase` calls would (state, time, feet, touchdown count,
+    failure)."""
     feet_now = walker.feet
     if len(feet_now) != 1 or walker.failure is not None:
         raise RuntimeError("a half stride starts in single support, the walker not failed")
@@ -168,6 +169,7 @@ def run_half_stride(walker) -> HalfStride:
     if out == kn.OK or phase == PHASE_DOUBLE:
         foot_w = feet[w - 1]
         del walker.placements[w]
+        walker.touchdowns += 1
     if out == kn.OK:
         walker.feet = {w: foot_w}
         walker._active = {w: True}

@@ -8,7 +8,10 @@ arguments itself, before ``rclpy.init``. A params file is one a lab shares betwe
 (:class:`RosArgsError`, exit status 2); the rest is returned as notes (printed once, on
 stderr) or left alone:
 
-- refused: a params file that cannot be read, is not UTF-8 text, is not valid YAML, has no
+- refused: a params file that cannot be read, is not a regular file (a FIFO or device: by
+  type, without blocking), is larger than :data:`MAX_PARAMS_FILE_BYTES`, holds an alias
+  bomb or a recursive alias (:func:`bslip_ros.bounded_io.load_yaml`), is not UTF-8 text,
+  is not valid YAML, has no
   ``<node>: ros__parameters:`` block, or whose blocks match no node of this process although
   they name bslip nodes (a namespace mismatch: ``bslip_simulator:`` under ``__ns:=/robot1``;
   the hint says ``/**/bslip_simulator:``);
@@ -45,7 +48,11 @@ from pathlib import Path
 
 import yaml
 
+from bslip_ros.bounded_io import BoundedReadError, load_yaml, read_limited
 from bslip_ros.parameters.nodes import NODES, known_names
+
+#: largest params file read (ours are ~2 KB)
+MAX_PARAMS_FILE_BYTES = 1 << 20
 
 #: ROS options that take one argument (everything else after --ros-args is a flag)
 _WITH_ARGUMENT = {"-r", "--remap", "-p", "--param", "--params-file", "-e", "--enclave",
@@ -236,7 +243,9 @@ def load_params_file(path: str) -> list[tuple[str, dict]]:
     """The blocks of one params file; :class:`RosArgsError` unless it is UTF-8 YAML with at
     least one ``<node>: ros__parameters:`` block."""
     try:
-        raw = Path(path).read_bytes()
+        raw = read_limited(Path(path), MAX_PARAMS_FILE_BYTES, "params file")
+    except BoundedReadError as exc:
+        raise RosArgsError(f"{exc}: refused") from None
     except OSError as exc:
         raise RosArgsError(f"params file {path}: cannot read it: {exc.strerror}") from None
     try:
@@ -246,7 +255,9 @@ def load_params_file(path: str) -> list[tuple[str, dict]]:
             f"params file {path}: not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset "
             f"{exc.start}); save it as UTF-8 YAML") from None
     try:
-        tree = yaml.safe_load(text)
+        tree = load_yaml(text)
+    except BoundedReadError as exc:
+        raise RosArgsError(f"params file {path}: refused: {exc}") from None
     except yaml.YAMLError as exc:
         where = getattr(exc, "problem_mark", None)
         line = f" (line {where.line + 1})" if where is not None else ""
