@@ -13,7 +13,8 @@ The payload fields are filled only when ``ok``; otherwise they keep their defaul
 (``None``, NaN or empty). Units are SI (m, m/s, s, rad, 1/m), frames those of the nodes
 (``world``, REP 103); signs follow ROS (a counter-clockwise turn has positive curvature).
 The payloads are the results layer's records (:mod:`bslip_ros.results`, docs/results.md),
-read with their one parser (``from_json``).
+read with their one parser (``from_json``); the services are
+:mod:`bslip_ros.nodes.gait_service` and :mod:`bslip_ros.nodes.recorder_node`.
 """
 
 from __future__ import annotations

@@ -37,18 +37,18 @@ from rclpy.parameter import Parameter
 from rclpy.utilities import remove_ros_args
 
 from bslip_ros.exit_codes import EXIT_USAGE
-from bslip_ros.model import curvature_from_sections, radius_from_curvature
 from bslip_ros.nodes import messages as m
 from bslip_ros.nodes.controller import ControllerNode
 from bslip_ros.nodes.controller_loader import ControllerLoadError, controller_factory
 from bslip_ros.nodes.runner import preflight, run_nodes
 from bslip_ros.nodes.simulator import SimulatorNode
 from bslip_ros.parameters.entry import bringup_parser, options_text
+from bslip_ros.results import GaitMonitor, RadiusSummary
 
 PROG = "bslip-bringup"
 
 
-def _analyzer_factory() -> Callable[[], Node] | None:
+def _analyzer_factories() -> list[Callable[[], Node]]:
     try:
         module = importlib.import_module("bslip_ros.nodes.analyzer")
     except ModuleNotFoundError as exc:
@@ -56,33 +56,28 @@ def _analyzer_factory() -> Callable[[], Node] | None:
             raise
         print(f"{PROG}: warning: bslip_ros.nodes.analyzer not found; running without the "
               "analyzer", file=sys.stderr)
-        return None
-    return module.AnalyzerNode
+        return []
+    return module.analyzer_factories()
 
 
-def measured_radius(poses: list) -> tuple[float, int]:
-    """Walking radius (m, ROS sign: CCW positive; inf when straight) from stride poses
-    (geometry_msgs/PoseStamped at successive sections): r = 1 / mean curvature over the
-    strides, curvature 2 sin(gamma/2) / d per stride. Returns (radius, strides used)."""
-    kappas = []
-    for a, b in zip(poses[:-1], poses[1:], strict=True):
-        pa, pb = m.xyz(a.pose.position), m.xyz(b.pose.position)
-        ya, yb = m.quaternion_yaw(a.pose.orientation), m.quaternion_yaw(b.pose.orientation)
-        _gamma, _d, kappa = curvature_from_sections(
-            pa, np.array([math.cos(ya), math.sin(ya), 0.0]),
-            pb, np.array([math.cos(yb), math.sin(yb), 0.0]))
-        kappas.append(kappa)
-    if not kappas:
-        return math.nan, 0
-    return radius_from_curvature(float(np.mean(kappas))), len(kappas)
+def measured_radius(poses: list) -> RadiusSummary:
+    """The walking radius of every stride between the stride poses (geometry_msgs/PoseStamped
+    at successive sections): the gait service's estimator (the same
+    :func:`~bslip_ros.nodes.messages.add_stride_pose` into a
+    :class:`~bslip_ros.results.GaitMonitor`, ``~/walking_radius``'s summary over all strides;
+    ``radius_of_mean_curvature`` is the walk's radius, m, CCW positive, inf when straight)."""
+    monitor = GaitMonitor()
+    for msg in poses:
+        m.add_stride_pose(monitor, msg)
+    return monitor.summary()
 
 
 def recorded_vs_published(sim: SimulatorNode, counts: dict[str, int]) -> str:
     """``"published == recorded on all N topics"`` or the topics that differ."""
     differ = [f"{t} {n} published, {counts.get(t, 0)} recorded"
-              for t, n in sorted(sim.published.items()) if counts.get(t, 0) != n]
+              for t, n in sorted(sim.out.published.items()) if counts.get(t, 0) != n]
     if not differ:
-        return f"published == recorded on all {len(sim.published)} simulator topics"
+        return f"published == recorded on all {len(sim.out.published)} simulator topics"
     return "MISSING in the bag: " + "; ".join(differ)
 
 
@@ -101,10 +96,10 @@ def result_lines(nodes: list[Node], closed: dict[str, dict]) -> list[str]:
     for path, info in closed.items():
         lines.append(f"bag: {path} ({info.get('messages', 0)} messages; "
                      f"{recorded_vs_published(sim, info.get('counts', {}))})")
-    lines.append(f"simulator: {sim.state}{': ' + sim.reason if sim.reason else ''}")
-    if sim.section_xc:
-        xc = sim.section_xc[-1]
-        line = f"x_c after stride {len(sim.section_xc)} (from odom + touchdown points): " \
+    lines.append(f"simulator: {sim.walk.state}{': ' + sim.reason if sim.reason else ''}")
+    if sim.out.section_xc:
+        xc = sim.out.section_xc[-1]
+        line = f"x_c after stride {len(sim.out.section_xc)} (from odom + touchdown points): " \
                f"{np.array2string(xc, precision=10)}"
         if sim.periodic is not None:
             line += f"; max |x_c - periodic| = {np.max(np.abs(xc - sim.periodic.xc)):.2e}"
@@ -115,8 +110,10 @@ def result_lines(nodes: list[Node], closed: dict[str, dict]) -> list[str]:
                      f"{np.array2string(sol.xc, precision=10)}, max |eigenvalue| "
                      f"{sol.max_abs_eigenvalue:.4f} ({'stable' if sol.stable else 'unstable'})")
         lines.append(f"walking radius (core): {sol.metrics.radius:.6g} m")
-    r, n = measured_radius(list(sim.stride_poses))
-    lines.append(f"walking radius measured from {n} stride poses: {r:.6g} m")
+    measured = measured_radius(list(sim.out.stride_poses))
+    lines.append(f"walking radius measured over {measured.n_strides} strides (the estimator of "
+                 f"~/walking_radius): {measured.radius_of_mean_curvature:.6g} m "
+                 f"({'straight' if measured.straight else '1 / mean curvature'})")
     return lines
 
 
@@ -194,9 +191,7 @@ def main(args: list[str] | None = None) -> int:
     # the recorder first and the simulator last, so the analyzer sees its first message
     factories: list[Callable[[], Node]] = []
     if not opts.no_analyzer:
-        analyzer = _analyzer_factory()
-        if analyzer is not None:
-            factories.append(analyzer)
+        factories += _analyzer_factories()
     if not opts.no_controller:
         factories.append(controller)
     if opts.live:

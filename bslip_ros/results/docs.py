@@ -41,6 +41,11 @@ bringup summary all go through them.
 #: Keys renamed in schema 1 (before it the outputs had no schema_version).
 RENAMES: tuple[tuple[str, str, str], ...] = (
     ("every JSON document", "(none)", "`schema_version` first"),
+    ("`~/start_recording`, `~/stop_recording`, the bag's `/bslip/walker`", "(none)",
+     "`schema_version` first"),
+    ("`make run` (bringup summary)", "`walking radius measured from N stride poses: r m` "
+     "(its own 1 / mean curvature)", "`walking radius measured over N strides (the estimator "
+     "of ~/walking_radius): r m`: the gait service's GaitMonitor, bit for bit"),
     ("`bslip solve --json`", "`xc` (a list of 5)", "`x_c` (an object), plus `walker`, "
      "`policy`, `straight`, `speed`, `found`"),
     ("`bslip solve --json`, `~/find_periodic_solution`", "`max_abs_eigenvalue`",
