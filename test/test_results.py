@@ -78,7 +78,7 @@ def _examples() -> dict[type, Record]:
             StrideTimes(3, (0.5, 0.5, 0.5), Stats.of([0.5, 0.5, 0.5])), summary,
             (0.0, 0.1), (0.0, 0.01), Stats(), {"leg1": 900.0, "leg2": None},
             EnergyCheck(800.0, 800.0, 0.0, 1e-9, 1e-12), {"walker": {"k1": 1.0}},
-            ("a.png",)),
+            run={"n": 2, "of": 3}, plots=("a.png",)),
         StrideTimes: StrideTimes(2, (0.5, 0.6), Stats.of([0.5, 0.6])),
         Stats: Stats.of([1.0, 2.0, 4.0]),
         EnergyCheck: EnergyCheck(800.0, 800.1, 0.1, 0.2, 2.5e-4),

@@ -12,6 +12,7 @@ outcomes (``flight``, ``fall``, ``no_touchdown``, ``no_takeoff``, ``leading_leg_
 from __future__ import annotations
 
 import enum
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -79,12 +80,15 @@ class Failure(Record):
     detail: str = value("human-readable detail", kind="str")
     code: int = value("the compiled kernel's outcome code (0: not a kernel outcome)",
                       kind="int")
-    touchdown_t: float | None = value("when the placement the failing motion followed "
-                                      "touched down (null: it had not, or none)", "s",
-                                      default=None)
+    touchdown_t: float = value("when the placement the failing motion followed touched "
+                               "down (NaN, JSON null: it had not, or none)", "s")
     #: the walk session's placement the failing motion followed (its PlacementRecord; None
     #: if none or the failure is the placement itself; not serialised: see ``detail``)
     placement: object | None = None
+
+    def __post_init__(self) -> None:
+        if self.touchdown_t is None:  # "had not touched down"
+            object.__setattr__(self, "touchdown_t", math.nan)
 
     @property
     def termination(self) -> str:

@@ -293,7 +293,7 @@ def _to_flat(name: str, meta: Mapping[str, Any], v: Any) -> dict[str, Any]:
         parts = [p for e in vals for p in (e.real, e.imag)]
         return dict(zip(_flat_names(name, meta), map(float, parts), strict=True))
     if kind == "float":
-        return {name: math.nan if v is None else float(v)}
+        return {name: float(v)}
     if kind == "int":
         return {name: int(v)}
     if kind == "bool":
