@@ -193,3 +193,29 @@ def test_the_executable_exits_2_on_a_near_miss(tmp_path, text, status, fragment)
                           timeout=120, stdin=subprocess.DEVNULL, cwd=tmp_path)
     assert proc.returncode == status, proc.stderr
     assert fragment in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_a_namespaced_walker_gets_its_own_clock_unless_clock_is_remapped():
+    from bslip_ros.parameters.ros_args import with_walker_clock
+
+    assert with_walker_clock(["x", "--ros-args", "-r", "__ns:=/robot1"])[-3:] == [
+        "--ros-args", "-r", "/clock:=clock"]
+    mine = ["x", "--ros-args", "-r", "/clock:=/sim/clock"]
+    assert with_walker_clock(mine) == mine
+
+
+def test_node_prefixed_p_rules_reach_namespaced_nodes_through_a_params_file():
+    import yaml
+
+    from bslip_ros.parameters.ros_args import namespaced_node_params
+
+    argv = ["x", "--ros-args", "-r", "__ns:=/robot1", "-p", "bslip_simulator:publish_rate:=50.0",
+            "-p", "bslip_analyzer:bag_name:=run1", "-p", "dk:=400.0", "-p", "other:k:=1"]
+    args, text = namespaced_node_params(argv, ALL)
+    assert args == ["x", "--ros-args", "-r", "__ns:=/robot1", "-p", "dk:=400.0",
+                    "-p", "other:k:=1"]
+    assert yaml.safe_load(text) == {
+        "/**/bslip_simulator": {"ros__parameters": {"publish_rate": 50.0}},
+        "/**/bslip_analyzer": {"ros__parameters": {"bag_name": "run1"}}}
+    root = ["x", "--ros-args", "-p", "bslip_simulator:publish_rate:=50.0"]
+    assert namespaced_node_params(root, ALL) == (root, "")  # rcl matches it in /

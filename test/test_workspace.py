@@ -327,27 +327,47 @@ def _substitute(text: str, args: dict[str, str], install_root: Path, where: str)
     return text
 
 
-@pytest.mark.parametrize("name", ["walker.launch.xml", "external_controller.launch.xml"])
+LAUNCH_FILES = ("walker.launch.xml", "external_controller.launch.xml", "two_walkers.launch.xml")
+
+
+@pytest.mark.parametrize("name", LAUNCH_FILES)
 def test_launch_file_names_only_what_is_installed(install, name):
+    from bslip_ros.parameters.nodes import known_names
+
     path = install / "share" / "bslip_ros" / "launch" / name
     root = ET.parse(path).getroot()
     assert root.tag == "launch"
     install_root = install.parent
     args = {}
     for a in root.iter("arg"):
-        args[a.get("name")] = _substitute(a.get("default", ""), args, install_root, name)
-    assert "params_file" in args, f"{name}: no params_file argument"
+        if a.get("value") is None:  # declared here (an <include>'s <arg value=> is passed on)
+            args[a.get("name")] = _substitute(a.get("default", ""), args, install_root, name)
     nodes = list(root.iter("node"))
-    assert nodes, f"{name}: no <node>"
+    includes = list(root.iter("include"))
+    assert nodes or includes, f"{name}: no <node> nor <include>"
+    assert "params_file" in args or includes, f"{name}: no params_file argument"
+    for inc in includes:
+        included = Path(_substitute(inc.get("file"), args, install_root, name))
+        assert included.is_file(), f"{name}: includes {included}, not installed"
+        declared = {a.get("name") for a in ET.parse(included).getroot().iter("arg")}
+        for a in inc.iter("arg"):
+            assert a.get("name") in declared, f"{name}: {included.name} has no arg {a.get('name')}"
+            _substitute(a.get("value"), args, install_root, name)
     for node in nodes:
         pkg, exe, node_name = node.get("pkg"), node.get("exec"), node.get("name")
         exe_path = install_root / pkg / "lib" / pkg / exe
         assert exe_path.is_file() and os.access(exe_path, os.X_OK), f"{name}: {pkg}/{exe}"
+        if node.get("namespace") is not None:
+            _substitute(node.get("namespace"), args, install_root, name)
         for param in node.iter("param"):
+            if param.get("from") is None:  # one parameter: a parameter of that node
+                assert param.get("name") in known_names(node_name), \
+                    f"{name}: {node_name} has no parameter {param.get('name')}"
+                continue
             params_file = Path(_substitute(param.get("from"), args, install_root, name))
             assert params_file.is_file(), f"{name}: {params_file} does not exist"
             blocks = yaml.safe_load(params_file.read_text())
-            assert node_name in blocks or "/**" in blocks, (
+            assert f"/**/{node_name}" in blocks or "/**" in blocks, (
                 f"{name}: {params_file.name} has no block for node {node_name} nor /**")
 
 

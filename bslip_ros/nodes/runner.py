@@ -22,8 +22,11 @@ Executor: one policy for every executable, :data:`EXECUTOR` (chosen by
 
 from __future__ import annotations
 
+import atexit
+import os
 import signal
 import sys
+import tempfile
 import threading
 import time
 from collections.abc import Callable, Sequence
@@ -44,7 +47,12 @@ from bslip_ros.nodes.parameters import NodeParameterError
 from bslip_ros.parameters.entry import EARLY_SIGNALS
 from bslip_ros.parameters.help import handle_help
 from bslip_ros.parameters.nodes import EXECUTABLES
-from bslip_ros.parameters.ros_args import RosArgsError, check_ros_args
+from bslip_ros.parameters.ros_args import (
+    RosArgsError,
+    check_ros_args,
+    namespaced_node_params,
+    with_walker_clock,
+)
 
 #: The executor of every bslip executable: ``"single"`` (rclpy's SingleThreadedExecutor, the
 #: analyzer draining its subscription queues in its callbacks). Measured against the
@@ -95,6 +103,21 @@ def preflight(prog: str, argv: Sequence[str], description: str, options: str = "
             _NOTED.add(note)
             print(f"{prog}: note: {note}", file=sys.stderr)
     return None
+
+
+def ros_init_args(prog: str, argv: Sequence[str]) -> list[str]:
+    """The arguments for ``rclpy.init``: a namespaced walker's clock is its own
+    (``-r /clock:=clock``, :func:`~bslip_ros.parameters.ros_args.with_walker_clock`), and
+    ``-p <our node>:name:=value`` still reaches that node in a namespace (moved into a params
+    file, :func:`~bslip_ros.parameters.ros_args.namespaced_node_params`; removed at exit)."""
+    args, text = namespaced_node_params(argv, EXECUTABLES[prog])
+    if text:
+        fd, path = tempfile.mkstemp(prefix="bslip_node_params_", suffix=".yaml")
+        with os.fdopen(fd, "w") as fh:
+            fh.write(text)
+        atexit.register(lambda: os.path.exists(path) and os.unlink(path))
+        args += ["--ros-args", "--params-file", path]
+    return with_walker_clock(args)
 
 
 def make_executor(kind: str = EXECUTOR) -> Executor:
@@ -159,7 +182,7 @@ def run_nodes(
     try:
         # rclpy's own handlers would raise KeyboardInterrupt inside whatever callback runs
         # (the EventsExecutor then logs it as a FATAL traceback); ours only ask the loop to end
-        rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+        rclpy.init(args=ros_init_args(prog, argv), signal_handler_options=SignalHandlerOptions.NO)
     except RuntimeError as exc:  # RCLError: unreadable --params-file, bad --ros-args
         print(f"{prog}: error: {str(exc).splitlines()[0]}", file=sys.stderr)
         return EXIT_USAGE

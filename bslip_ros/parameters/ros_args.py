@@ -353,3 +353,66 @@ def _namespace_hint(block: str, name: str) -> str:
         return ""
     return (f" (a bare '{name}:' block matches that node in the root namespace only; "
             f"write '/**/{name}:' to match it in any namespace)")
+
+
+#: the remap that gives every node its walker's clock: ``/clock`` -> ``clock``, relative, so
+#: a node in namespace ``/robot1`` publishes and reads ``/robot1/clock`` (its TimeSource
+#: too) and a node in ``/`` keeps ``/clock`` (docs/nodes.md "Several walkers")
+WALKER_CLOCK_REMAP = ("-r", "/clock:=clock")
+
+
+def with_walker_clock(argv: Sequence[str]) -> list[str]:
+    """``argv`` plus ``--ros-args -r /clock:=clock`` unless it remaps ``/clock`` itself (the
+    user's choice wins: ``-r /clock:=/sim/clock``, ``-r bslip_simulator:/clock:=...``)."""
+    args = list(argv)
+    inside = False
+    for i, arg in enumerate(args):
+        if arg == "--ros-args":
+            inside = True
+        elif arg == "--":
+            inside = False
+        elif inside and arg in ("-r", "--remap") and i + 1 < len(args):
+            left = args[i + 1].split(":=", 1)[0]
+            if left.rpartition(":")[2] in ("/clock", "clock"):
+                return args
+    return [*args, "--ros-args", *WALKER_CLOCK_REMAP]
+
+
+def namespaced_node_params(argv: Sequence[str], nodes: Sequence[str]) -> tuple[list[str], str]:
+    """rcl matches the node prefix of ``-p node:name:=value`` only against a node in the root
+    namespace, so under ``-r __ns:=/robot1`` ``-p bslip_simulator:publish_rate:=50.0`` would
+    be dropped without a word. Returns ``argv`` without those rules for our ``nodes`` that
+    run in a namespace, and the text of a params file that sets them instead (blocks
+    ``/**/<node>:``; "" when there is none): the caller writes it and appends
+    ``--params-file``. Values are YAML, as rcl reads them."""
+    ros = parse_ros_args(argv)
+    fqns = {node: node_fqn(node, ros.remaps) for node in nodes}
+    moved: dict[str, dict[str, object]] = {}
+    out: list[str] = []
+    args = list(argv)
+    inside = False
+    i = 0
+    while i < len(args):
+        arg = args[i]
+        if arg == "--ros-args":
+            inside = True
+        elif arg == "--":
+            inside = False
+        elif inside and arg in ("-p", "--param") and i + 1 < len(args) and ":=" in args[i + 1]:
+            left, value = args[i + 1].split(":=", 1)
+            node, _, name = left.rpartition(":")
+            if node in fqns and fqns[node] != f"/{node}":
+                try:
+                    parsed = yaml.safe_load(value)
+                except yaml.YAMLError:
+                    parsed = value
+                moved.setdefault(f"/**/{node}", {})[name] = parsed
+                i += 2
+                continue
+        out.append(arg)
+        i += 1
+    if not moved:
+        return out, ""
+    text = yaml.safe_dump({block: {"ros__parameters": values} for block, values in moved.items()},
+                          default_flow_style=False)
+    return out, text
