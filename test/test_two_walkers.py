@@ -75,8 +75,8 @@ def test_two_namespaced_walkers_keep_to_themselves(launch, ros_node, tmp_path):
                    for t in bag), sorted(bag)
         assert f"{ns}/clock" in bag and "/clock" not in bag, sorted(bag)
         stamps = [m.clock.sec * 10**9 + m.clock.nanosec for _, m in bag[f"{ns}/clock"][1]]
-        assert len(stamps) > 100 and all(b >= a for a, b in zip(stamps[:-1], stamps[1:], strict=True)), \
-            "the clock jumped back"
+        steps = [b - a for a, b in zip(stamps[:-1], stamps[1:], strict=True)]
+        assert len(stamps) > 100 and min(steps) >= 0, "the clock jumped back"
         info = yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]
         counts = {t["topic_metadata"]["name"]: t["message_count"]
                   for t in info["topics_with_message_count"]}
