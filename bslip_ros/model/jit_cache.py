@@ -26,7 +26,7 @@ import shutil
 import sys
 from pathlib import Path
 
-#: the modules whose compiled functions depend on each other (half_stride: the env's step)
+#: the modules whose compiled functions depend on each other
 SOURCES = ("kernel.py", "sensitivity.py")
 STAMP = "bslip_jit_sources.sha256"
 
