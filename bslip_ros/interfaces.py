@@ -2,7 +2,8 @@
 
 Every node (simulator, controller, analyzer/recorder) and every test takes its topic names
 from here, so a renamed topic is renamed everywhere. Names are relative (a namespace can
-hold several walkers) except ``/clock``. Types are the ``pkg/msg/Type`` strings of the
+hold several walkers) except ``/clock`` (remapped to the walker's ``<ns>/clock``) and
+``/diagnostics``. Types are the ``pkg/msg/Type`` strings of the
 standard messages (rosbags spells them so; rclpy classes are looked up by the nodes).
 
 The placement contract (docs/placement.md): when leg N takes off, the simulator publishes a
@@ -38,7 +39,11 @@ ODOM = "odom"
 COM_POSE = "com_pose"
 STRIDE = "stride"
 MARKERS = "markers"
-DIAGNOSTICS = "diagnostics"
+#: absolute, where aggregators listen; each status names its walker in ``hardware_id``
+#: (bslip_ros.nodes.diagnostic_names)
+DIAGNOSTICS = "/diagnostics"
+#: absolute here; each walker's executables remap it to ``<namespace>/clock``
+#: (-r /clock:=clock, bslip_ros.parameters.ros_args.with_walker_clock)
 CLOCK = "/clock"
 
 

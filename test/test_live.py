@@ -134,7 +134,7 @@ def test_a_websocket_client_receives_every_channel(launch):
                           a.pose.orientation.w))[2] > 0.5 for a in arrows)  # pushing up
     events = " ".join(e.message for e in got["events"])
     assert "touchdown" in events and "stride" in events
-    assert any("/robot1/bslip_simulator" in d.name for d in got["diagnostics"])
+    assert any(d.name == "robot1/bslip_simulator: walker" for d in got["diagnostics"])
     state = got["state"][-1]
     assert state["version"] == 1 and math.isclose(
         state["speed"], float(np.linalg.norm(state["velocity"])), rel_tol=1e-12)

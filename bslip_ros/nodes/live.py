@@ -2,8 +2,8 @@
 
 :class:`LiveNode` subscribes to the walker's topics in its namespace (``odom``,
 ``leg{N}/wrench``, ``leg{N}/touchdown``, ``leg{N}/takeoff``, ``stride``) and to the
-diagnostics (``/diagnostics``, the walker's statuses: ``hardware_id`` its namespace, and the
-relative ``diagnostics`` of older walkers), and shows them with
+diagnostics (``/diagnostics``, the walker's statuses: ``hardware_id`` its namespace), and
+shows them with
 :class:`bslip_ros.live.view.FoxgloveView` at ``rate`` Hz of wall time. The 500 Hz streams
 are read BEST_EFFORT with depth 1 (a view wants the latest sample: it matches a reliable and
 a best-effort writer, never slows the walker), the events RELIABLE (every touchdown shown).
@@ -55,10 +55,7 @@ class LiveNode(Node):
             self.create_subscription(PointStamped, io.takeoff_topic(leg),
                                      lambda msg, leg=leg: self._takeoff(leg, msg), EVENTS)
         self.create_subscription(PoseStamped, io.STRIDE, self._stride, EVENTS)
-        self.create_subscription(DiagnosticArray, "/diagnostics", self._diagnostics, EVENTS)
-        if self.resolve_topic_name("diagnostics") != "/diagnostics":
-            self.create_subscription(DiagnosticArray, "diagnostics", self._diagnostics, EVENTS)
-        self._seen_diagnostics: set[tuple[int, str]] = set()
+        self.create_subscription(DiagnosticArray, io.DIAGNOSTICS, self._diagnostics, EVENTS)
         self.create_timer(1.0 / float(rate), self._frame)
         print(f"bslip live: serving walker {ns} to Foxglove on {self.view.url} "
               f"(channels under {self.view.base}/)", flush=True)
@@ -83,15 +80,8 @@ class LiveNode(Node):
     def _diagnostics(self, msg: DiagnosticArray) -> None:
         stamp = m.ns_of(msg.header.stamp)
         for status in msg.status:
-            if status.hardware_id not in ("", self._ns, self._ns.strip("/")) and \
-                    status.hardware_id.startswith("/"):
-                continue  # another walker's
-            key = (stamp, status.name)
-            if key in self._seen_diagnostics:  # both the absolute and the relative topic
-                continue
-            self._seen_diagnostics.add(key)
-            if len(self._seen_diagnostics) > 1000:
-                self._seen_diagnostics.clear()
+            if status.hardware_id != self._ns:
+                continue  # another walker's (hardware_id: its namespace)
             self.state.diagnostic(stamp, int.from_bytes(bytes(status.level), "little")
                                   if isinstance(status.level, bytes) else int(status.level),
                                   status.name, status.message,

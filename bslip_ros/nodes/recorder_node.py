@@ -51,6 +51,8 @@ from bslip_ros.bags.recorder import (
     default_bag_name,
     header_stamp_ns,
 )
+from bslip_ros.interfaces import DIAGNOSTICS
+from bslip_ros.nodes.diagnostic_names import own_statuses
 from bslip_ros.nodes.parameters import NodeParameterError, declare_node_parameters
 from bslip_ros.nodes.recorder_report import FailureReport, bag_info
 from bslip_ros.nodes.recorder_topics import (
@@ -154,9 +156,13 @@ class RecorderNode(Node):
         """
         counts = self.received
         cls = msg_class(msgtype)
+        # /diagnostics is shared by every walker: this bag keeps its own walker's statuses
+        own = own_statuses(self) if topic == DIAGNOSTICS else None
 
         def record(data: bytes) -> None:
             if recent is not None and not recent.first(data):
+                return
+            if own is not None and not own(data):
                 return
             counts[topic] += 1
             stamp = header_stamp_ns(msgtype, data)

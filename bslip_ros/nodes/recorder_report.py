@@ -16,6 +16,8 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 
 from bslip_ros.bags.recorder import BagRecorder, StorageError
+from bslip_ros.interfaces import DIAGNOSTICS
+from bslip_ros.nodes.diagnostic_names import hardware_id, status_name
 
 #: period (s, wall) of the storage failure's diagnostics status while it lasts
 FAILURE_PERIOD_S = 1.0
@@ -42,7 +44,7 @@ class FailureReport:
 
     def __init__(self, node: Node) -> None:
         self._node = node
-        self._pub = node.create_publisher(DiagnosticArray, "diagnostics", 100)
+        self._pub = node.create_publisher(DiagnosticArray, DIAGNOSTICS, 100)
         self.status: DiagnosticStatus | None = None
         #: the failure in words (None before the first)
         self.text: str | None = None
@@ -56,8 +58,9 @@ class FailureReport:
                      "running")
         node.get_logger().error(self.text)
         status = DiagnosticStatus(level=DiagnosticStatus.ERROR,
-                                  name=f"{node.get_name()}: recorder",
-                                  message=f"recording stopped: {exc}", hardware_id="bslip")
+                                  name=status_name(node, "recorder"),
+                                  message=f"recording stopped: {exc}",
+                                  hardware_id=hardware_id(node))
         status.values = [KeyValue(key="bag", value=str(rec.path)),
                          KeyValue(key="reason", value=str(exc)),
                          KeyValue(key="messages written", value=str(sum(rec.counts.values())))]

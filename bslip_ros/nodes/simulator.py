@@ -51,6 +51,7 @@ from bslip_ros.model import (
     policy_from_name,
 )
 from bslip_ros.nodes import messages as m
+from bslip_ros.nodes.diagnostic_names import status_name
 from bslip_ros.nodes.parameters import Value, checked_walker, current, declare_node_parameters
 from bslip_ros.nodes.runner import StartupError, run_nodes
 from bslip_ros.nodes.service_qos import service_qos
@@ -317,7 +318,7 @@ class SimulatorNode(Node):
 
     # --- diagnostics ------------------------------------------------------------------------
     def _diag(self, level: bytes, message: str) -> None:
-        self.out.walk_status(f"{self.get_fully_qualified_name()}: walker", level, message,
+        self.out.walk_status(status_name(self, "walker"), level, message,
                              self.walk, {"leg_placement": str(self.cfg["leg_placement"]),
                                          "walker_updates_refused": str(self.updates.refused)})
 

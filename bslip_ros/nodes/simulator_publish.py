@@ -5,7 +5,8 @@ Published (names relative, frame ``frame_id``, default ``world``): ``odom``
 the horizontal velocity), ``leg{1,2}/wrench`` (force of the leg on the CoM, N; zero in swing),
 ``leg{1,2}/touchdown`` and ``leg{1,2}/takeoff`` (foot point, stamped at the event),
 ``leg{1,2}/swing`` (swing requests), ``stride`` (CoM and heading at every section),
-``markers``, ``diagnostics``, ``/clock``; the state at every event instant is a sample.
+``markers`` (with the leg forces as arrows at the feet), ``/diagnostics`` (absolute:
+:mod:`bslip_ros.nodes.diagnostic_names`), ``/clock``; the state at every event instant is a sample.
 
 :class:`WalkPublisher` turns the walk session's records (:mod:`bslip_ros.session.records`)
 into standard messages on the simulator's topics (:data:`bslip_ros.interfaces.SIMULATOR_TOPICS`,
@@ -31,6 +32,7 @@ from visualization_msgs.msg import MarkerArray
 
 from bslip_ros import interfaces as io
 from bslip_ros.nodes import messages as m
+from bslip_ros.nodes.diagnostic_names import hardware_id
 from bslip_ros.nodes.topic_qos import stream_qos, topic_qos
 from bslip_ros.session import (
     EventKind,
@@ -58,6 +60,7 @@ class WalkPublisher:
 
     def __init__(self, node: Node, frame: str, depth: int, trail_length: int) -> None:
         self.frame = frame
+        self.hardware_id = hardware_id(node)
         self._msgs = m.StateMessages(frame)
         # topic_qos: swing requests TRANSIENT_LOCAL (for a controller that (re)starts during
         # a hold, and a recorder that matches late), the rest VOLATILE; markers (~11 KB
@@ -101,7 +104,8 @@ class WalkPublisher:
             self._next_marker_t = sample.t + 1.0 / markers_rate
             self._trail.append(sample.y[:3].copy())
             self.publish(io.MARKERS, m.walker_markers(
-                ns, sample.y, sample.feet, list(self._footholds), list(self._trail), self.frame))
+                ns, sample.y, sample.feet, list(self._footholds), list(self._trail), self.frame,
+                forces=sample.forces))
 
     def event(self, record: EventRecord, ns: int) -> None:
         """A touchdown or takeoff (the foot point, stamped at the event)."""
@@ -157,7 +161,7 @@ class WalkPublisher:
                   "strides": str(walk.strides), **extra, "requests": str(session.requests),
                   "refusals": str(session.refusals), "reason": walk.reason}
         status = DiagnosticStatus(
-            level=level, name=name, message=message, hardware_id="bslip_ros",
+            level=level, name=name, message=message, hardware_id=self.hardware_id,
             values=[KeyValue(key=k, value=v) for k, v in values.items()] + [
                 KeyValue(key=f"published {t}", value=str(n + (t == topic)))
                 for t, n in sorted(self.published.items())])
