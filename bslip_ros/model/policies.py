@@ -24,6 +24,8 @@ from typing import Protocol
 
 import numpy as np
 
+from bslip_ros.results import heading
+
 from .params import WalkerParams
 
 
@@ -48,14 +50,15 @@ class Placement:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "direction", np.array(self.direction, dtype=float).reshape(-1))
-        object.__setattr__(self, "frame", Frame(self.frame))
+        if type(self.frame) is not Frame:
+            object.__setattr__(self, "frame", Frame(self.frame))
 
     def world_direction(self, v: np.ndarray) -> np.ndarray:
         """The world-frame direction for CoM velocity ``v`` (m/s) at touchdown."""
         u = self.direction
         if self.frame is Frame.WORLD:
             return u.copy()
-        psi = math.atan2(v[1], v[0])
+        psi = heading(v)
         c, s = math.cos(psi), math.sin(psi)
         return np.array([c * u[0] - s * u[1], s * u[0] + c * u[1], u[2]])
 
@@ -71,9 +74,10 @@ def validate_placement(placement: Placement, z_now: float, l0: float) -> Placeme
     u = placement.direction
     if u.shape != (3,):
         raise PlacementError(f"placement direction has shape {u.shape}: must be (3,)")
-    if not np.all(np.isfinite(u)):
+    u0, u1, u2 = float(u[0]), float(u[1]), float(u[2])
+    if not (math.isfinite(u0) and math.isfinite(u1) and math.isfinite(u2)):
         raise PlacementError(f"placement direction {u.tolist()} is not finite")
-    norm = float(np.linalg.norm(u))
+    norm = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)  # plain floats: the env's step is hot
     if abs(norm - 1.0) > 1e-6:
         raise PlacementError(f"placement direction {u.tolist()} is not a unit vector "
                              f"(|u| = {norm:.9g}; must be within 1e-6 of 1)")

@@ -15,6 +15,9 @@ process then exits by itself after N strides and prints the result: the walker, 
 periodic solution and walking radius, and the radius and x_c measured from what the
 simulator published (stride poses, odometry, touchdown points).
 
+``--live`` also runs the ``bslip_live`` node (:mod:`bslip_ros.nodes.live`): the walker served
+to Foxglove over WebSocket on ``--live-host``:``--live-port`` (default 127.0.0.1:8765).
+
 ``--controller my_pkg.my_module:MyController`` runs that class (imported with the current
 directory on ``sys.path``) instead of the built-in controller node, in the same process
 (:mod:`bslip_ros.nodes.controller_loader`).
@@ -34,13 +37,13 @@ from rclpy.parameter import Parameter
 from rclpy.utilities import remove_ros_args
 
 from bslip_ros.exit_codes import EXIT_USAGE
-from bslip_ros.model import curvature_from_sections, radius_from_curvature
 from bslip_ros.nodes import messages as m
 from bslip_ros.nodes.controller import ControllerNode
 from bslip_ros.nodes.controller_loader import ControllerLoadError, controller_factory
 from bslip_ros.nodes.runner import preflight, run_nodes
 from bslip_ros.nodes.simulator import SimulatorNode
 from bslip_ros.parameters.entry import bringup_parser, options_text
+from bslip_ros.results import GaitMonitor, RadiusSummary
 
 PROG = "bslip-bringup"
 
@@ -57,21 +60,16 @@ def _analyzer_factories() -> list[Callable[[], Node]]:
     return module.analyzer_factories()
 
 
-def measured_radius(poses: list) -> tuple[float, int]:
-    """Walking radius (m, ROS sign: CCW positive; inf when straight) from stride poses
-    (geometry_msgs/PoseStamped at successive sections): r = 1 / mean curvature over the
-    strides, curvature 2 sin(gamma/2) / d per stride. Returns (radius, strides used)."""
-    kappas = []
-    for a, b in zip(poses[:-1], poses[1:], strict=True):
-        pa, pb = m.xyz(a.pose.position), m.xyz(b.pose.position)
-        ya, yb = m.quaternion_yaw(a.pose.orientation), m.quaternion_yaw(b.pose.orientation)
-        _gamma, _d, kappa = curvature_from_sections(
-            pa, np.array([math.cos(ya), math.sin(ya), 0.0]),
-            pb, np.array([math.cos(yb), math.sin(yb), 0.0]))
-        kappas.append(kappa)
-    if not kappas:
-        return math.nan, 0
-    return radius_from_curvature(float(np.mean(kappas))), len(kappas)
+def measured_radius(poses: list) -> RadiusSummary:
+    """The walking radius of every stride between the stride poses (geometry_msgs/PoseStamped
+    at successive sections): the gait service's estimator (the same
+    :func:`~bslip_ros.nodes.messages.add_stride_pose` into a
+    :class:`~bslip_ros.results.GaitMonitor`, ``~/walking_radius``'s summary over all strides;
+    ``radius_of_mean_curvature`` is the walk's radius, m, CCW positive, inf when straight)."""
+    monitor = GaitMonitor()
+    for msg in poses:
+        m.add_stride_pose(monitor, msg)
+    return monitor.summary()
 
 
 def recorded_vs_published(sim: SimulatorNode, counts: dict[str, int]) -> str:
@@ -112,8 +110,10 @@ def result_lines(nodes: list[Node], closed: dict[str, dict]) -> list[str]:
                      f"{np.array2string(sol.xc, precision=10)}, max |eigenvalue| "
                      f"{sol.max_abs_eigenvalue:.4f} ({'stable' if sol.stable else 'unstable'})")
         lines.append(f"walking radius (core): {sol.metrics.radius:.6g} m")
-    r, n = measured_radius(list(sim.out.stride_poses))
-    lines.append(f"walking radius measured from {n} stride poses: {r:.6g} m")
+    measured = measured_radius(list(sim.out.stride_poses))
+    lines.append(f"walking radius measured over {measured.n_strides} strides (the estimator of "
+                 f"~/walking_radius): {measured.radius_of_mean_curvature:.6g} m "
+                 f"({'straight' if measured.straight else '1 / mean curvature'})")
     return lines
 
 
@@ -174,6 +174,16 @@ def main(args: list[str] | None = None) -> int:
     except ControllerLoadError as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
+    if opts.live:
+        from bslip_ros.live.view import LiveUnavailable, require_foxglove
+
+        if not 0 <= opts.live_port <= 65535:
+            parser.error(f"--live-port {opts.live_port}: must be in [0, 65535]")
+        try:
+            require_foxglove()
+        except LiveUnavailable as exc:
+            print(f"{PROG}: error: {exc}", file=sys.stderr)
+            return EXIT_USAGE
     overrides = []
     if opts.strides:
         overrides = [Parameter("max_strides", value=opts.strides),
@@ -184,6 +194,10 @@ def main(args: list[str] | None = None) -> int:
         factories += _analyzer_factories()
     if not opts.no_controller:
         factories.append(controller)
+    if opts.live:
+        from bslip_ros.nodes.live import LiveNode
+
+        factories.append(lambda: LiveNode(host=opts.live_host, port=opts.live_port))
     factories.append(lambda: SimulatorNode(parameter_overrides=overrides))
     summary = Summary()
     status = run_nodes(factories, PROG, argv, on_finished=summary.finished,

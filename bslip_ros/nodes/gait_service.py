@@ -1,7 +1,8 @@
 """Gait-service node: the periodic solution of the configured walker and the walking radius.
 
-Services (std_srvs/Trigger; the answer is JSON in ``message``, schema in README "Analyzer and
-bags"; request queues KEEP_LAST 1000, :mod:`bslip_ros.nodes.service_qos`)
+Services (std_srvs/Trigger; the answer is JSON in ``message``: a Solution and a
+WalkingRadius document of :mod:`bslip_ros.results`, schema in docs/results.md; request queues
+KEEP_LAST 1000, :mod:`bslip_ros.nodes.service_qos`)
     ``find_periodic_solution``, ``walking_radius`` under the parameter node's name
     (``/bslip_analyzer/...``). Failures give ``success: false`` and the reason; the node keeps
     running. Solves run in a bounded worker (requests for the same walker share one solve;
@@ -11,9 +12,11 @@ bags"; request queues KEEP_LAST 1000, :mod:`bslip_ros.nodes.service_qos`)
 Topics
     ``periodic_solution`` (std_msgs/Float64MultiArray, transient local, reliable, depth 1,
     under the same name): the latest periodic solution, one labelled dimension per value
-    (:data:`SOLUTION_FIELDS`); solved in the worker at start-up and after every walker
+    (:data:`SOLUTION_FIELDS`: the Solution's numeric columns; read it back with
+    ``Solution.from_array``); solved in the worker at start-up and after every walker
     parameter change, and on each ``find_periodic_solution`` request. Subscribed: ``stride``
-    (the stride poses of :class:`bslip_ros.session.radius.RadiusMonitor`).
+    (the stride poses of a :class:`bslip_ros.results.GaitMonitor`: the estimator of
+    ``analyze-bag`` and of the bringup summary).
 
 Parameters: the walker and ``radius_window`` of the node whose parameters it serves. Alone
 (:func:`main`) the node is ``bslip_analyzer`` and declares them itself; next to a recorder
@@ -25,12 +28,11 @@ a request is taken at once whatever the recorder's executor is doing.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import json
-import math
 import sys
 import threading
 import time
-from typing import TYPE_CHECKING
 
 from geometry_msgs.msg import PoseStamped
 from rclpy.callback_groups import ReentrantCallbackGroup
@@ -49,23 +51,16 @@ from bslip_ros.nodes.service_qos import service_qos
 from bslip_ros.nodes.topic_qos import stream_qos
 from bslip_ros.nodes.walker_params import policy_from_values, walker_from_values, walker_values
 from bslip_ros.parameters.walker import WALKER_PARAMS
-from bslip_ros.session.radius import RadiusMonitor
-
-if TYPE_CHECKING:
-    from bslip_ros.model import PeriodicSolution, WalkerParams
+from bslip_ros.results import Found, GaitMonitor, Solution, WalkingRadius
 
 PROG = "bslip-analyzer"
 
 #: Distinct periodic solves allowed to wait for the worker; beyond: "busy: N requests queued"
 QUERY_QUEUE_LIMIT = 8
 
-#: Values on ``periodic_solution``, in order; each is one labelled dimension of size 1.
-SOLUTION_FIELDS: tuple[str, ...] = (
-    "xc_z", "xc_zdot", "xc_v", "xc_l1", "xc_zeta",
-    "eig1_re", "eig1_im", "eig2_re", "eig2_im", "eig3_re", "eig3_im", "eig4_re", "eig4_im",
-    "max_abs_eigenvalue", "stable", "curvature", "radius", "step_width", "stride_length",
-    "stride_duration", "heading_change", "residual",
-)
+#: Values on ``periodic_solution``, in order; each is one labelled dimension of size 1 (the
+#: Solution record's numeric columns, docs/results.md).
+SOLUTION_FIELDS: tuple[str, ...] = Solution.array_labels()
 
 WALKER_NAMES = frozenset(p.name for p in WALKER_PARAMS)
 
@@ -73,47 +68,17 @@ WALKER_NAMES = frozenset(p.name for p in WALKER_PARAMS)
 STRIDE_DEPTH = 1000
 
 
-def _finite_or_none(x: float) -> float | None:
-    return float(x) if math.isfinite(x) else None
+#: stride poses remembered (the window of a request is at most this long)
+MEMORY = 100_000
 
 
-def solution_json(values: dict, params: WalkerParams, seconds: float,
-                  sol: PeriodicSolution) -> dict:
-    """The ``find_periodic_solution`` answer: ``sol`` of walker ``params`` (from the flat
-    parameter ``values``), solved in ``seconds``."""
-    mt = sol.metrics
-    return {
-        "walker": params.as_dict(),
-        "policy": str(values.get("policy", "bo")),
-        "x_c": dict(zip(("z", "zdot", "v", "l1", "zeta"), map(float, sol.xc), strict=True)),
-        "eigenvalues": [[complex(e).real, complex(e).imag] for e in sol.eigenvalues],
-        "max_abs_eigenvalue": float(sol.max_abs_eigenvalue),
-        "stable": bool(sol.stable),
-        "curvature": float(mt.curvature),
-        "radius": _finite_or_none(mt.radius),
-        "straight": not math.isfinite(mt.radius),
-        "step_width": float(mt.step_width),
-        "stride_length": float(mt.stride_length),
-        "stride_duration": float(mt.stride_duration),
-        "heading_change": float(mt.heading_change),
-        "residual": float(sol.residual),
-        "solve_seconds": seconds,
-    }
-
-
-def solution_array(r: dict) -> Float64MultiArray:
-    """The ``periodic_solution`` message of an answer (:data:`SOLUTION_FIELDS`)."""
-    xc = r["x_c"]
-    values = [xc["z"], xc["zdot"], xc["v"], xc["l1"], xc["zeta"]]
-    for re, im in r["eigenvalues"]:
-        values += [re, im]
-    values += [r["max_abs_eigenvalue"], 1.0 if r["stable"] else 0.0, r["curvature"],
-               math.inf if r["radius"] is None else r["radius"], r["step_width"],
-               r["stride_length"], r["stride_duration"], r["heading_change"], r["residual"]]
+def solution_array(sol: Solution) -> Float64MultiArray:
+    """The ``periodic_solution`` message of a solution (:data:`SOLUTION_FIELDS`)."""
+    labels, values = sol.to_array()
     msg = Float64MultiArray()
-    msg.layout.dim = [MultiArrayDimension(label=f, size=1, stride=1) for f in SOLUTION_FIELDS]
+    msg.layout.dim = [MultiArrayDimension(label=f, size=1, stride=1) for f in labels]
     msg.layout.data_offset = 0
-    msg.data = [float(v) for v in values]
+    msg.data = values
     return msg
 
 
@@ -131,8 +96,10 @@ class GaitServiceNode(Node):
                              start_parameter_services=False)
             self.params_node = owner
         base = self.params_node.get_fully_qualified_name()
-        self.monitor = RadiusMonitor()
-        self._solution_cache: tuple[str, dict] | None = None
+        #: stride poses -> walking radius (thread-safe: fed by the subscription, read by the
+        #: services)
+        self.monitor = GaitMonitor(maxlen=MEMORY)
+        self._solution_cache: tuple[str, Solution] | None = None
         self._solve_lock = threading.Lock()  # one solve at a time (service and background)
         # reentrant: a request waiting for the worker (a pending coroutine) must not hold a
         # mutually exclusive group, or the wake-up and every other request would wait too
@@ -161,14 +128,15 @@ class GaitServiceNode(Node):
             self.solve_in_background()
 
     def _on_stride(self, msg: PoseStamped) -> None:
-        p = msg.pose.position
-        self.monitor.add(m.ns_of(msg.header.stamp), p.x, p.y,
-                         m.quaternion_yaw(msg.pose.orientation))
+        # an earlier stamp than the last starts a new walk (a restarted simulator, a replay)
+        m.add_stride_pose(self.monitor, msg)
 
-    def measured_radius(self) -> dict:
-        """Measured radius of the last ``radius_window`` strides (ValueError if < 2 poses)."""
+    def measured_radius(self, model: Solution | None = None,
+                        model_error: str = "") -> WalkingRadius:
+        """Measured radius of the last ``radius_window`` strides beside ``model`` (ValueError
+        with fewer than 2 stride poses)."""
         window = int(self.params_node.get_parameter("radius_window").value)
-        return self.monitor.measured(window)
+        return self.monitor.walking_radius(window, model, model_error)
 
     # -- periodic solution ---------------------------------------------------------------------
     def solve_in_background(self) -> None:
@@ -188,12 +156,12 @@ class GaitServiceNode(Node):
     def _walker_key(self) -> str:
         return json.dumps(walker_values(self.params_node), sort_keys=True, default=str)
 
-    def cached_solution(self) -> dict | None:
+    def cached_solution(self) -> Solution | None:
         """The periodic solution of the current walker if it is solved already, else None."""
         cache = self._solution_cache
         return cache[1] if cache is not None and cache[0] == self._walker_key() else None
 
-    def periodic_solution(self) -> dict:
+    def periodic_solution(self) -> Solution:
         """The periodic solution of the configured walker (cached per parameter set)."""
         from bslip_ros.model import find_periodic
 
@@ -205,12 +173,14 @@ class GaitServiceNode(Node):
             t0 = time.perf_counter()
             params = walker_from_values(values)
             sol = find_periodic(params, policy=policy_from_values(values))
-            result = solution_json(values, params, time.perf_counter() - t0, sol)
+            found = sol.found or Found(method="continuation", iterations=sol.iterations)
+            result = Solution.of(sol, dataclasses.replace(found, seconds=time.perf_counter() - t0),
+                                 policy=str(values.get("policy", "bo")))
             self._solution_cache = (key, result)
             self.solution_pub.publish(solution_array(result))
             return result
 
-    async def _solution(self) -> dict:
+    async def _solution(self) -> Solution:
         """The current walker's periodic solution: cached, or solved by the worker (raises
         :class:`Busy` at once when its queue is full)."""
         cached = self.cached_solution()
@@ -222,7 +192,7 @@ class GaitServiceNode(Node):
     async def _srv_periodic(self, request: Trigger.Request,
                             response: Trigger.Response) -> Trigger.Response:
         try:
-            response.message = json.dumps(await self._solution())
+            response.message = json.dumps((await self._solution()).to_json(), allow_nan=False)
             response.success = True
         except Busy as exc:
             response.success, response.message = False, str(exc)
@@ -234,23 +204,19 @@ class GaitServiceNode(Node):
     async def _srv_radius(self, request: Trigger.Request,
                           response: Trigger.Response) -> Trigger.Response:
         try:
-            measured = self.measured_radius()
+            self.measured_radius()  # enough stride poses? (before waiting for a solve)
         except ValueError as exc:
             response.success = False
             response.message = str(exc)
             return response
+        sol, error = None, ""
         try:
             sol = await self._solution()
-            model = {"radius": sol["radius"], "curvature": sol["curvature"],
-                     "straight": sol["straight"]}
         except Exception as exc:  # noqa: BLE001 - busy or no solution: still an answer
-            model = {"error": str(exc) if isinstance(exc, Busy)
-                     else f"{type(exc).__name__}: {exc}"}
-        measured["model"] = model
-        if measured.get("radius_mean") is not None and model.get("radius"):
-            measured["relative_difference"] = measured["radius_mean"] / model["radius"] - 1.0
+            error = str(exc) if isinstance(exc, Busy) else f"{type(exc).__name__}: {exc}"
         response.success = True
-        response.message = json.dumps(measured)
+        response.message = json.dumps(self.measured_radius(sol, error).to_json(),
+                                      allow_nan=False)
         return response
 
     # -- its own thread (next to a recorder) ---------------------------------------------------

@@ -6,16 +6,14 @@ topics with their known types (no graph polling; readers and QoS:
 ``output_dir/<bag_name or UTC start time>/`` (metadata.yaml + .mcap) with the message's
 header stamp (sim time) as bag timestamp (:mod:`bslip_ros.bags.recorder`). KEEP_LAST
 ``qos_depth`` (default 5000 = 5 s of slack per topic at 1 kHz).
-Messages are written in the subscription callback (a pre-serialized write costs ~10 us);
-each callback also drains its subscription's queue (SingleThreadedExecutor), lossless to
-~2.4 kHz per topic on the five streaming topics (bench/bench_recorder.py). MCAP chunks are
-closed every ``chunk_seconds`` (wall) or ``chunk_bytes``, so a ``kill -9`` loses at most
-that much. The walker parameters of the node (JSON) go into the bag on ``/bslip/walker``
-(std_msgs/String, once at the first recorded stamp and again after each change) and into
-metadata.yaml ``custom_data["bslip.walker"]``.
-A storage failure (disk full, I/O error, bag removed) stops the bag, not the node: an
-ERROR in the log and on ``diagnostics`` (repeated every second while it lasts); the bag
-keeps its complete chunks (docs/reliability.md).
+Messages are written in the subscription callback (~10 us each), which also drains its
+subscription's queue (SingleThreadedExecutor): lossless to ~2.4 kHz per topic on the five
+streaming topics (bench/bench_recorder.py). MCAP chunks close every ``chunk_seconds`` (wall)
+or ``chunk_bytes``: a ``kill -9`` loses at most that much. The node's walker parameters
+(JSON) go on ``/bslip/walker`` (std_msgs/String, at the first recorded stamp and after each
+change) and into metadata.yaml ``custom_data["bslip.walker"]``. A storage failure (disk
+full, I/O error, bag removed) stops the bag, not the node: an ERROR in the log and on
+``diagnostics`` (every second while it lasts); the bag keeps its complete chunks.
 
 Services (std_srvs/Trigger, JSON in ``message``, README "Analyzer and bags"; request queues
 :mod:`bslip_ros.nodes.service_qos`): ``~/start_recording``, ``~/stop_recording``.
@@ -51,6 +49,8 @@ from bslip_ros.bags.recorder import (
     default_bag_name,
     header_stamp_ns,
 )
+from bslip_ros.interfaces import DIAGNOSTICS
+from bslip_ros.nodes.diagnostic_names import own_statuses
 from bslip_ros.nodes.parameters import NodeParameterError, declare_node_parameters
 from bslip_ros.nodes.recorder_report import FailureReport, bag_info
 from bslip_ros.nodes.recorder_topics import (
@@ -63,6 +63,7 @@ from bslip_ros.nodes.runner import run_nodes
 from bslip_ros.nodes.service_qos import service_qos
 from bslip_ros.nodes.walker_params import walker_from_values, walker_values
 from bslip_ros.parameters.nodes import ANALYZER_PARAMS
+from bslip_ros.results import document
 
 PROG = "bslip-analyzer"
 
@@ -83,7 +84,6 @@ class RecorderNode(Node):
         self.values = {p.name: values[p.name] for p in ANALYZER_PARAMS}
         self.topic_specs = [parse_topic_entry(str(e)) for e in self.values["topics"]]
         self.add_post_set_parameters_callback(self._after_set)
-
         self.recorder: BagRecorder | None = None
         self.last_bag: Path | None = None
         self.received: dict[str, int] = {}
@@ -112,7 +112,6 @@ class RecorderNode(Node):
                 self.subs.append(sub)
             self.topic_types[topic] = msgtype
             self.received[topic] = 0
-
         #: storage failures (ERROR) on ``diagnostics``, next to the simulator's
         self.failure = FailureReport(self)
         qos = service_qos()
@@ -154,9 +153,13 @@ class RecorderNode(Node):
         """
         counts = self.received
         cls = msg_class(msgtype)
+        # /diagnostics is shared by every walker: this bag keeps its own walker's statuses
+        own = own_statuses(self) if topic == DIAGNOSTICS else None
 
         def record(data: bytes) -> None:
             if recent is not None and not recent.first(data):
+                return
+            if own is not None and not own(data):
                 return
             counts[topic] += 1
             stamp = header_stamp_ns(msgtype, data)
@@ -199,7 +202,7 @@ class RecorderNode(Node):
             params = walker_from_values(values).as_dict()
         except ValueError as exc:
             params = {"error": str(exc)}
-        return json.dumps({"parameters": values, "walker": params}, default=str)
+        return json.dumps(document({"parameters": values, "walker": params}), default=str)
 
     def _write_walker(self, stamp: int) -> None:
         text = self._walker_json()
@@ -233,7 +236,7 @@ class RecorderNode(Node):
             self._walker_pending = True
             self.last_bag = path
         self.get_logger().info(f"recording {len(self.topic_types)} topics into {path}")
-        return True, json.dumps({"bag": str(path), "topics": sorted(self.topic_types)})
+        return True, json.dumps(document({"bag": str(path), "topics": sorted(self.topic_types)}))
 
     def drain_queues(self, limit: int = 1_000_000) -> int:
         """Record every message still queued in the subscriptions (at shutdown: the executor
@@ -285,7 +288,7 @@ class RecorderNode(Node):
         info = bag_info(rec, drained)
         if log:
             self.get_logger().info(f"bag closed: {rec.path} ({info['messages']} messages)")
-        return True, json.dumps(info)
+        return True, json.dumps(document(info))
 
     def _tick(self) -> None:
         self.failure.tick()

@@ -22,8 +22,11 @@ Executor: one policy for every executable, :data:`EXECUTOR` (chosen by
 
 from __future__ import annotations
 
+import atexit
+import os
 import signal
 import sys
+import tempfile
 import threading
 import time
 from collections.abc import Callable, Sequence
@@ -44,7 +47,12 @@ from bslip_ros.nodes.parameters import NodeParameterError
 from bslip_ros.parameters.entry import EARLY_SIGNALS
 from bslip_ros.parameters.help import handle_help
 from bslip_ros.parameters.nodes import EXECUTABLES
-from bslip_ros.parameters.ros_args import RosArgsError, check_ros_args
+from bslip_ros.parameters.ros_args import (
+    RosArgsError,
+    check_ros_args,
+    namespaced_node_params,
+    with_walker_clock,
+)
 
 #: The executor of every bslip executable: ``"single"`` (rclpy's SingleThreadedExecutor, the
 #: analyzer draining its subscription queues in its callbacks). Measured against the
@@ -76,17 +84,40 @@ class StartupError(Exception):
     """A node cannot start with its configuration (e.g. no periodic gait); exit status 2."""
 
 
+#: the params-file notes printed so far (each once per process)
+_NOTED: set[str] = set()
+
+
 def preflight(prog: str, argv: Sequence[str], description: str, options: str = "") -> int | None:
     """``--help`` (print the parameters, return 0) and the ``--ros-args`` check (print why,
-    return 2) for executable ``prog``; None = go on. Touches no DDS."""
+    return 2; its notes once on stderr) for executable ``prog``; None = go on. Touches no DDS."""
     if handle_help(prog, description, argv, options):
         return EXIT_OK
     try:
-        check_ros_args(argv, EXECUTABLES[prog])
+        notes = check_ros_args(argv, EXECUTABLES[prog])
     except RosArgsError as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
+    for note in notes:
+        if note not in _NOTED:  # bslip-bringup checks twice: each note once
+            _NOTED.add(note)
+            print(f"{prog}: note: {note}", file=sys.stderr)
     return None
+
+
+def ros_init_args(prog: str, argv: Sequence[str]) -> list[str]:
+    """The arguments for ``rclpy.init``: a namespaced walker's clock is its own
+    (``-r /clock:=clock``, :func:`~bslip_ros.parameters.ros_args.with_walker_clock`), and
+    ``-p <our node>:name:=value`` still reaches that node in a namespace (moved into a params
+    file, :func:`~bslip_ros.parameters.ros_args.namespaced_node_params`; removed at exit)."""
+    args, text = namespaced_node_params(argv, EXECUTABLES[prog])
+    if text:
+        fd, path = tempfile.mkstemp(prefix="bslip_node_params_", suffix=".yaml")
+        with os.fdopen(fd, "w") as fh:
+            fh.write(text)
+        atexit.register(lambda: os.path.exists(path) and os.unlink(path))
+        args += ["--ros-args", "--params-file", path]
+    return with_walker_clock(args)
 
 
 def make_executor(kind: str = EXECUTOR) -> Executor:
@@ -203,7 +234,8 @@ def _init_rclpy(prog: str, argv: list[str]) -> bool:
     KeyboardInterrupt inside whatever callback runs; ours only ask the loop to end); False
     (and why on stderr) for an unreadable --params-file or bad --ros-args."""
     try:
-        rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+        rclpy.init(args=ros_init_args(prog, argv),
+                   signal_handler_options=SignalHandlerOptions.NO)
     except RuntimeError as exc:  # RCLError
         print(f"{prog}: error: {str(exc).splitlines()[0]}", file=sys.stderr)
         return False

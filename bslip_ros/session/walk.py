@@ -14,14 +14,20 @@ when its foot point r + l0 u reaches the ground. An answer that cannot touch dow
 NaN, not a unit vector, CoM already below the touchdown height, an unknown frame) is refused
 with the kernel's reason, recorded as a :class:`Refusal`, and the leg's previous valid
 placement is applied instead, else the ``fallback`` policy, else the walk fails with reason
-"no valid placement" - never silently.
+``no_valid_placement`` - never silently (failure reasons: docs/results.md).
+
+Disturbances (:mod:`bslip_ros.model.disturbance`, docs/robustness.md): a
+:class:`~bslip_ros.model.disturbance.Schedule` given at the start (``disturbances``) or
+pushes added while walking (:meth:`WalkSession.add_push`). A push is applied at its exact
+instant (the phase is cut there; a phase push's time is found from its single support run
+ahead undisturbed), the ground of each touchdown is the schedule's; each applied push and
+each touchdown on ground of another height is a :class:`DisturbanceRecord`.
 
 Time is model time (s) throughout; nothing here sleeps or looks at a wall clock.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Sequence
 from dataclasses import replace
 
@@ -32,15 +38,18 @@ from bslip_ros.model import (
     ParameterError,
     Placement,
     PlacementError,
+    Push,
+    Schedule,
     Walker,
     WalkerParams,
     state_to_xc,
 )
+from bslip_ros.model.half_stride import run_half_stride
+from bslip_ros.results import Event, EventKind, Failure, heading
 
 from .records import (
-    EventKind,
-    EventRecord,
-    FailureRecord,
+    DisturbanceKind,
+    DisturbanceRecord,
     PlacementRecord,
     PlacementSource,
     Record,
@@ -69,18 +78,22 @@ def frame_name(frame: Frame | str) -> str:
     return str(getattr(frame, "value", frame))
 
 
+_FRAMES = {f.value: f for f in Frame}
+
+
 def make_placement(direction: Sequence[float], frame: Frame | str) -> Placement:
     """A kernel :class:`Placement` from a direction (3,) and a frame name or :class:`Frame`.
 
     Raises ValueError naming what is wrong (not 3 numbers, an unknown frame); the physical
     checks (unit, pointing down, reachable) are the kernel's, in :meth:`Walker.place`."""
     try:
-        frame_value = frame if isinstance(frame, Frame) else Frame(str(frame))
+        frame_value = frame if isinstance(frame, Frame) else _FRAMES.get(frame) \
+            or Frame(str(frame))
     except ValueError:
         allowed = ", ".join(frame_name(f) for f in Frame)
         raise ValueError(f"frame {frame!r} is unknown: must be one of {allowed}") from None
     try:
-        u = np.asarray(direction, dtype=float).reshape(3)
+        u = np.array(direction, dtype=float).reshape(3)
     except (TypeError, ValueError):
         raise ValueError(f"direction {direction!r} is not 3 numbers") from None
     return Placement(u, frame_value)
@@ -96,14 +109,18 @@ class WalkSession:
     event instants). ``max_strides`` > 0 ends the walk (state DONE) at that section.
     ``swing_hook`` (:data:`SwingHook`) runs at every swing start with the nominal parameters
     (:attr:`nominal`: the walker's at the start, then each :meth:`set_params`).
+    ``disturbances``: the pushes and the ground of the walk (model times relative to
+    nothing: absolute model time; strides counted from this start).
     """
 
     def __init__(self, walker: Walker, *, policy: PlacementPolicy | None = None,
                  fallback: PlacementPolicy | None = None, dt_out: float | None = None,
-                 max_strides: int = 0, swing_hook: SwingHook | None = None) -> None:
+                 max_strides: int = 0, swing_hook: SwingHook | None = None,
+                 disturbances: Schedule | None = None) -> None:
         self.policy = policy
         self.fallback = fallback
         self.swing_hook = swing_hook
+        self.disturbances = Schedule() if disturbances is None else disturbances
         self.dt_out = dt_out
         self.max_strides = int(max_strides)
         self._begin(walker)
@@ -118,14 +135,23 @@ class WalkSession:
                    **options)
 
     def _begin(self, walker: Walker) -> None:
+        if not self.disturbances.ground.flat:
+            walker.ground = self.disturbances.ground
         self.walker = walker
+        #: pushes not applied yet: (time, push) once the time is known, else (None, push)
+        self._pushes: list[tuple[float | None, Push]] = []
+        #: pushes applied since the start
+        self.pushes_applied = 0
+        self._phase_start = True
+        for push in self.disturbances.pushes:
+            self.add_push(push)
         #: the walker's parameters without what ``swing_hook`` changes per step
         self.nominal = walker.params
         self._hooked: tuple[float, int] | None = None
         self.state = SessionState.WALKING
         #: the open swing request (None when none is open)
         self.request: SwingRequest | None = None
-        self.failure: FailureRecord | None = None
+        self.failure: Failure | None = None
         #: completed strides since the start (or the last reset)
         self.strides = 0
         #: swing requests opened and refusals recorded since the start
@@ -134,6 +160,8 @@ class WalkSession:
         #: the most recent :class:`Refusal` (None before the first)
         self.last_refusal: Refusal | None = None
         self._previous: dict[int, Placement] = {}
+        #: per leg: the last placement applied and when it touched down (None: not yet)
+        self._placed: dict[int, tuple[PlacementRecord, float | None]] = {}
         self._pending_params: WalkerParams | None = None
         self._out: list[Record] = []
         w = walker
@@ -183,6 +211,19 @@ class WalkSession:
             self.state = SessionState.WALKING
             self._open_request()
 
+    def add_push(self, push: Push) -> None:
+        """Apply ``push`` at its time (now if that is past) or at its phase of a single
+        support (a phase in the past is never reached: the push is kept unapplied; strides
+        count from this walk's start)."""
+        if not isinstance(push, Push):
+            raise TypeError(f"push = {push!r} is not a Push")
+        self._pushes.append((push.t, push))
+
+    @property
+    def pending_pushes(self) -> int:
+        """Pushes not applied yet."""
+        return len(self._pushes)
+
     # --- stepping -----------------------------------------------------------------------
     def advance(self) -> list[Record]:
         """Integrate the next contact phase if the walk can go on (state WALKING) and return
@@ -198,7 +239,11 @@ class WalkSession:
         target = None if strides is None else self.strides + int(strides)
         out: list[Record] = []
         while self.state is SessionState.WALKING and (target is None or self.strides < target):
-            out += self.advance()
+            if self._plain_half_stride():
+                self._run_half_stride()  # both phases of the step in one compiled call
+                out += self._take()
+            else:
+                out += self.advance()
         return out + self._take()
 
     def run_until_request(self) -> list[Record]:
@@ -225,16 +270,69 @@ class WalkSession:
                           if isinstance(c, (int, float)))
             return self._refused(request, shown, frame_name(frame), str(exc))
 
+    def refuse(self, direction: Sequence[float], frame: Frame | str,
+               reason: str) -> PlacementRecord | None:
+        """Refuse an answer for the open request that the front end ruled out (e.g. the
+        env's action outside its documented range), with its ``reason``: recorded as a
+        :class:`Refusal` and handled as the kernel's refusals (:meth:`answer`)."""
+        request = self.request
+        if request is None:
+            raise RuntimeError(f"no swing request is open (session {self.state.value})")
+        shown = tuple(float(c) for c in np.ravel(np.asarray(direction, dtype=float)))
+        return self._refused(request, shown, frame_name(frame), reason)
+
     # --- internals ----------------------------------------------------------------------
     def _take(self) -> list[Record]:
         out, self._out = self._out, []
         return out
 
+    def _push_time(self) -> float | None:
+        """The earliest time of a pending push (phase pushes of the single support starting
+        now get their time from the phase run ahead undisturbed)."""
+        walker = self.walker
+        if self._phase_start and walker.swing_leg is not None:
+            stance = walker.stance[0]
+            for i, (t, push) in enumerate(self._pushes):
+                if t is None and push.leg == stance and push.stride == self.strides:
+                    probe = walker.copy()
+                    probe.run_phase()
+                    self._pushes[i] = (walker.t + push.phase * (probe.t - walker.t), push)
+        self._phase_start = False
+        times = [t for t, _ in self._pushes if t is not None]
+        return min(times) if times else None
+
+    def _apply_pushes(self) -> None:
+        """Apply every pending push due now."""
+        walker = self.walker
+        due = [(t, p) for t, p in self._pushes if t is not None and t <= walker.t]
+        self._pushes = [item for item in self._pushes if item not in due]
+        for _t, push in due:
+            dv = push.world_dv(walker.y[3:])
+            walker.push(dv)
+            self.pushes_applied += 1
+            self._out.append(DisturbanceRecord(DisturbanceKind.PUSH, float(walker.t), dv,
+                                               frame_name(push.frame), push.dv))
+        self._out.append(Sample(walker.t, walker.y.copy(), walker.forces(),
+                                self._contact_feet(), False))
+
+    def _ground_step(self, leg: int, t: float) -> None:
+        """A DisturbanceRecord if touchdown ``leg`` landed on other ground than the last."""
+        walker = self.walker
+        step = walker.touchdowns - 1
+        height = float(walker.feet[leg][2])
+        other = walker.feet.get(3 - leg)
+        before = float(other[2]) if other is not None else walker.ground.height(step - 1)
+        if height != before:
+            self._out.append(DisturbanceRecord(
+                DisturbanceKind.GROUND_STEP, t, np.zeros(3), step=step, leg=leg,
+                dh=height - before, height=height))
+
     def _run_phase(self) -> None:
         walker = self.walker
         feet = self._contact_feet()
+        until = self._push_time()
         try:
-            phase = walker.run_phase(dt_out=self.dt_out)
+            phase = walker.run_phase(dt_out=self.dt_out, until=until)
         except ArithmeticError as exc:  # e.g. an OverflowError of an absurd walker
             self._fail("numerical", float(walker.t), f"{type(exc).__name__}: {exc}")
             return
@@ -242,7 +340,8 @@ class WalkSession:
         finite = np.isfinite(phase.y).all(axis=1) & np.isfinite(phase.forces).all(axis=(1, 2))
         good = n if finite.all() else int(np.argmin(finite))
         out = self._out
-        last = n - 1
+        cut = phase.event is None and phase.failure is None
+        last = n - 1 if not cut else -1
         for i, (t, y, f) in enumerate(zip(phase.t[:good].tolist(), phase.y, phase.forces,
                                           strict=False)):
             out.append(Sample(t, y, f, feet, i == last))
@@ -250,14 +349,23 @@ class WalkSession:
             self._fail("numerical", float(phase.t[good]), "non-finite state from the integrator")
             return
         if phase.failure is not None:
-            f = phase.failure
-            self._fail(getattr(f.reason, "label", str(f.reason)), float(f.t), f.detail,
-                       code=int(f.reason) if isinstance(f.reason, int) else None)
+            self._phase_failed(phase.failure, len(phase.stance) == 1)
+            return
+        if cut:
+            self._apply_pushes()
             return
         ev = phase.event
-        self._out.append(EventRecord(EventKind(ev.kind), int(ev.leg), float(ev.t),
-                                     np.array(ev.point, dtype=float), np.array(ev.y)))
-        if ev.kind == EventKind.TAKEOFF.value and ev.leg == 2:
+        self._phase_start = True
+        self._out.append(ev)  # the model's Event (its own copies of the arrays)
+        self._after_event(ev.kind, int(ev.leg), float(ev.t))
+
+    def _after_event(self, kind: str, leg: int, t: float) -> None:
+        """Bookkeeping after an event: touchdown times and ground steps, strides at the
+        section, the next request."""
+        if kind == EventKind.TOUCHDOWN.value:
+            self._touched_down(leg, t)
+            self._ground_step(leg, t)
+        if kind == EventKind.TAKEOFF.value and leg == 2:
             self.strides += 1
             if self._pending_params is not None:
                 self.walker.params = self.nominal = self._pending_params
@@ -265,27 +373,93 @@ class WalkSession:
             self._section()
         self._open_request()
 
+    def _plain_half_stride(self) -> bool:
+        """Whether the next step may run as one compiled half stride: a swing leg to place,
+        no samples wanted, no push pending and flat ground (disturbances need the phase
+        loop, which cuts a phase at a push and shifts the feet to their ground)."""
+        walker = self.walker
+        return (self.dt_out is None and walker.swing_leg is not None and not self._pushes
+                and walker.ground.flat)
+
+    def _run_half_stride(self) -> None:
+        """Both phases of a step (:func:`~bslip_ros.model.half_stride.run_half_stride`),
+        with the records two :meth:`_run_phase` calls (``dt_out`` None) would give."""
+        walker = self.walker
+        half = run_half_stride(walker)
+        out = self._out
+        w, s = half.w, half.s
+        feet_single = {s: half.foot_s}
+        if half.foot_w is not None:
+            t_td = float(half.ev_t[0])
+            y_td = half.ev_y[0]
+            out.append(Sample(t_td, y_td, half.ev_f[0], feet_single, True))
+            out.append(Event(EventKind.TOUCHDOWN, w, t_td, half.foot_w.copy(), y_td))
+            self._touched_down(w, t_td)
+        if half.failure is not None:
+            out.append(Sample(walker.t, walker.y.copy(), walker.forces(), self._contact_feet(),
+                              True))
+            self._phase_failed(half.failure, half.foot_w is None)
+            return
+        t_to = float(half.ev_t[1])
+        y_to = half.ev_y[1]
+        out.append(Sample(t_to, y_to, half.ev_f[1], {s: half.foot_s, w: half.foot_w}, True))
+        out.append(Event(EventKind.TAKEOFF, s, t_to, half.foot_s.copy(), y_to))
+        self._after_event(EventKind.TAKEOFF.value, s, t_to)
+
+    def _touched_down(self, leg: int, t: float) -> None:
+        placed = self._placed.get(leg)
+        if placed is not None:
+            self._placed[leg] = (placed[0], t)
+
+    def _phase_failed(self, failure, single: bool) -> None:
+        """Fail the walk with the kernel's ``failure``, naming the placement it followed:
+        in single support the swing leg's (it did not touch down in time), with the stance
+        leg's touchdown as context; in double support the one that just touched down."""
+        label, code = failure.reason, failure.code
+        walker = self.walker
+        t = float(failure.t)
+        primary = walker.swing_leg if single else walker.leading
+        detail = failure.detail
+        placed = self._placed.get(primary) if primary is not None else None
+        if placed is None:
+            self._fail(label, t, detail, code=code)
+            return
+        record, touchdown = placed
+        if touchdown is None:
+            height = -float(self.params.l0[record.leg - 1]) * float(record.direction[2])
+            detail += (f", {t - record.t:.2f} s after the {record.describe()}, before it "
+                       f"touched down (touchdown height l0 sin α = {height:.3f} m)")
+        else:
+            detail += (f", {t - touchdown:.2f} s after the {record.describe()} touched "
+                       f"down at {touchdown:.4f} s")
+        stance = self._placed.get(3 - primary) if single else None
+        if stance is not None and stance[1] is not None:
+            detail += (f"; stance leg {3 - primary} touched down at {stance[1]:.4f} s (the "
+                       f"{stance[0].describe()})")
+        self._fail(label, t, detail, code=code, placement=record, touchdown_t=touchdown)
+
     def _section(self) -> None:
         w = self.walker
         y, foot1 = w.y.copy(), np.array(w.feet[1], dtype=float)
         self._out.append(StrideRecord(self.strides, float(w.t), y, foot1,
-                                      state_to_xc(y, foot1), math.atan2(y[4], y[3])))
+                                      state_to_xc(y, foot1), heading(y[3:])))
 
     def _open_request(self) -> None:
         walker = self.walker
-        if not walker.needs_placement:
+        swing = walker.needs_placement
+        if not swing:
             return
         if self.max_strides and self.strides >= self.max_strides:
             self.state = SessionState.DONE
             return
-        if self.swing_hook is not None and self._hooked != (walker.t, walker.swing_leg):
-            self._hooked = (walker.t, walker.swing_leg)  # once per swing
+        if self.swing_hook is not None and self._hooked != (walker.t, swing):
+            self._hooked = (walker.t, swing)  # once per swing
             try:
-                self.swing_hook(walker, int(walker.swing_leg), self.nominal)
+                self.swing_hook(walker, int(swing), self.nominal)
             except ParameterError as exc:  # e.g. a noise draw outside the valid range
                 self._fail("invalid_parameter", float(walker.t), f"swing hook: {exc}")
                 return
-        request = SwingRequest(int(walker.swing_leg), float(walker.t), walker.y.copy())
+        request = SwingRequest(int(swing), float(walker.t), walker.y.copy())
         self.request = request
         self.requests += 1
         self.state = SessionState.AWAITING_PLACEMENT
@@ -309,10 +483,11 @@ class WalkSession:
                source: PlacementSource) -> PlacementRecord:
         """Place the requested leg (the kernel validates: PlacementError if impossible)."""
         self.walker.place(request.leg, placement)
-        record = PlacementRecord(request.leg, request.t,
-                                 np.array(placement.direction, dtype=float),
-                                 frame_name(placement.frame), source)
+        # the Placement's own (fresh, never modified) direction array
+        record = PlacementRecord(request.leg, request.t, placement.direction,
+                                 placement.frame.value, source, request.heading)
         self._previous[request.leg] = placement
+        self._placed[request.leg] = (record, None)
         self.request = None
         self.state = SessionState.WALKING
         self._out.append(record)
@@ -348,12 +523,14 @@ class WalkSession:
             self._out[-1:] = [refusal, applied]
             return applied
         self._out.append(refusal)
-        self._fail("no valid placement", request.t,
+        self._fail("no_valid_placement", request.t,
                    f"leg {request.leg}: " + "; ".join(reasons))
         return None
 
-    def _fail(self, reason: str, t: float, detail: str, code: int | None = None) -> None:
-        self.failure = FailureRecord(reason, t, detail, code)
+    def _fail(self, reason: str, t: float, detail: str, code: int = 0,
+              placement: PlacementRecord | None = None,
+              touchdown_t: float | None = None) -> None:
+        self.failure = Failure(reason, t, detail, code, touchdown_t, placement)
         self.state = SessionState.FAILED
         self.request = None
         self._out.append(self.failure)
