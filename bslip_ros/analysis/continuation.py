@@ -37,6 +37,8 @@ from typing import Any
 
 import numpy as np
 
+from bslip_ros.model.params import REFERENCE_ENERGY
+
 #: scale of the free coordinates R in the arclength (m, m, m, m/s)
 SIGMA_X = 0.01
 CORRECTOR_TOL = 1e-12
@@ -100,7 +102,7 @@ class BranchSpec:
     dalpha: float = 0.0
     dbeta: float = 0.0
     dl0: float = 0.0
-    energy: float = 816.0
+    energy: float = REFERENCE_ENERGY
     param: str = "dk"
     lo: float | None = None
     hi: float | None = None

@@ -15,12 +15,14 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from bslip_ros.model.params import REFERENCE_ENERGY
+
 from .continuation import Branch, BranchSpec, continue_branch, point_row
 
 
 def step_width_sweep(config: str = "A", param: str = "dk", delta: float = 500.0,
                      beta0_range: tuple[float, float] = (0.01, 0.2), beta0_start: float = 0.05,
-                     energy: float = 816.0) -> tuple[Branch, list[dict[str, Any]]]:
+                     energy: float = REFERENCE_ENERGY) -> tuple[Branch, list[dict[str, Any]]]:
     """β0 continuation at ``param`` = ``delta`` (SI: N/m, rad, m). Returns the branch and
     rows with ``beta0``, ``step_width`` (m), ``curvature`` (1/m), ``curvature_per_unit``
     (1/km per CLI unit of ``param``: kN/m for dk, deg, deg, mm for dl0 as in Table 1)."""
@@ -46,7 +48,7 @@ def step_width_sweep(config: str = "A", param: str = "dk", delta: float = 500.0,
 
 
 def straight_dalpha(config: str = "A", beta0: float = 0.05, dk: float = -2000.0,
-                    energy: float = 816.0, tol: float = 1e-9) -> tuple[float, Any]:
+                    energy: float = REFERENCE_ENERGY, tol: float = 1e-9) -> tuple[float, Any]:
     """Δα (rad) at which the gait with Δk = ``dk`` is straight at ``energy`` (secant on the
     curvature from the Table 1 slope ratio); returns (Δα, PeriodicSolution)."""
     from bslip_ros.model import find_periodic, reference_walker, solve_from
@@ -73,7 +75,8 @@ def straight_dalpha(config: str = "A", beta0: float = 0.05, dk: float = -2000.0,
 
 def speed_sweep(config: str = "A", beta0: float = 0.05, dk: float = -2000.0,
                 dalpha: float | None = None, e_range: tuple[float, float] = (760.0, 900.0),
-                energy: float = 816.0) -> tuple[Branch, list[dict[str, Any]], dict[str, Any]]:
+                energy: float = REFERENCE_ENERGY
+                ) -> tuple[Branch, list[dict[str, Any]], dict[str, Any]]:
     """Energy continuation at (Δk, Δα) from ``energy`` (Δα None: the straight one there).
     Returns the branch, rows (energy, speed, curvature, stability) and a summary with the
     energies and speeds where the curvature changes sign."""

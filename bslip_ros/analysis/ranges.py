@@ -14,6 +14,8 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+from bslip_ros.model.params import REFERENCE_ENERGY
+
 from .continuation import PARAMETERS, BranchSpec, continue_branch
 
 DIFFERENCE_PARAMETERS = ("dk", "dalpha", "dbeta", "dl0")
@@ -27,7 +29,7 @@ class RangeTask:
     beta0: float
     param: str
     direction: int
-    energy: float = 816.0
+    energy: float = REFERENCE_ENERGY
 
 
 def case_name(config: str, beta0: float) -> str:
@@ -52,7 +54,8 @@ def range_end(task: RangeTask) -> dict[str, Any]:
 
 def stability_ranges(configs: tuple[str, ...] = CONFIG_NAMES,
                      beta0s: tuple[float, ...] = BETA0_DEFAULT,
-                     params: tuple[str, ...] = DIFFERENCE_PARAMETERS, energy: float = 816.0,
+                     params: tuple[str, ...] = DIFFERENCE_PARAMETERS,
+                     energy: float = REFERENCE_ENERGY,
                      workers: int | None = None, scheduler: str | None = None,
                      progress: bool = False) -> dict[str, dict[str, dict[str, Any]]]:
     """``{"A(0.05)": {"dk": {"low", "high", "low_cause", "high_cause", ...}, ...}, ...}``

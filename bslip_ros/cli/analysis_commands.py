@@ -23,6 +23,7 @@ from bslip_ros.cli.figure_commands import (
     _walker_args,
 )
 from bslip_ros.cli.jsonout import dumps, strict
+from bslip_ros.model.params import REFERENCE_ENERGY
 
 
 def write_csv(path: Path, rows: list[dict[str, Any]], meta: dict[str, Any]) -> Path:
@@ -284,7 +285,8 @@ def run_predict(args: argparse.Namespace) -> int:
 # --- registration -----------------------------------------------------------------------
 
 def _energy_arg(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--energy", type=float, default=816.0, help="system energy E [J] (816)")
+    p.add_argument("--energy", type=float, default=REFERENCE_ENERGY,
+                   help=f"system energy E [J] ({REFERENCE_ENERGY:g})")
 
 
 def register(subparsers) -> None:

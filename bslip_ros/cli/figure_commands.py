@@ -13,6 +13,7 @@ import sys
 from pathlib import Path
 
 from bslip_ros.cli.main import UsageError
+from bslip_ros.model.params import REFERENCE_ENERGY
 from bslip_ros.parameters.cli import add_walker_options
 
 
@@ -99,7 +100,8 @@ def register(subparsers) -> None:
         description="Continue periodic BO gaits over a (Δα, Δk) grid out to the stability "
                     "boundary (paper §2.5); write CSV data and a PNG.")
     _walker_args(p, diffs=False)
-    p.add_argument("--energy", type=float, default=816.0, help="system energy [J]")
+    p.add_argument("--energy", type=float, default=REFERENCE_ENERGY,
+                   help="system energy [J]")
     p.add_argument("--dalpha-step", type=float, default=0.1, help="Δα step [deg] (0.1)")
     p.add_argument("--dk-step", type=float, default=50.0, help="Δk step [N/m] (50)")
     p.add_argument("--dalpha-max", type=float, default=30.0,
@@ -121,7 +123,8 @@ def register(subparsers) -> None:
         description="Solve the periodic BO gait and plot its top view over N strides and "
                     "the vertical/lateral leg forces over one stride.")
     _walker_args(p)
-    p.add_argument("--energy", type=float, default=816.0, help="system energy [J]")
+    p.add_argument("--energy", type=float, default=REFERENCE_ENERGY,
+                   help="system energy [J]")
     p.add_argument("--strides", type=int, default=20, help="strides in the top view (20)")
     p.add_argument("--out", default="out", help="output directory (default out/)")
     p.set_defaults(func=run_gait)

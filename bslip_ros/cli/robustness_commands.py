@@ -27,6 +27,7 @@ from bslip_ros.cli.figure_commands import (
     _walker_args,
 )
 from bslip_ros.cli.jsonout import dumps
+from bslip_ros.model.params import REFERENCE_ENERGY
 from bslip_ros.results import XC_FIELDS
 
 PERTURBATIONS = ("push", "step", "basin", "gsn")
@@ -274,7 +275,8 @@ def register(subparsers) -> None:
                     "sensitivity norm for ground-height noise; BO, WO and controller "
                     "plug-ins side by side. CSV + PNG + JSON, or --json (docs/robustness.md).")
     _walker_args(p)
-    p.add_argument("--energy", type=float, default=816.0, help="system energy E [J] (816)")
+    p.add_argument("--energy", type=float, default=REFERENCE_ENERGY,
+                   help=f"system energy E [J] ({REFERENCE_ENERGY:g})")
     p.add_argument("--policy", action="append", default=[],
                    help="bo, wo or module.path:ClassName (a controller plug-in, e.g. "
                         "examples.heading_controller:HeadingController); repeat or "

@@ -24,6 +24,7 @@ from typing import Any
 import numpy as np
 
 from bslip_ros.figures.radius_map import predictor_seeds, row_xc, solution_row, solve_seeded
+from bslip_ros.model.params import REFERENCE_ENERGY
 from bslip_ros.results.solution import SWEEP_COLUMNS, solution_columns
 
 #: The Solution columns are the results layer's (docs/results.md, "Sweep rows").
@@ -54,7 +55,7 @@ class EnergySpec:
     e_from: float = 790.0
     e_to: float = 850.0
     e_step: float = 2.0
-    e_ref: float = 816.0
+    e_ref: float = REFERENCE_ENERGY
 
     def energies(self) -> np.ndarray:
         n = int(math.floor((self.e_to - self.e_from) / self.e_step * (1 + 1e-12) + 1e-9)) + 1

@@ -44,6 +44,7 @@ from typing import Any
 
 import numpy as np
 
+from bslip_ros.model.params import REFERENCE_ENERGY
 from bslip_ros.results import Solution
 from bslip_ros.results.solution import SWEEP_COLUMNS, solution_columns
 from bslip_ros.sweep import progress_bar
@@ -99,7 +100,7 @@ class MapSpec:
 
     config: str = "A"
     beta0: float = 0.05  # rad
-    energy: float = 816.0  # J
+    energy: float = REFERENCE_ENERGY  # J
     dalpha_step_deg: float = 0.1
     dk_step: float = 50.0
     dalpha_max_deg: float = 30.0

@@ -26,7 +26,14 @@ from . import sensitivity as sens
 from .coords import reduced, section_kinetic_energy, state_to_xc, xc_to_state
 from .gait import GaitMetrics, gait_metrics
 from .mirror import mirror_section, mirrored
-from .params import BETA0_VALUES, CONFIGS, ParameterError, WalkerParams, reference_walker
+from .params import (
+    BETA0_VALUES,
+    CONFIGS,
+    REFERENCE_ENERGY,
+    ParameterError,
+    WalkerParams,
+    reference_walker,
+)
 from .policies import BO, WO
 from .sensitivity import SeededStride
 from .stride import ATOL, RTOL, policy_frame, stride_fast
@@ -461,7 +468,7 @@ def find_periodic(params: WalkerParams, guess: Sequence[float] | None = None,
 
 
 def reference_solution(config: str = "A", beta0: float = 0.05,
-                       energy: float = 816.0) -> PeriodicSolution:
+                       energy: float = REFERENCE_ENERGY) -> PeriodicSolution:
     """The symmetric periodic gait of a reference configuration."""
     return find_periodic(reference_walker(config, beta0, energy=energy))
 

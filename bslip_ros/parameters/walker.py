@@ -12,6 +12,7 @@ import math
 from collections.abc import Mapping
 
 from bslip_ros.model import BO, WO, ParameterError, Policy, WalkerParams, reference_walker
+from bslip_ros.model.params import REFERENCE_ENERGY
 from bslip_ros.parameters.params import Param, Value
 
 NAN = math.nan
@@ -30,7 +31,7 @@ DIFFERENCE_PARAMS: tuple[Param, ...] = (
           low=-40.0, high=40.0, unit="deg"),
     Param("dl0", 0.0, "rest-length difference: l0_1,2 = 1 +- dl0/2", low=-1.0, high=1.0,
           unit="m"),
-    Param("energy", 816.0, "system energy E", low=1.0, high=100000.0, unit="J"),
+    Param("energy", REFERENCE_ENERGY, "system energy E", low=1.0, high=100000.0, unit="J"),
 )
 
 #: Explicit per-leg overrides; NaN = derived from config + differences. Each has a range
