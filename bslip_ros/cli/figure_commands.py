@@ -28,31 +28,22 @@ def _finite(name: str, value: float, positive: bool = False, nonneg: bool = Fals
 
 
 def _check_walker(args: argparse.Namespace) -> None:
-    from bslip_ros.model import CONFIGS
-
-    if args.config not in CONFIGS:
-        raise UsageError(f"--config = {args.config!r} is not valid: must be one of "
-                         f"{', '.join(sorted(CONFIGS))}")
-    _finite("--beta0", args.beta0)
-    for name in ("dk", "dalpha", "dbeta", "dl0"):
-        if hasattr(args, name):
-            _finite(f"--{name}", getattr(args, name))
-    if hasattr(args, "energy"):
-        _finite("--energy", args.energy, positive=True)
-    # the walker itself (beta0 range, energy too low to walk, ...): the core's message
-    from bslip_ros.model import ParameterError, reference_walker
+    """The core's check of the options' walker at each energy the command uses (the
+    options themselves were checked by the parameter module, :mod:`bslip_ros.parameters.cli`,
+    as argparse types): ``energy too low to walk`` names --energy (or --from / --to), a
+    per-leg value its options."""
+    from bslip_ros.model import ParameterError
+    from bslip_ros.parameters.cli import core_option, walker_values_from_args
+    from bslip_ros.parameters.walker import walker_from_values
 
     energies = {"--energy": args.energy} if hasattr(args, "energy") else {
         "--from": args.e_from, "--to": args.e_to}
     for option, energy in energies.items():
+        _finite(option, energy, positive=True)
         try:
-            reference_walker(args.config, args.beta0, getattr(args, "dk", 0.0),
-                             math.radians(getattr(args, "dalpha", 0.0)),
-                             math.radians(args.dbeta), args.dl0, energy)
+            walker_from_values({**walker_values_from_args(args), "energy": energy})
         except ParameterError as exc:
-            name = option if exc.parameter == "energy" else {
-                "k": "--config/--dk", "l0": "--dl0", "alpha": "--config/--dalpha",
-                "beta": "--beta0/--dbeta"}.get(exc.parameter[:-1], exc.parameter)
+            name = option if exc.parameter == "energy" else core_option(exc.parameter, args)
             raise UsageError(f"{name}: {exc}") from None
 
 
