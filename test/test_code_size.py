@@ -14,6 +14,15 @@ NODE_MODULE_LINES = 350
 FUNCTION_LINES = 80
 #: exempt from the function limit: the compiled kernel
 KERNEL = PACKAGE / "model" / "kernel.py"
+#: functions over the limit when the limit came (2026-12-21), in modules other helpers were
+#: editing then; each is to be split by its owner and then removed from here (the test fails
+#: both for a new long function and for an entry here that is no longer long)
+PENDING = frozenset({
+    "analysis/continuation.py _walk",   # gaits
+    "bags/analysis.py plot",            # bags
+    "bags/integrity.py _scan",          # bags
+    "bags/reader.py read_walker_bag",   # bags
+})
 
 
 def _modules() -> list[Path]:
@@ -39,8 +48,11 @@ def test_no_function_is_over_the_limit():
                 first = min([node.lineno] + [d.lineno for d in node.decorator_list])
                 n = node.end_lineno - first + 1
                 if n > FUNCTION_LINES:
-                    long[f"{path.relative_to(PACKAGE)}:{node.lineno} {node.name}"] = n
-    assert not long, f"functions over {FUNCTION_LINES} lines: {long}"
+                    long[f"{path.relative_to(PACKAGE)} {node.name}"] = n
+    new = {name: n for name, n in long.items() if name not in PENDING}
+    assert not new, f"functions over {FUNCTION_LINES} lines: {new}"
+    done = sorted(PENDING - set(long))
+    assert not done, f"no longer over {FUNCTION_LINES} lines: remove from PENDING: {done}"
 
 
 def test_the_limits_catch_a_long_function(tmp_path):
