@@ -20,7 +20,8 @@ from bslip_ros.analysis.continuation import (
 from bslip_ros.analysis.predictions import speed_sweep, straight_dalpha
 
 CAUSES = set(STABILITY_CAUSES) | {"flight", "fall", "leading_leg_unloaded", "no_touchdown",
-                                  "no_takeoff", "limit", "chart_singularity", "no_solution"}
+                                  "no_takeoff", "limit", "chart_singularity", "no_solution",
+                                  "grazing_touchdown", "closed"}
 
 
 @pytest.fixture(scope="module")

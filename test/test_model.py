@@ -235,7 +235,7 @@ def test_asymmetric_stiffness_turns_and_symmetric_walks_straight():
 
 
 def test_no_solution_is_reported_with_where_continuation_stopped():
-    with pytest.raises(NoSolutionError, match=r"stopped at \d+\.\d% of the way"):
+    with pytest.raises(NoSolutionError, match=r"(stopped|folds) at \d+\.\d% of the way"):
         find_periodic(reference_walker("A", 0.05, dk=9000.0))
 
 

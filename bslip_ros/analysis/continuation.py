@@ -146,6 +146,11 @@ class BranchSpec:
             params = params.replace(**{self.param: float(value)})
         return params
 
+    def parameter_columns(self) -> dict[str, float] | None:
+        """∂S/∂p as a combination of the model's exact parameter columns, or None (a
+        forward difference in p)."""
+        return EXACT_PARAMETER_COLUMNS.get(self.param)
+
     def start_value(self) -> float:
         if self.param in _REFERENCE_ARGS:
             return float(getattr(self, self.param))
@@ -229,6 +234,7 @@ class _Probe:
             if len(self._maps) > 64:
                 self._maps.clear()
             m = self._maps[value] = ReducedMap(self.spec.walker(value),
+                                               getattr(self.spec, "policy", None),
                                                rtol=self.spec.rtol, atol=0.1 * self.spec.rtol)
         return m
 
@@ -274,7 +280,7 @@ def sensitivities(probe: _Probe, r: np.ndarray, value: float
     except ParameterError:
         probe.last_failure = "invalid_parameter"
         return None
-    columns = EXACT_PARAMETER_COLUMNS.get(probe.spec.param)
+    columns = probe.spec.parameter_columns()
     out = smap.evaluate(r, tuple(columns) if columns else (), regular=True)
     if out is None:
         probe(r, value)  # names the failure
@@ -394,11 +400,75 @@ def _critical_cause(sol) -> str:
     return classify_crossing(sol.eigenvalues)
 
 
+def _returns_to_start(u_start: np.ndarray, t_start: np.ndarray, a: np.ndarray,
+                      b: np.ndarray) -> bool:
+    """Whether the chord a -> b of a step passes through the branch's start ``u_start``
+    heading the way the branch left it (tangent ``t_start``): the branch is a closed loop.
+    "Through": within 5 % of the chord (the chord's distance from the branch is O(h² κ));
+    solutions being locally unique, a branch that comes back that close is at its start."""
+    seg = b - a
+    n2 = float(seg @ seg)
+    if n2 == 0.0 or seg @ t_start <= 0.0:
+        return False
+    w = min(1.0, max(0.0, float((u_start - a) @ seg) / n2))
+    return float(np.linalg.norm(a + w * seg - u_start)) < 0.05 * math.sqrt(n2) + 1e-9
+
+
+#: the points of a branch within this many arclength scales (in the parameter) of its end
+#: are checked for a grazing touchdown (past the graze the stride's events change, and the
+#: branch goes on a little with diverging eigenvalues before the corrector fails)
+GRAZING_REACH = 1e-3
+
+
+def _grazed(spec, points: list[BranchPoint]) -> bool:
+    end = points[-1].value
+    near = [p for p in points if abs(p.value - end) <= GRAZING_REACH * spec.pdef.scale]
+    return any(touchdown_margin(p.solution) < GRAZING_MARGIN for p in near)
+
+
+#: continuity of a step of arclength h: the corrector may move the point at most
+#: MAX_CORRECTION * h from the predictor, and the tangent may turn by at most
+#: acos(MIN_TANGENT_COSINE) (the predictor's error is O(h² κ) on a branch resolved by its
+#: steps; a larger correction is a jump to another branch, which the step halving avoids)
+MAX_CORRECTION = 0.5
+MIN_TANGENT_COSINE = 0.7
+
+
+def continuous(u: np.ndarray, t: np.ndarray, h: float, u_new: np.ndarray,
+               t_new: np.ndarray) -> bool:
+    """Whether the corrected point ``u_new`` (tangent ``t_new``) continues the branch from
+    ``u`` (tangent ``t``) over the step h (see :data:`MAX_CORRECTION`)."""
+    return (float(np.linalg.norm(u_new - (u + h * t))) <= MAX_CORRECTION * h
+            and float(t_new @ t) >= MIN_TANGENT_COSINE)
+
+
+#: a branch that ends where the CoM reaches a touchdown height less than this (m) below its
+#: apex ends by a grazing touchdown: the touchdown event function z - l0 sin α touches zero
+#: tangentially there (measured as ż² / 2g at touchdown) and the eigenvalues diverge
+GRAZING_MARGIN = 1e-5
+
+
+def touchdown_margin(solution) -> float:
+    """min over the stride's two touchdowns of ż² / (2 g) (m): how far the CoM fell from its
+    apex to the touchdown height (ballistic estimate); 0 at a grazing touchdown, inf when
+    the stride fails."""
+    from bslip_ros.model import ReducedMap, reduced
+
+    smap = ReducedMap(solution.params, solution.policy)
+    out = smap.run(reduced(solution.xc))
+    if out is None or out[0] != 0:
+        return math.inf
+    ev_y = out[5]
+    g = solution.params.g
+    return float(min(ev_y[0][5] ** 2, ev_y[2][5] ** 2) / (2.0 * g))
+
+
 def _walk(spec: BranchSpec, probe: _Probe, start: BranchPoint, u0: np.ndarray,
-          t0: np.ndarray, direction: int) -> tuple[list[BranchPoint], list[BranchEnd],
-                                                   BranchEnd | None, BranchEnd]:
+          t0: np.ndarray, direction: int, on_point=None
+          ) -> tuple[list[BranchPoint], list[BranchEnd], BranchEnd | None, BranchEnd]:
     """Follow one direction. Returns (points, bifurcations, stability end or None,
-    branch end)."""
+    branch end). ``on_point(point)`` is called for each point found. A branch that comes
+    back to its start ends there as "closed" (each fold on the loop met once)."""
     scale = spec.pdef.scale
     lo_b, hi_b = spec.bounds
     points: list[BranchPoint] = []
@@ -410,6 +480,9 @@ def _walk(spec: BranchSpec, probe: _Probe, start: BranchPoint, u0: np.ndarray,
     def attempt(hh: float):
         res = correct(probe, u + hh * t, t)
         if res is None:
+            return None
+        if not continuous(u, t, hh, res[0], res[1]):
+            probe.last_failure = "no_solution"
             return None
         pt = _point(spec, probe, res, s + direction * hh)
         return None if pt is None else (res[:3], pt)
@@ -429,7 +502,8 @@ def _walk(spec: BranchSpec, probe: _Probe, start: BranchPoint, u0: np.ndarray,
             # existence boundary: the corrector fails even at the smallest step, so the
             # branch ends within h_min (arclength) of the last point; the step halvings that
             # led here are a bisection from the last good point
-            cause = probe.last_failure or _budget_cause(prev, "no_solution")
+            cause = ("grazing_touchdown" if _grazed(spec, [start, *points])
+                     else probe.last_failure or _budget_cause(prev, "no_solution"))
             end = BranchEnd(prev.value, cause, prev.max_abs_eigenvalue, spec.h_min * scale,
                             direction, "existence boundary (the corrector fails beyond)")
             if stable_end is None and prev.stable:
@@ -453,7 +527,8 @@ def _walk(spec: BranchSpec, probe: _Probe, start: BranchPoint, u0: np.ndarray,
                         if spec.stop_at_instability:
                             return points, bifs, stable_end, crossing
             bound = hi_b if value > hi_b else lo_b
-            end_pt = _fixed_value(spec, prev, pt, bound)
+            end_pt = _at_value(spec, probe, prev, pt, bound) or _fixed_value(
+                spec, prev, pt, bound)
             if end_pt is not None:
                 if end_pt.stable != prev.stable and not located:
                     # e.g. a step over a fold that lands beyond the range on the other side
@@ -476,6 +551,15 @@ def _walk(spec: BranchSpec, probe: _Probe, start: BranchPoint, u0: np.ndarray,
                     points.append(pt)
                     return points, bifs, stable_end, crossing
         points.append(pt)
+        if on_point is not None:
+            on_point(pt)
+        if len(points) >= 3 and _returns_to_start(u0, t0, u, u_new):
+            end = BranchEnd(start.value, "closed", start.max_abs_eigenvalue, 0.0, direction,
+                            f"the branch returned to its start after {len(points)} points "
+                            "(a closed loop)")
+            if stable_end is None and pt.stable:
+                stable_end = end
+            return points, bifs, stable_end, end
         u, t, prev, s = u_new, t_new, pt, pt.s
         h = min(h * 1.5, spec.h_max) if iters <= 2 else (0.7 * h if iters >= 5 else h)
         h = max(h, spec.h_min)
@@ -533,11 +617,73 @@ def _fixed_value(spec: BranchSpec, a: BranchPoint, b: BranchPoint, value: float
     w = (value - a.value) / (b.value - a.value) if b.value != a.value else 0.0
     xc = (1 - w) * np.asarray(a.solution.xc) + w * np.asarray(b.solution.xc)
     try:
-        return BranchPoint(value, solve_from(spec.walker(value), xc, rtol=spec.rtol,
+        return BranchPoint(value, solve_from(spec.walker(value), xc,
+                                             getattr(spec, "policy", None), rtol=spec.rtol,
                                              atol=0.1 * spec.rtol),
                            a.s + w * (b.s - a.s))
     except (NoSolutionError, ParameterError):
         return None
+
+
+def _u_of(spec, point: BranchPoint) -> np.ndarray:
+    from bslip_ros.model import reduced
+    from bslip_ros.model import sensitivity as msens
+
+    return _to_u(msens.x4_to_regular(reduced(point.solution.xc)), point.value,
+                 spec.pdef.scale)
+
+
+def _at_value(spec, probe: _Probe, a: BranchPoint, b: BranchPoint, value: float
+              ) -> BranchPoint | None:
+    """The branch's solution at exactly ``value`` between its points a and b (``value``
+    between theirs): the point of the branch where the parameter is ``value``, found along
+    the chord a -> b (corrector on the hyperplane normal to the chord; Illinois
+    regula falsi in the chord position), then Newton at fixed ``value`` from there. Unlike
+    Newton from an interpolated guess this stays on the branch next to a fold, where the
+    other sheet is close. None when a corrector fails (the caller falls back to
+    :func:`_fixed_value`)."""
+    from bslip_ros.model import NoSolutionError, ParameterError, solve_from, xc_from_reduced
+    from bslip_ros.model import sensitivity as msens
+
+    scale = spec.pdef.scale
+    ua, ub = _u_of(spec, a), _u_of(spec, b)
+    chord = ub - ua
+    n = float(np.linalg.norm(chord))
+    if n == 0.0:
+        return None
+    t = chord / n
+    h0, f0, h1, f1 = 0.0, a.value - value, n, b.value - value
+    if f0 * f1 > 0:
+        return None
+    x, side = None, 0
+    for _ in range(30):
+        h = (h0 * f1 - h1 * f0) / (f1 - f0) if f1 != f0 else 0.5 * (h0 + h1)
+        res = correct(probe, ua + h * t, t)
+        if res is None:
+            return None
+        x, lam = _from_u(res[0], scale)
+        f = lam - value
+        if abs(f) <= 1e-10 * max(1.0, abs(value)) or h1 - h0 < 1e-13:
+            break
+        if f * f1 > 0:
+            h1, f1 = h, f
+            if side == -1:
+                f0 *= 0.5
+            side = -1
+        else:
+            h0, f0 = h, f
+            if side == 1:
+                f1 *= 0.5
+            side = 1
+    try:
+        params = spec.walker(value)
+        xc = xc_from_reduced(msens.regular_to_x4(x), params)
+        sol = solve_from(params, xc, getattr(spec, "policy", None), rtol=spec.rtol,
+                         atol=0.1 * spec.rtol)
+    except (NoSolutionError, ParameterError, ValueError):
+        return None
+    w = (value - a.value) / (b.value - a.value) if b.value != a.value else 0.0
+    return BranchPoint(value, sol, a.s + w * (b.s - a.s))
 
 
 def _start_solution(spec: BranchSpec, p0: float, start_xc: np.ndarray | None):
@@ -581,11 +727,13 @@ def continue_branch(spec: BranchSpec, directions: tuple[int, ...] = (-1, +1),
     for d in directions:
         t0 = _tangent(jac45, None, d)
         sides[d] = _walk(spec, probe, start, u0, t0, d)
+        if sides[d][3].cause == "closed":  # the whole loop: the other direction repeats it
+            break
     points: list[BranchPoint] = []
     ends: list[BranchEnd] = []
     bifs: list[BranchEnd] = []
     branch_ends: list[BranchEnd] = []
-    for d in directions:
+    for d in sides:
         pts, b, stable_end, end = sides[d]
         if d < 0:
             points.extend(reversed(pts))
@@ -597,7 +745,123 @@ def continue_branch(spec: BranchSpec, directions: tuple[int, ...] = (-1, +1),
             points.append(start)
         else:
             points.extend(pts)
+    if branch_ends and branch_ends[0].cause == "closed" and start.stable and bifs:
+        # a closed loop walked one way: the stable interval around the start ends at the
+        # first loss of stability ahead and at the last regain of it (met coming back)
+        ends = [ends[0], replace(bifs[-1], direction=-branch_ends[0].direction)]
     return Branch(spec, points, ends, bifs, branch_ends)
+
+
+# --- a path between two walkers (find_periodic's branch) ---------------------------------
+
+#: arclength scale of the path parameter λ (0 at the start walker, 1 at the target)
+PATH_SCALE = 0.25
+#: corrector residual (m, m/s) of a path's points before its end
+PATH_CORRECTOR_TOL = 1e-9
+
+
+@dataclass(frozen=True)
+class PathSpec:
+    """The branch along the straight line from walker ``start`` (λ = 0) to ``target``
+    (λ = 1) in every walker parameter (SI), under ``policy`` (None: BO), λ within
+    [``lo``, ``hi``]; steps and tolerances as :class:`BranchSpec` (the model's integration
+    tolerance ``rtol`` by default, absolute rtol / 10)."""
+
+    start: Any
+    target: Any
+    policy: Any = None
+    lo: float = 0.0
+    hi: float = 1.0
+    h0: float = 1.0
+    h_max: float = 4.0
+    h_min: float = 1e-4
+    tol: float | None = None
+    max_points: int = 400
+    stop_at_instability: bool = False
+    rtol: float = 1e-11
+    #: the points on the way need not be exact (the gait at λ = hi is Newton's, to the
+    #: model's NEWTON_TOL): a looser corrector takes fewer iterations and longer steps
+    corrector_tol: float = PATH_CORRECTOR_TOL
+    corrector_max_iter: int = CORRECTOR_MAX_ITER
+    locate: bool = False
+    param: str = "path"
+
+    @property
+    def pdef(self) -> ParamDef:
+        return ParamDef("", 1.0, PATH_SCALE, (self.lo, self.hi))
+
+    @property
+    def bounds(self) -> tuple[float, float]:
+        return (self.lo, self.hi)
+
+    @property
+    def tolerance(self) -> float:
+        return 1e-6 if self.tol is None else self.tol
+
+    def walker(self, value: float | None = None):
+        """The walker at λ = ``value`` (None: the start); ParameterError outside the valid
+        range."""
+        from bslip_ros.model.periodic import interpolate_walker
+
+        return self.start if value is None else interpolate_walker(self.start, self.target,
+                                                                   value)
+
+    def parameter_columns(self) -> dict[str, float] | None:
+        """dp/dλ as the model's exact per-leg columns, or None (a forward difference in λ)
+        when the energy, mass or gravity changes along the path."""
+        from bslip_ros.model import sensitivity as msens
+
+        a, b = self.start, self.target
+        if (a.energy, a.m, a.g) != (b.energy, b.m, b.g):
+            return None
+        columns = {name: getattr(b, name) - getattr(a, name) for name in msens.PARAMETERS}
+        return {name: w for name, w in columns.items() if w != 0.0} or None
+
+
+@dataclass
+class PathResult:
+    """The branch along a :class:`PathSpec`: its ``points`` (from λ = 0, the start
+    included), the λ of each ``fold`` passed (where λ turned), the ``end`` of the walk and
+    the gait at λ = 1 (``solution``; None when the branch does not get there)."""
+
+    points: list[BranchPoint]
+    folds: list[float]
+    end: BranchEnd
+    solution: Any = None
+
+
+def _turning_points(points: list[BranchPoint]) -> list[float]:
+    """λ where the branch turns (the extreme value of each monotone run but the last)."""
+    folds = []
+    for a, b, c in zip(points, points[1:], points[2:], strict=False):
+        if (b.value - a.value) * (c.value - b.value) < 0:
+            folds.append(b.value)
+    return folds
+
+
+def follow_path(spec: PathSpec, start_r: np.ndarray, on_point=None) -> PathResult:
+    """Follow the branch from the gait of ``spec.start`` at ``start_r`` (regular chart R,
+    converged) along λ towards 1, through folds, until λ reaches ``spec.hi`` (the gait
+    there, Newton at exactly λ = hi), falls back to ``spec.lo`` (the branch folded back
+    before the target), ends (existence boundary: the stride constraint that ends it), or
+    uses ``spec.max_points``. Raises NoSolutionError when a stride at the start fails."""
+    from bslip_ros.model import NoSolutionError, solution_at
+
+    probe = _Probe(spec)
+    x0 = np.asarray(start_r, dtype=float)
+    sens = sensitivities(probe, x0, 0.0)
+    if sens is None:
+        raise NoSolutionError("the stride of the starting gait fails (no tangent)")
+    start = BranchPoint(0.0, solution_at(probe.smap(0.0), x0, sens[0], sens[1], sens[3]))
+    scale = spec.pdef.scale
+    jac45 = _scaled_jacobian(sens[1], sens[2], scale)
+    u0 = _to_u(x0, 0.0, scale)
+    pts, _bifs, _stable_end, end = _walk(spec, probe, start, u0, _tangent(jac45, None, +1),
+                                         +1, on_point)
+    points = [start, *pts]
+    reached = end.cause == "limit" and end.value == spec.hi and points[-1].value == spec.hi
+    return PathResult(points, _turning_points(points), end,
+                      points[-1].solution if reached else None)
 
 
 # --- output -----------------------------------------------------------------------------
@@ -647,3 +911,22 @@ def branch_dict(branch: Branch) -> dict[str, Any]:
 
 def with_param(spec: BranchSpec, **changes: Any) -> BranchSpec:
     return replace(spec, **changes)
+
+
+def path_crossings(spec: PathSpec, result: PathResult, value: float = 1.0
+                   ) -> list[tuple[BranchPoint, tuple[float, ...], int]]:
+    """Every place where the branch of ``result`` passes λ = ``value``: (the solution there,
+    the folds passed before it, the branch points up to it), in branch order."""
+    probe = _Probe(spec)
+    out = []
+    pts = result.points
+    for i in range(len(pts) - 1):
+        a, b = pts[i], pts[i + 1]
+        if (a.value - value) * (b.value - value) < 0.0:
+            point = _at_value(spec, probe, a, b, value) or _fixed_value(spec, a, b, value)
+            if point is not None:
+                out.append((point, tuple(_turning_points(pts[:i + 2])), i + 2))
+        elif b.value == value and i + 1 == len(pts) - 1:
+            out.append((b, tuple(_turning_points(pts)), i + 2))
+    return out
+

@@ -11,12 +11,14 @@ from .gait import GaitMetrics, curvature_from_sections, gait_metrics, radius_fro
 from .mirror import mirror_section, mirrored
 from .params import CONFIGS, ParameterError, WalkerParams, reference_walker
 from .periodic import (
+    BranchPath,
     NoSolutionError,
     PeriodicSensitivity,
     PeriodicSolution,
     ReducedMap,
     continue_to,
     find_periodic,
+    find_periodic_all,
     newton,
     periodic_sensitivity,
     reference_solution,
@@ -44,11 +46,13 @@ from .trajectory import Trajectory, simulate
 from .walker import Walker, leg_forces
 
 __all__ = [
-    "BO", "CONFIGS", "Event", "FailureReason", "Frame", "FullStability", "GaitMetrics",
+    "BO", "BranchPath", "CONFIGS", "Event", "FailureReason", "Frame", "FullStability",
+    "GaitMetrics",
     "NoSolutionError", "ParameterError", "PeriodicSensitivity", "PeriodicSolution", "Phase",
     "Placement", "PlacementError", "Policy", "ReducedMap", "StrideFailure", "StrideResult",
     "StrideSensitivity", "Trajectory", "WO", "WOTransfer", "Walker", "WalkerParams", "continue_to",
-    "curvature_from_sections", "energy", "find_periodic", "full_state_eigenvalues", "gait_metrics",
+    "curvature_from_sections", "energy", "find_periodic", "find_periodic_all",
+    "full_state_eigenvalues", "gait_metrics",
     "heading", "heading_direction", "leg_direction", "leg_forces", "mirror_section", "mirrored",
     "newton", "periodic_sensitivity", "policy_from_name", "radius_from_curvature", "reduced",
     "reference_solution", "reference_walker", "simulate", "solution_at", "solve_from",

@@ -12,6 +12,7 @@ requested walker, adapting its step.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 from collections.abc import Callable, Sequence
@@ -85,6 +86,8 @@ class PeriodicSolution:
     iterations: int = 0
     policy: object = dataclasses.field(default_factory=BO)
     jacobian: np.ndarray | None = dataclasses.field(default=None, repr=False, compare=False)
+    #: how the gait was reached (:class:`BranchPath`; None when solved from a given state)
+    path: BranchPath | None = dataclasses.field(default=None, repr=False, compare=False)
 
     @property
     def max_abs_eigenvalue(self) -> float:
@@ -104,6 +107,8 @@ class PeriodicSolution:
             "stable": self.stable,
         }
         out.update(self.metrics.as_dict())
+        if self.path is not None:
+            out["path"] = self.path.as_dict()
         return out
 
 
@@ -391,13 +396,21 @@ def periodic_sensitivity(solution: PeriodicSolution, names: Sequence[str]
     return PeriodicSensitivity(names, to_x4 @ dr, dr, dkappa, dpsi[0] - dpsi[1])
 
 
-def _interpolate(a: WalkerParams, b: WalkerParams, lam: float) -> WalkerParams:
+def interpolate_walker(a: WalkerParams, b: WalkerParams, lam: float) -> WalkerParams:
+    """The walker at λ = ``lam`` on the straight line from ``a`` (λ = 0) to ``b`` (λ = 1) in
+    every parameter (SI); fields equal in both are kept exactly. Raises ParameterError
+    outside the valid range."""
     fields = {f.name: (1.0 - lam) * getattr(a, f.name) + lam * getattr(b, f.name)
               for f in dataclasses.fields(WalkerParams)}
     for f in dataclasses.fields(WalkerParams):  # exact end points
         if getattr(a, f.name) == getattr(b, f.name):
             fields[f.name] = getattr(a, f.name)
+        elif lam == 1.0:
+            fields[f.name] = getattr(b, f.name)
     return WalkerParams(**fields)
+
+
+_interpolate = interpolate_walker
 
 
 def nearest_reference(params: WalkerParams) -> tuple[str, float]:
@@ -413,63 +426,315 @@ def nearest_reference(params: WalkerParams) -> tuple[str, float]:
     return best[1]
 
 
+@dataclass(frozen=True)
+class BranchPath:
+    """How a gait was reached. ``start``: where the path began (e.g. "the symmetric A(0.05)
+    gait", or "the guess"); ``method``: "guess" (Newton from the caller's guess), "direct"
+    (one Newton solve at the walker from the branch's tangent predictor, accepted by the
+    continuity check: same sign of det(I - ∂S/∂R) at both ends, i.e. no fold between, and
+    both ends' tangents agree with the chord, :data:`CONTINUITY_TOL`), "continuation"
+    (pseudo-arclength continuation with step control along the path parameter λ, the
+    straight line from the start walker, λ = 0, to the requested one, λ = 1, in every
+    parameter), "branch past the walker" (the same branch followed beyond λ = 1 and back:
+    a coexisting gait, :func:`find_periodic_all`) or "newton from the start" (one Newton
+    solve from the start gait, what the solver did before; :func:`find_periodic_all`);
+    ``folds``: λ of each fold the branch passed on the way (empty: the gait is on the start
+    gait's sheet); ``points``: branch points computed."""
+
+    start: str
+    method: str
+    folds: tuple[float, ...] = ()
+    points: int = 0
+
+    def as_dict(self) -> dict:
+        return {"start": self.start, "method": self.method,
+                "path_parameter": "lambda: 0 at the start walker, 1 at this walker, the "
+                                  "straight line between them in every parameter",
+                "folds": [float(f) for f in self.folds], "points": self.points}
+
+
+#: the direct solve is accepted when both ends' tangents dR/dλ agree with the chord R1 - R0
+#: to this fraction of its length (plus CONTINUITY_FLOOR), the gait at λ = 1/2 (Newton from
+#: the cubic Hermite predictor through both ends) lies within MIDPOINT_TOL of the chord's
+#: length from that predictor, and det(I - ∂S/∂R) has one sign at λ = 0, 1/2, 1: the three
+#: gaits then lie on one smooth piece of the branch, without a fold or a jump to another
+#: gait between them (a jump's tangent or midpoint would not fit)
+CONTINUITY_TOL = 1.0
+MIDPOINT_TOL = 0.05
+#: Newton residual of the midpoint gait (only compared with the predictor)
+MIDPOINT_NEWTON_TOL = 1e-8
+#: absolute floor of the continuity check (m, m/s in the regular chart)
+CONTINUITY_FLOOR = 1e-7
+
+
+@dataclass(frozen=True)
+class _Reference:
+    """A built-in symmetric gait with what the direct solve needs: R (regular chart), the
+    exact dS/dR, ∂S/∂p (4, 8) for the per-leg parameters and ∂S/∂E (4,) by difference."""
+
+    name: str
+    params: WalkerParams
+    r: np.ndarray
+    jac: np.ndarray
+    dparams: np.ndarray
+    denergy: np.ndarray
+
+
+_REFERENCES: dict[tuple, _Reference] = {}
+#: energy step (J) of the reference's ∂S/∂E
+_DENERGY = 1e-3
+
+
+def _reference(params: WalkerParams, policy: BO | WO | None) -> _Reference:
+    """The built-in symmetric gait nearest ``params`` under ``policy`` (solved once per
+    process and kept)."""
+    policy = BO() if policy is None else policy
+    name, beta0 = nearest_reference(params)
+    key = (name, beta0, policy_frame(policy), policy.psi0)
+    ref = _REFERENCES.get(key)
+    if ref is None:
+        walker = reference_walker(name, beta0)
+        smap = ReducedMap(walker, policy)
+        x4, _res, _it, jac, _run = _newton(smap, REFERENCE_GUESSES[(name, beta0)], NEWTON_TOL,
+                                           NEWTON_MAX_ITER)
+        r = sens.x4_to_regular(x4)
+        out = smap.evaluate(r, sens.PARAMETERS, regular=True)
+        up = ReducedMap(walker.replace(energy=walker.energy + _DENERGY), policy).evaluate(
+            r, regular=True)
+        if out is None or up is None:
+            raise NoSolutionError(f"the symmetric {name}({beta0:g}) gait's stride fails")
+        ref = _REFERENCES[key] = _Reference(
+            f"the symmetric {name}({beta0:g}) gait", walker, r, jac, out[2],
+            (up[0] - out[0]) / _DENERGY)
+    return ref
+
+
+def _dp_dlambda(a: WalkerParams, b: WalkerParams) -> np.ndarray:
+    return np.array([getattr(b, n) - getattr(a, n) for n in sens.PARAMETERS])
+
+
+def _direct(ref: _Reference, params: WalkerParams, policy: BO | WO | None
+            ) -> PeriodicSolution | None:
+    """One Newton solve at ``params`` from the tangent predictor of the branch at the
+    reference, accepted only when the continuity check passes (:class:`BranchPath`
+    "direct"); None otherwise (the caller follows the branch)."""
+    a = ref.params
+    if (a.m, a.g) != (params.m, params.g):
+        return None
+    dp = _dp_dlambda(a, params)
+    eye = np.eye(4)
+    t0 = np.linalg.solve(eye - ref.jac, ref.dparams @ dp + ref.denergy * (params.energy
+                                                                          - a.energy))
+    smap = ReducedMap(params, policy)
+    try:
+        x4, res, it, jac, run = _newton(smap, sens.regular_to_x4(ref.r + t0), NEWTON_TOL,
+                                        NEWTON_MAX_ITER)
+    except NoSolutionError:
+        return None
+    r1 = sens.x4_to_regular(x4)
+    if np.sign(np.linalg.det(eye - jac)) != np.sign(np.linalg.det(eye - ref.jac)):
+        return None  # an odd number of folds between
+    used = [i for i, d in enumerate(dp) if d != 0.0]
+    out = smap.evaluate(r1, [sens.PARAMETERS[i] for i in used], regular=True)
+    if out is None:
+        return None
+    ds = out[2] @ dp[used]
+    if params.energy != a.energy:
+        up = ReducedMap(params.replace(energy=params.energy + _DENERGY), policy).evaluate(
+            r1, regular=True)
+        if up is None:
+            return None
+        ds = ds + (up[0] - out[0]) / _DENERGY * (params.energy - a.energy)
+    t1 = np.linalg.solve(eye - jac, ds)
+    chord = r1 - ref.r
+    length = float(np.linalg.norm(chord))
+    bound = CONTINUITY_TOL * length + CONTINUITY_FLOOR
+    if np.linalg.norm(t0 - chord) > bound or np.linalg.norm(t1 - chord) > bound:
+        return None
+    # the midpoint: Newton from the cubic Hermite predictor through both ends must land
+    # next to it, on the same side of every fold
+    middle = 0.5 * (ref.r + r1) + 0.125 * (t0 - t1)
+    try:
+        mmap = ReducedMap(interpolate_walker(a, params, 0.5), policy)
+        xm, _res, _it, jm, _run = _newton(mmap, sens.regular_to_x4(middle), MIDPOINT_NEWTON_TOL,
+                                          NEWTON_MAX_ITER)
+    except (NoSolutionError, ParameterError):
+        return None
+    if (np.linalg.norm(sens.x4_to_regular(xm) - middle) > MIDPOINT_TOL * length
+            + CONTINUITY_FLOOR
+            or np.sign(np.linalg.det(eye - jm)) != np.sign(np.linalg.det(eye - ref.jac))):
+        return None
+    sol = _solution(smap, x4, res, it, jac, run)
+    return dataclasses.replace(sol, path=BranchPath(ref.name, "direct", (), 3))
+
+
+def _follow(start: WalkerParams, start_r: np.ndarray, target: WalkerParams,
+            policy: BO | WO | None, progress: Callable[[float], None] | None,
+            min_step: float = 1e-4):
+    from bslip_ros.analysis.continuation import PathSpec, follow_path
+
+    spec = PathSpec(start, target, policy, lo=-1.0, h_min=min_step)
+    on_point = None if progress is None else (lambda pt: progress(pt.value))
+    return follow_path(spec, start_r, on_point)
+
+
+def _path_error(result, start: WalkerParams, target: WalkerParams, start_name: str,
+                via: str = "") -> NoSolutionError:
+    """The NoSolutionError of a path that did not reach its target."""
+    far = max(result.points, key=lambda pt: pt.value)
+    lam = far.value
+    reached = far.solution.params
+    diff = reached.differences()
+    where = (f"reached dk = {diff['dk']:.1f} N/m, dalpha = {math.degrees(diff['dalpha']):.3f} "
+             f"deg, dbeta = {math.degrees(diff['dbeta']):.3f} deg, dl0 = "
+             f"{1000 * diff['dl0']:.2f} mm, E = {reached.energy:.1f} J")
+    if result.folds:
+        return NoSolutionError(
+            f"no periodic gait on the branch from {start_name}{via}: the branch folds at "
+            f"{100 * lam:.1f}% of the way to the requested walker ({where}) and turns back; "
+            "the requested walker lies on the branch's other side of that fold (no gait of "
+            "this branch reaches it)", reached, lam)
+    return NoSolutionError(
+        f"no periodic solution found: continuation from {start_name}{via} stopped at "
+        f"{100 * lam:.1f}% of the way to the requested walker ({where}; the branch ends: "
+        f"{result.end.cause}, {result.end.detail})", reached, lam)
+
+
 def continue_to(start: WalkerParams, start_x4: np.ndarray, target: WalkerParams,
                 policy: BO | WO | None = None, progress: Callable[[float], None] | None = None,
-                start_name: str = "the start", min_step: float = 1e-3) -> PeriodicSolution:
-    """Natural-parameter continuation along the straight line from ``start`` (solved at
-    ``start_x4``) to ``target``, with secant prediction and adaptive step.
+                start_name: str = "the start", min_step: float = 1e-4) -> PeriodicSolution:
+    """The gait of ``target`` on the branch through the gait of ``start`` (solved at
+    ``start_x4``): pseudo-arclength continuation with step control along the path parameter
+    λ (the straight line from ``start``, λ = 0, to ``target``, λ = 1, in every parameter;
+    :func:`~bslip_ros.analysis.continuation.follow_path`), through folds; the result's
+    ``path`` says how it was reached (folds passed). ``min_step``: the smallest arclength
+    step. ``progress(λ)`` is called at every branch point.
 
-    Raises NoSolutionError naming the fraction of the way reached and the walker there."""
-    lam, x = 0.0, np.asarray(start_x4, dtype=float)
-    prev: tuple[float, np.ndarray] | None = None
-    step = 1.0
-    res, it = 0.0, 0
-    while lam < 1.0:
-        lam_try = min(1.0, lam + step)
-        params_try = _interpolate(start, target, lam_try)
-        guess = x if prev is None else x + (x - prev[1]) * (lam_try - lam) / (lam - prev[0])
+    Raises NoSolutionError when the branch ends first (naming the fraction of the way and
+    the walker reached, and the end's cause) or folds back before the target (the target
+    then lies on the branch's other side of the fold)."""
+    result = _follow(start, sens.x4_to_regular(np.asarray(start_x4, dtype=float)), target,
+                     policy, progress, min_step)
+    if result.solution is None:
+        raise _path_error(result, start, target, start_name)
+    return dataclasses.replace(result.solution, path=BranchPath(
+        start_name, "continuation", tuple(result.folds), len(result.points)))
+
+
+def _waypoints(start: WalkerParams, target: WalkerParams) -> list[tuple[str, WalkerParams]]:
+    """The corners of the two-leg paths tried after the straight one: first everything but
+    the stiffness difference (Δk = 0, then Δk), and first everything but the angle-of-attack
+    difference (Δα = 0, then Δα), each where it differs from both ends."""
+    k = 0.5 * (target.k1 + target.k2)
+    a = 0.5 * (target.alpha1 + target.alpha2)
+    out = []
+    for via, corner in ((" via dk = 0", {"k1": k, "k2": k}),
+                        (" via dalpha = 0", {"alpha1": a, "alpha2": a})):
         try:
-            smap = ReducedMap(params_try, policy)
-            x_new, res, it, jac, run = _newton(smap, guess, NEWTON_TOL, NEWTON_MAX_ITER)
-        except (NoSolutionError, ParameterError) as exc:
-            step *= 0.5
-            if step < min_step:
-                reached = _interpolate(start, target, lam)
-                diff = reached.differences()
-                raise NoSolutionError(
-                    f"no periodic solution found: continuation from {start_name} stopped at "
-                    f"{100 * lam:.1f}% of the way to the requested walker (reached "
-                    f"dk = {diff['dk']:.1f} N/m, dalpha = {math.degrees(diff['dalpha']):.3f} "
-                    f"deg, dbeta = {math.degrees(diff['dbeta']):.3f} deg, "
-                    f"dl0 = {1000 * diff['dl0']:.2f} mm, E = {reached.energy:.1f} J; "
-                    f"last failure: {exc})", reached, lam) from None
+            w = target.replace(**corner)
+        except ParameterError:
             continue
-        prev = (lam, x)
-        lam, x = lam_try, x_new
-        step = min(1.0, step * 2.0)
-        if progress is not None:
-            progress(lam)
-    return _solution(smap, x, res, it, jac, run)  # the last solve was at the target
+        if w != target and w != start:
+            out.append((via, w))
+    return out
+
+
+def _along_branch(ref: _Reference, params: WalkerParams, policy: BO | WO | None,
+                  progress: Callable[[float], None] | None) -> PeriodicSolution:
+    """The gait of ``params`` by continuation from the reference: along the straight path,
+    and when that passes a fold or ends, along the two-leg paths of :func:`_waypoints`; the
+    first path that gets there without passing a fold wins (the gait on the reference
+    gait's own sheet, as the map's rows reach it), else the first that gets there at all."""
+    first = _follow(ref.params, ref.r, params, policy, progress)
+    if first.solution is not None and not first.folds:
+        return dataclasses.replace(first.solution, path=BranchPath(
+            ref.name, "continuation", (), len(first.points)))
+    reached = []
+    if first.solution is not None:
+        reached.append((first.solution, BranchPath(ref.name, "continuation",
+                                                   tuple(first.folds), len(first.points))))
+    for via, corner in _waypoints(ref.params, params):
+        leg1 = _follow(ref.params, ref.r, corner, policy, progress)
+        if leg1.solution is None:
+            continue
+        leg2 = _follow(corner, sens.x4_to_regular(reduced(leg1.solution.xc)), params, policy,
+                       progress)
+        if leg2.solution is None:
+            continue
+        folds = (*leg1.folds, *(1.0 + f for f in leg2.folds))
+        path = BranchPath(ref.name + via, "continuation", folds,
+                          len(leg1.points) + len(leg2.points))
+        if not folds:
+            return dataclasses.replace(leg2.solution, path=path)
+        reached.append((leg2.solution, path))
+    if reached:
+        sol, path = reached[0]
+        return dataclasses.replace(sol, path=path)
+    raise _path_error(first, ref.params, params, ref.name)
 
 
 def find_periodic(params: WalkerParams, guess: Sequence[float] | None = None,
                   policy: BO | WO | None = None,
                   progress: Callable[[float], None] | None = None) -> PeriodicSolution:
-    """The relative periodic gait of ``params``.
+    """The relative periodic gait of ``params``: the one on the branch of the nearest
+    built-in symmetric reference gait, reached along that branch (never by a jump).
 
-    With ``guess`` (x_c, 5 numbers) Newton starts there; if that fails, or without a
-    guess, continuation starts from the nearest built-in symmetric reference gait.
-    ``progress(fraction)`` is called as the continuation advances."""
+    With ``guess`` (x_c, 5 numbers) Newton starts there (``path.method`` "guess"); if that
+    fails, or without a guess, from the reference gait: one Newton solve from the branch's
+    tangent predictor when the continuity check passes ("direct", see
+    :class:`BranchPath`), else pseudo-arclength continuation from the reference walker
+    along the straight path, or, when that passes a fold or ends, along two-leg paths
+    (Δk last, or Δα last: the map's rows walk Δk from a start in the row's middle), the
+    first that reaches the walker without passing a fold. ``progress(λ)`` is called as the
+    continuation advances. Raises NoSolutionError (saying where the branch ends or folds
+    back)."""
     if guess is not None:
         try:
-            return solve_from(params, guess, policy)
+            sol = solve_from(params, guess, policy)
+            return dataclasses.replace(sol, path=BranchPath("the guess", "guess"))
         except (NoSolutionError, ParameterError):
             pass
-    name, beta0 = nearest_reference(params)
-    ref = reference_walker(name, beta0)
-    ref_x4, _res, _it = newton(ReducedMap(ref, policy), REFERENCE_GUESSES[(name, beta0)])
-    return continue_to(ref, ref_x4, params, policy, progress,
-                       start_name=f"the symmetric {name}({beta0:g}) gait")
+    ref = _reference(params, policy)
+    sol = _direct(ref, params, policy)
+    if sol is not None:
+        return sol
+    return _along_branch(ref, params, policy, progress)
+
+
+def find_periodic_all(params: WalkerParams, policy: BO | WO | None = None,
+                      max_points: int = 200) -> list[PeriodicSolution]:
+    """Every gait of ``params`` found (``bslip solve --all``): the branch's answer
+    (:func:`find_periodic`) first, then the gaits where the same branch, followed on beyond
+    the walker (λ up to 3 and down to -1), comes back to it ("branch past the walker"),
+    then the gait one Newton solve from the reference gait lands on ("newton from the
+    start"). Each has its ``path``; duplicates (x_c within 1e-7) are dropped. Empty when
+    none is found."""
+    from bslip_ros.analysis.continuation import PathSpec, follow_path, path_crossings
+
+    found: list[PeriodicSolution] = []
+
+    def add(sol: PeriodicSolution | None) -> None:
+        if sol is not None and all(np.max(np.abs(sol.xc - f.xc)) > 1e-7 for f in found):
+            found.append(sol)
+
+    with contextlib.suppress(NoSolutionError):
+        add(find_periodic(params, policy=policy))
+    ref = _reference(params, policy)
+    spec = PathSpec(ref.params, params, policy, lo=-1.0, hi=3.0, max_points=max_points)
+    try:
+        crossings = path_crossings(spec, follow_path(spec, ref.r))
+    except NoSolutionError:
+        crossings = []
+    for point, folds, n in crossings:
+        add(dataclasses.replace(point.solution, path=BranchPath(
+            ref.name, "branch past the walker" if folds else "continuation", folds, n)))
+    try:
+        sol = solve_from(params, ReducedMap(ref.params, policy).xc(sens.regular_to_x4(ref.r)),
+                         policy)
+        add(dataclasses.replace(sol, path=BranchPath(ref.name, "newton from the start")))
+    except (NoSolutionError, ParameterError):
+        pass
+    return found
 
 
 def reference_solution(config: str = "A", beta0: float = 0.05,
@@ -480,6 +745,7 @@ def reference_solution(config: str = "A", beta0: float = 0.05,
 
 __all__ = [
     "BETA0_VALUES", "NoSolutionError", "PeriodicSensitivity", "PeriodicSolution",
-    "ReducedMap", "continue_to", "find_periodic", "newton", "periodic_sensitivity",
+    "BranchPath", "ReducedMap", "continue_to", "find_periodic", "find_periodic_all",
+    "interpolate_walker", "newton", "periodic_sensitivity",
     "reference_solution", "solution_at", "solve_from", "solve_from_mirror",
 ]
