@@ -266,3 +266,29 @@ def test_gait_forces_are_m_shaped_and_path_is_the_stated_circle():
     assert math.isfinite(radius) and abs(radius) < 500.0
     centre, r_fit = fit_circle(np.array(asym.section_xy))
     assert r_fit == pytest.approx(abs(radius), rel=1e-3)
+
+
+def test_energy_scan_follows_the_branch_past_a_failed_newton_step():
+    """B(0.05), Δk = 1500 N/m, Δα = -3°, 806..826 J in 2 J steps: Newton from the start's
+    own solution misses 818 J (the scan used to stop there, with only 816 J); on the branch
+    every grid energy with a gait is reached (the same gaits as a direct solve there), and
+    each end says how the branch ends; the energies beyond it are not_reached."""
+    from bslip_ros.figures.energy_scan import EnergySpec, compute_energy_scan
+    from bslip_ros.model import find_periodic
+
+    spec = EnergySpec(config="B", beta0=0.05, dk=1500.0, dalpha_deg=-3.0, e_from=806.0,
+                      e_to=826.0, e_step=2.0)
+    rows = compute_energy_scan(spec, workers=1, progress=False)
+    gaits = [r for r in rows if r["status"] in ("stable", "unstable")]
+    assert len(gaits) >= 6 and {816.0, 818.0} <= {r["energy"] for r in gaits}
+    assert [r["i"] for r in gaits] == list(range(gaits[0]["i"], gaits[-1]["i"] + 1))
+    for end in (gaits[0]["i"] - 1, gaits[-1]["i"] + 1):
+        if 0 <= end < len(rows):
+            assert rows[end]["status"] == "no_solution" and rows[end]["cause"] not in (
+                "", "flip", "neimark_sacker")
+    beyond = [r for r in rows if r["i"] < gaits[0]["i"] - 1 or r["i"] > gaits[-1]["i"] + 1]
+    assert all(r["status"] == "not_reached" for r in beyond)
+    at818 = next(r for r in gaits if r["energy"] == 818.0)
+    direct = find_periodic(spec.params(818.0))
+    assert at818["max_abs_eig"] == pytest.approx(direct.max_abs_eigenvalue, abs=1e-6)
+    assert at818["stable"]

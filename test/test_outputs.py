@@ -110,7 +110,12 @@ def test_straight_gait_is_summarised_as_straight(straight_bag):
     assert len(report["heading_deg"]) == len(report["lateral_deviation"]) == 7
     assert np.abs(report["heading_deg"]).max() < 1e-6
     assert np.abs(report["lateral_deviation"]).max() < 1e-6
-    assert "lateral deviation from the start line" in text
+    assert "lateral deviation from the walking line" in text
+    # the world-x deviation is the CoM's world y, labelled apart from the walking line's
+    assert len(report["lateral_deviation_world_y"]) == 7
+    assert set(report["lateral_deviation_from"]) == {"lateral_deviation",
+                                                     "lateral_deviation_world_y"}
+    assert "lateral deviation from the world x axis" in text
 
 
 def test_turning_gait_curvature_heading_and_drift_are_the_cores(turning_run, turning_bag):
@@ -253,3 +258,23 @@ def test_energy_csv_holds_every_grid_energy_empty_where_no_gait(tmp_path, capsys
     spec = EnergySpec(dk=526.0, dalpha_deg=0.5, e_from=820.0, e_to=850.0, e_step=5.0)
     back = ResultsFile(csv, COLUMNS, spec.meta()).read_rows()
     assert len(back) == 7 and math.isnan(back[-1]["curvature"])
+
+
+def test_bag_lateral_deviation_of_a_straight_walker_is_below_1cm_per_100_strides():
+    """heading_and_lateral on 100 stride starts of the straight A(0.05) gait, started 0.1 m
+    off the world x axis: < 1 cm from the walking line, while its world y drifts."""
+    from bslip_ros.bags.analysis import heading_and_lateral
+    from bslip_ros.model import find_periodic, reference_walker, simulate
+
+    params = reference_walker("A", 0.05)
+    traj = simulate(params, find_periodic(params).xc, 100, dt_out=0.05,
+                    position=(0.0, 0.1))
+    pos = traj.sections[:, :3]
+    yaw = np.arctan2(traj.sections[:, 4], traj.sections[:, 3])
+    heading, lateral = heading_and_lateral(pos, yaw)
+    assert len(lateral) == 101
+    assert np.max(np.abs(lateral)) < 0.01
+    assert np.max(np.abs(heading)) < 1e-6
+    # started with the velocity heading along world x, the walker's line is tilted by the
+    # sway: its world y drifts (the deviation from the world x axis, reported apart)
+    assert np.ptp(pos[:, 1]) > 0.1

@@ -93,3 +93,25 @@ def test_cli_veer_json_is_strict(tmp_path, capsys):
     assert main(["veer", "--walkers", "2", "--strides", "3", "--noise", "k:100",
                  "--workers", "1", "--quiet", "--out", str(tmp_path)]) == 0
     assert sorted(p.suffix for p in tmp_path.iterdir()) == [".csv", ".json", ".png"]
+
+
+@pytest.mark.parametrize("beta0", [0.05, 0.10])
+def test_straight_walker_stays_in_a_1cm_corridor_over_100_strides(beta0):
+    """The corridor is measured from the walking direction (the first stride's chord), not
+    from the velocity heading at the section, which is off it by the gait's sway (0.87° in
+    A(0.05), 1.66° in A(0.10): 65 m along, that line is 1 m beside a straight walker)."""
+    from bslip_ros.analysis.veer import corridor_distance, walking_direction
+
+    params = reference_walker("A", beta0)
+    spec = EnsembleSpec(params, tuple(find_periodic(params).xc), 1, 100, NoiseSpec(),
+                        corridor=0.01)
+    walk = run_ensemble(spec)[0]
+    assert walk.strides == 100 and not walk.fell
+    distance, left = corridor_distance(walk, 0.01)
+    assert not left and distance > 50.0  # 100 strides, all inside ±1 cm
+    psi = walking_direction(walk)
+    lateral = -(walk.xy[:, 0] - walk.xy[0, 0]) * math.sin(psi) + (
+        walk.xy[:, 1] - walk.xy[0, 1]) * math.cos(psi)
+    assert np.max(np.abs(lateral)) < 0.01
+    # the section's velocity heading is off the walking direction by the sway
+    assert abs(walk.heading[0] - psi) > math.radians(0.5)

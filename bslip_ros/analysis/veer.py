@@ -15,9 +15,10 @@ Per walk (sections = CoM at the start of each stride, SS on leg 1):
   ``window`` strides flips (windows with |Δψ| below ``STRAIGHT_WINDOW`` rad are skipped);
 - ``window_radius``: d / (2 sin(γ/2)) per window (m, signed; γ the window's heading change,
   d its chord);
-- ``corridor_distance`` (m): forward distance (along the initial heading) at the first section
-  whose lateral deviation from the initial line exceeds ``corridor`` m; the whole forward
-  distance if it never does (``left_corridor`` false);
+- ``corridor_distance`` (m): forward distance (along the walking direction: the first
+  stride's chord, :func:`walking_direction`) at the first section whose lateral deviation
+  from the walking line through the first section exceeds ``corridor`` m; the whole
+  forward distance if it never does (``left_corridor`` false);
 - ``fell``: the walk failed before ``strides`` strides (``failure`` says why).
 """
 
@@ -138,10 +139,23 @@ def direction_changes(walk: Walk, window: int) -> int:
     return int(np.count_nonzero(s[1:] != s[:-1])) if s.size > 1 else 0
 
 
+def walking_direction(walk: Walk) -> float:
+    """The walking direction (rad, CCW from world x) the corridor is measured from: the
+    first stride's chord (section to section, the same gait phase at both ends, so a
+    straight gait's chords all lie on it: the velocity heading at the section is off it by
+    the gait's sway); the velocity heading at the first section when no stride completed."""
+    if walk.strides >= 1:
+        d = walk.xy[1] - walk.xy[0]
+        if np.any(d != 0.0):
+            return float(math.atan2(d[1], d[0]))
+    return float(walk.heading[0])
+
+
 def corridor_distance(walk: Walk, half_width: float) -> tuple[float, bool]:
-    """(forward distance at the first section outside ±half_width m of the initial line,
-    True), or (the last section's forward distance, False) if the walk stays inside."""
-    psi0 = walk.heading[0]
+    """(forward distance at the first section outside ±half_width m of the walking line,
+    True), or (the last section's forward distance, False) if the walk stays inside. The
+    walking line runs through the first section along :func:`walking_direction`."""
+    psi0 = walking_direction(walk)
     rel = walk.xy - walk.xy[0]
     fwd = rel[:, 0] * math.cos(psi0) + rel[:, 1] * math.sin(psi0)
     lat = -rel[:, 0] * math.sin(psi0) + rel[:, 1] * math.cos(psi0)

@@ -232,6 +232,14 @@ def energy_series(bag: WalkerBag) -> tuple[np.ndarray, np.ndarray] | None:
     return t, e
 
 
+#: what each lateral deviation of the report is measured from (both m, left positive)
+LATERAL_DEVIATION_LABELS = {
+    "lateral_deviation": "the walking line: through the first stride-start CoM position "
+                         "along the first stride's chord",
+    "lateral_deviation_world_y": "the world x axis (the CoM's world y at each stride start)",
+}
+
+
 def heading_and_lateral(stride_pos: np.ndarray, stride_yaw: np.ndarray
                         ) -> tuple[np.ndarray, np.ndarray]:
     """Per stride pose (at least 2): heading change from the first pose [rad, unwrapped, CCW
@@ -285,10 +293,13 @@ def analyze(bag: WalkerBag) -> dict:
         heading, lateral = heading_and_lateral(s.values["pos"], s.values["yaw"])
         report["heading_deg"] = np.degrees(heading).tolist()
         report["lateral_deviation"] = lateral.tolist()
+        report["lateral_deviation_world_y"] = [float(y) for y in s.values["pos"][:, 1]]
     else:
         report["strides"] = {"n": 0, "durations": [], "duration": _stats(np.zeros(0))}
         report["radius"] = None
         report["heading_deg"] = report["lateral_deviation"] = []
+        report["lateral_deviation_world_y"] = []
+    report["lateral_deviation_from"] = LATERAL_DEVIATION_LABELS
     td_t, legs, pts = footholds(bag)
     if s is not None and len(s) >= 2:
         widths = stride_step_widths(s.t, s.values["pos"], td_t, legs, pts)

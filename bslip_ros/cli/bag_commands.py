@@ -120,8 +120,13 @@ def format_report(r: dict) -> str:
         lat = r["lateral_deviation"]
         lines.append(f"heading change over {len(r['heading_deg']) - 1} strides: "
                      f"{_fmt(r['heading_deg'][-1], ' deg', 3)}; lateral deviation from the "
-                     f"start line: final {_fmt(lat[-1], ' m', 3)}, largest "
-                     f"{_fmt(max(abs(x) for x in lat), ' m', 3)}")
+                     f"walking line (first stride's chord): final {_fmt(lat[-1], ' m', 3)}, "
+                     f"largest {_fmt(max(abs(x) for x in lat), ' m', 3)}")
+        wy = r.get("lateral_deviation_world_y") or []
+        if wy:
+            lines.append(f"lateral deviation from the world x axis (world y): first "
+                         f"{_fmt(wy[0], ' m', 3)}, final {_fmt(wy[-1], ' m', 3)}, largest "
+                         f"{_fmt(max(abs(x) for x in wy), ' m', 3)}")
     w = r["step_width"]
     lines.append(f"step width: mean {_fmt(w['mean'], ' m')} (std {_fmt(w['std'], ' m', 3)}, "
                  f"n = {w['n']})")

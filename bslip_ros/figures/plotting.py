@@ -40,46 +40,64 @@ def _nice_length(x: float) -> float:
     return max(m * base for m in (1, 2, 5) if m * base <= max(x, base))
 
 
+#: how the energy PNG shades grid energies without a gait: (status, face colour, hatch,
+#: legend label)
+ENERGY_GAPS = (
+    ("no_solution", "0.72", None, "no gait: the branch ends ({causes})"),
+    ("not_reached", "0.94", "//", "not reached (beyond the branch's end)"),
+    ("invalid", "C1", None, "invalid walker (energy out of range)"),
+)
+
+
+def _runs(values: np.ndarray, step: float) -> list[tuple[float, float]]:
+    """Consecutive grid values (``step`` apart) merged into (first, last) runs."""
+    runs: list[tuple[float, float]] = []
+    for v in np.sort(values):
+        if runs and v - runs[-1][1] <= 1.5 * step:
+            runs[-1] = (runs[-1][0], float(v))
+        else:
+            runs.append((float(v), float(v)))
+    return runs
+
+
 def plot_energy(points: list[dict[str, Any]], path: str | os.PathLike, title: str,
                 e_range: tuple[float, float] | None = None) -> str:
-    """Curvature (1/km, ROS sign) and largest |eigenvalue| against energy (J); energies
-    without a periodic gait are shaded grey; ``e_range`` sets the E axis (the scan's)."""
+    """Curvature (1/km, ROS sign) and largest |eigenvalue| against energy (J), stable gaits
+    as blue dots and unstable ones as red crosses in both panels; grid energies without a
+    gait shaded by status (:data:`ENERGY_GAPS`: where the branch ends, with its causes,
+    apart from those the continuation never reached); ``e_range`` sets the E axis."""
     e = np.array([p["energy"] for p in points])
     kappa = np.array([p["curvature"] for p in points]) * 1000.0
     eig = np.array([p["max_abs_eig"] for p in points])
     stable = np.array([bool(p["stable"]) for p in points])
+    status = np.array([p.get("status", "") for p in points])
     step = float(np.min(np.diff(e))) if len(e) > 1 else 1.0
 
     fig, (ax1, ax2) = plt.subplots(2, 1, sharex=True, figsize=FIGSIZE)
     if e_range is not None:
         ax2.set_xlim(e_range[0] - step, e_range[1] + step)
-    ax1.plot(e, kappa, "-", color="C0")
-    ax1.plot(e[stable], kappa[stable], "o", color="C0", ms=4, label="stable")
-    ax1.plot(e[~stable], kappa[~stable], "x", color="C3", ms=5, label="unstable")
+    for ax, y in ((ax1, kappa), (ax2, eig)):
+        ax.plot(e, y, "-", color="0.6", lw=0.8)
+        ax.plot(e[stable], y[stable], "o", color="C0", ms=4, label="stable")
+        ax.plot(e[~stable], y[~stable], "x", color="C3", ms=5, label="unstable")
     ax1.axhline(0.0, color="0.5", lw=0.8)
     ax1.set_ylabel("curvature [1/km]\n(+ = turning left, CCW)")
-    ax1.legend(fontsize=8)
     ax1.set_title(title)
     ax1.grid(alpha=0.3)
-    ax2.plot(e, eig, "o-", color="C2", ms=4)
-    missing = e[~np.isfinite(kappa)]
-    if missing.size:
-        # a continuation chain stops at its first energy without a gait: shade from there
-        # to the end of the scanned range on that side
-        found = e[np.isfinite(kappa)]
-        lo_end = e_range[0] if e_range else float(e.min())
-        hi_end = e_range[1] if e_range else float(e.max())
-        centre = float(np.median(found)) if found.size else float(np.median(e))
-        spans = []
-        if (missing > centre).any():
-            spans.append((float(missing[missing > centre].min()), hi_end))
-        if (missing <= centre).any():
-            spans.append((lo_end, float(missing[missing <= centre].max())))
+    for kind, colour, hatch, label in ENERGY_GAPS:
+        gap = status == kind
+        if not gap.any():
+            continue
+        causes = sorted({str(p.get("cause") or "no_solution") for p, g in zip(
+            points, gap, strict=True) if g})
         for ax in (ax1, ax2):
-            for a, b in spans:
-                ax.axvspan(a - 0.5 * step, b + 0.5 * step, color="0.85", lw=0)
-        ax1.plot([], [], "s", color="0.85", label="no periodic gait found")
-        ax1.legend(fontsize=8)
+            for a, b in _runs(e[gap], step):
+                ax.axvspan(a - 0.5 * step, b + 0.5 * step, facecolor=colour, hatch=hatch,
+                           edgecolor="0.6" if hatch else colour, lw=0,
+                           alpha=0.3 if kind == "invalid" else 1.0)
+        ax1.fill_between([], [], [], facecolor=colour, hatch=hatch, edgecolor="0.6",
+                         label=label.format(causes=", ".join(causes)))
+    ax1.legend(fontsize=8)
     ax2.axhline(1.0, color="C3", lw=0.8, ls="--", label="|λ| = 1 (stability limit)")
     ax2.set_ylabel("largest eigenvalue |λ|max")
     ax2.set_xlabel("system energy E [J]")

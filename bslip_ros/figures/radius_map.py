@@ -54,15 +54,17 @@ from bslip_ros.sweep.store import ResultsFile
 #: curvature (signed, inf when straight); residual = Newton max-norm |S(x) - x|; status =
 #: "stable" | "unstable" | "no_solution" | "invalid" (parameters out of range); cause = why
 #: the walk outward stopped at this point (empty for points inside the stable region): for an
-#: unstable gait how its stability is lost ("fold": a real eigenvalue beyond +1, "flip": beyond
-#: -1, "neimark_sacker": a complex pair beyond |λ| = 1), for a point without a gait the
-#: constraint that ends the strides tried from its seeds ("flight", "fall",
-#: "leading_leg_unloaded", "no_touchdown", "no_takeoff", "numerical"; "no_solution" when every
-#: stride walks but Newton does not converge; at a half-row's end this is refined by a
-#: continuation from the stable neighbour, :func:`continued_cause`, which names the fold,
-#: loss of stability or existence boundary in between, or "no_convergence" when the gait does
-#: exist there), "invalid_parameter", and "limit" on the last
-#: stable point of a half-row stopped by |Δk| > dk_max. Points without a solution have NaN in
+#: unstable gait how its stability is lost ("fold": a real eigenvalue through +1, "flip":
+#: through -1, "neimark_sacker": a complex pair through |λ| = 1), classified where max|λ|
+#: crosses 1 on the branch from the stable neighbour (bisection to MAP_CAUSE_TOL of the Δk
+#: step, :func:`continued_cause`); for a point without a gait how the branch's existence
+#: ends before it ("fold": it turns back; a stride constraint: "flight", "fall",
+#: "leading_leg_unloaded", "no_touchdown", "no_takeoff", "numerical", "grazing_touchdown";
+#: "no_solution" when every stride walks but Newton does not converge; "no_convergence" when
+#: the branch reaches the point: a gait exists there, Newton from the seeds missed it; never
+#: "flip" or "neimark_sacker", which do not end a gait), "invalid_parameter", and "limit" on
+#: the last stable point of a half-row stopped by |Δk| > dk_max. Points without a solution
+#: have NaN in
 #: every numeric column after dk.
 COLUMNS: list[tuple[str, type]] = [
     ("ia", int), ("ik", int), ("dalpha_deg", float), ("dk", float),
@@ -342,6 +344,8 @@ def half_row_task(spec: MapSpec, ia: int, direction: int, start: dict[str, Any] 
         cause = continued_cause(spec, history[1], prev, direction) or no_solution_cause(
             spec.params(ia, prev["ik"]), seeds)
         out[-1] = dict(prev, cause=cause)
+    elif prev["status"] == "unstable" and len(history) > 1:
+        out[-1] = dict(prev, cause=continued_cause(spec, history[1], prev, direction))
     return out
 
 
@@ -377,33 +381,50 @@ def jacobian_guess(jacs: list[np.ndarray | None]) -> np.ndarray | None:
     return jacs[0]
 
 
+#: a row end's loss of stability is located by bisection in arclength to this fraction of
+#: the map's Δk step (in N/m: 0.5 N/m on the default 50 N/m grid) and classified there
+MAP_CAUSE_TOL = 0.01
+
+
 def continued_cause(spec: MapSpec, good: dict[str, Any], bad: dict[str, Any],
                     direction: int) -> str:
-    """Why the gait at ``good`` (stable) has no neighbour at ``bad`` (no solution): the end
-    of the pseudo-arclength continuation in Δk from ``good`` towards ``bad``
-    (:mod:`bslip_ros.analysis.continuation`): the loss of stability or the existence
-    boundary met in between, or "no_convergence" when the branch reaches ``bad`` (a gait
-    exists there; Newton from the neighbours' seeds missed it). Keeps ``bad``'s own cause
-    (empty if not named yet) if the continuation cannot start."""
-    from bslip_ros.analysis.continuation import BranchSpec, continue_branch
+    """Why the walk from ``good`` (stable) stops at its neighbour ``bad`` (unstable, or
+    without a solution), from the pseudo-arclength continuation in Δk from ``good``
+    towards ``bad`` (:mod:`bslip_ros.analysis.continuation`). ``bad`` unstable: where
+    max|λ| crosses 1 on the branch, located by bisection to :data:`MAP_CAUSE_TOL` of the Δk
+    step and classified by the eigenvalue that crosses there ("fold", "flip",
+    "neimark_sacker"; the cell's own classification if the branch stays stable up to
+    ``bad``, whose gait is then another one). ``bad`` without a solution: how the branch's
+    existence ends before ``bad`` ("fold" when it turns back, else the stride constraint or
+    "grazing_touchdown" of its existence boundary; never a loss of stability, which does not
+    end a gait), or "no_convergence" when the branch reaches ``bad`` (a gait exists there;
+    Newton from the neighbours' seeds missed it). Keeps ``bad``'s own cause (empty if not
+    named yet) if the continuation cannot start."""
+    from bslip_ros.analysis.continuation import STABILITY_CAUSES, BranchSpec, continue_branch
     from bslip_ros.model import NoSolutionError
 
+    unstable = bad["status"] == "unstable"
     lo, hi = sorted((good["dk"], bad["dk"]))
     branch_spec = BranchSpec(
         config=spec.config, beta0=spec.beta0, energy=spec.energy, dk=good["dk"],
         dalpha=math.radians(good["dalpha_deg"]), dbeta=math.radians(spec.dbeta_deg),
-        dl0=spec.dl0, param="dk", lo=lo, hi=hi, stop_at_instability=True, max_points=60,
-        # the map needs the cause, not where the stability ends: a loss of stability is
-        # classified where it is found (not bisected), at the map's own tolerances (the
-        # default arclength steps: steps sized to the 50 N/m interval took more strides)
-        tol=0.1 * spec.dk_step, rtol=spec.rtol, corrector_tol=spec.newton_tol,
-        corrector_max_iter=MAP_CORRECTOR_MAX_ITER, locate=False)
+        dl0=spec.dl0, param="dk", lo=lo, hi=hi, stop_at_instability=unstable, max_points=60,
+        # at the map's own tolerances (the default arclength steps: steps sized to the
+        # 50 N/m interval took more strides)
+        tol=MAP_CAUSE_TOL * spec.dk_step, rtol=spec.rtol, corrector_tol=spec.newton_tol,
+        corrector_max_iter=MAP_CORRECTOR_MAX_ITER, locate=unstable)
     try:
         branch = continue_branch(branch_spec, directions=(direction,), start_xc=row_xc(good))
     except (NoSolutionError, ValueError):
         return bad["cause"]
-    end = branch.ends[0] if branch.ends else branch.branch_ends[0]
-    return "no_convergence" if end.cause == "limit" else end.cause
+    if unstable:
+        end = branch.ends[0] if branch.ends else branch.branch_ends[0]
+        return end.cause if end.cause in STABILITY_CAUSES else bad["cause"]
+    end = branch.branch_ends[0]
+    if end.cause == "limit":
+        return ("no_convergence" if abs(end.value - bad["dk"]) < abs(end.value - good["dk"])
+                else "fold")  # it came back to good's Δk: the branch turned
+    return end.cause
 
 
 def compute_map(spec: MapSpec, engine, store: ResultsFile | None = None,
