@@ -76,6 +76,7 @@ from bslip_ros.nodes.runner import StartupError, run_nodes
 from bslip_ros.nodes.service_qos import service_qos
 from bslip_ros.nodes.topic_qos import stream_qos, topic_qos
 from bslip_ros.nodes.walker_params import WALKER_SPECS, walker_from_values
+from bslip_ros.parameters.nodes import NOISE_PARAMS, SIMULATOR_PARAMS
 from bslip_ros.session import (
     EventKind,
     EventRecord,
@@ -88,7 +89,6 @@ from bslip_ros.session import (
     WalkSession,
 )
 from bslip_ros.session.inbox import Answer, PlacementInbox, seconds
-from bslip_ros.parameters.nodes import NOISE_PARAMS, SIMULATOR_PARAMS
 
 PROG = "bslip-simulator"
 
