@@ -89,15 +89,57 @@ def format_solution(sol: PeriodicSolution) -> str:
         f"step width = {100 * m.step_width:.3f} cm, stride length = {m.stride_length:.4f} m, "
         f"stride duration = {m.stride_duration:.4f} s",
     ]
+    if sol.path is not None:
+        lines.append(f"reached: {format_path(sol.path)}")
     return "\n".join(lines)
+
+
+def format_path(path) -> str:
+    """How a gait was reached (:class:`~bslip_ros.model.BranchPath`), one line."""
+    how = {"direct": "one Newton solve from the branch's tangent predictor at the start "
+                     "(continuity check passed)",
+           "continuation": "continuation along the path parameter λ",
+           "guess": "Newton from the given guess",
+           "branch past the walker": "the branch followed on past the walker and back",
+           "newton from the start": "one Newton jump from the start gait (not along the "
+                                    "branch)"}.get(path.method, path.method)
+    folds = (f", through {len(path.folds)} fold(s) at λ = "
+             + ", ".join(f"{f:.4f}" for f in path.folds)) if path.folds else ", no fold"
+    return f"from {path.start} by {how}{folds} ({path.points} branch points)"
 
 
 # --- solve ----------------------------------------------------------------------------------
 def cmd_solve(args: argparse.Namespace) -> int:
+    if getattr(args, "all", False):
+        return _solve_all(walker_from_args(args), args.json)
     sol = solve_walker(walker_from_args(args))
     if args.json:
         print(dumps(sol.as_dict()))
     else:
+        print(format_solution(sol))
+    return 0
+
+
+def _solve_all(params: WalkerParams, as_json: bool) -> int:
+    """``bslip solve --all``: every gait found for the walker (the branch's answer first,
+    then coexisting ones), each with its stability and how it was found."""
+    from bslip_ros.model import find_periodic_all
+
+    try:
+        found = find_periodic_all(params)
+    except ParameterError as exc:
+        raise UsageError(f"{spec_cli.core_option(exc.parameter)}: {exc}") from None
+    if as_json:
+        print(dumps({"gaits": [s.as_dict() for s in found]}))
+        return 0 if found else 1
+    if not found:
+        print("bslip: no periodic gait found", file=sys.stderr)
+        return 1
+    print(f"{len(found)} gait(s) found; the first is the branch's answer (bslip solve)")
+    for i, sol in enumerate(found, 1):
+        print(f"--- gait {i}: max |eigenvalue| {sol.max_abs_eigenvalue:.6f} "
+              f"({'stable' if sol.stable else 'UNSTABLE'}), curvature "
+              f"{sol.metrics.curvature:+.6e} 1/m")
         print(format_solution(sol))
     return 0
 
@@ -124,10 +166,19 @@ def cmd_stability(args: argparse.Namespace) -> int:
         return 0
     full = stability_6d(sol)
     print(format_solution(sol))
-    print(f"6D full-state map, BO: {_fmt_eig(full.eigenvalues_bo)} -> "
-          f"{'stable' if rep['stable_bo'] else 'UNSTABLE'}")
-    print(f"6D full-state map, WO: {_fmt_eig(full.eigenvalues_wo)} -> "
-          f"{'stable' if rep['stable_wo'] else 'UNSTABLE'}")
+    if not sol.metrics.is_straight:
+        # a turning gait is relatively periodic: the full state never returns (the heading
+        # turns by γ each stride), so the 6D map has no fixed point to be stable or not
+        print(f"6D full-state map, BO: {_fmt_eig(full.eigenvalues_bo)} -> no verdict (a "
+              "turning gait: no fixed point of the 6D map, relative periodicity; its "
+              "stability is the 4D reduced map's above)")
+        print(f"6D full-state map, WO: {_fmt_eig(full.eigenvalues_wo)} -> no verdict (the "
+              "BO->WO transfer is defined for straight gaits only)")
+    else:
+        print(f"6D full-state map, BO: {_fmt_eig(full.eigenvalues_bo)} -> "
+              f"{'stable' if rep['stable_bo'] else 'UNSTABLE'}")
+        print(f"6D full-state map, WO: {_fmt_eig(full.eigenvalues_wo)} -> "
+              f"{'stable' if rep['stable_wo'] else 'UNSTABLE'}")
     b = full.transfer.beta
     print(f"WO azimuths (world frame, psi0 = 0): beta1 = {b[0]:.6f} rad "
           f"({math.degrees(b[0]):.4f} deg), beta2 = {b[1]:.6f} rad ({math.degrees(b[1]):.4f} deg)")
@@ -216,6 +267,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                        "eigenvalues of the 4D reduced map, curvature and radius.")
     spec_cli.add_walker_options(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--all", action="store_true",
+                   help="list every gait found for the walker (coexisting ones too), each "
+                   "with its stability and how it was found")
     p.set_defaults(func=cmd_solve)
 
     p = sub.add_parser("stability", help="4D and 6D (BO and WO) eigenvalues",

@@ -166,8 +166,9 @@ def plot_gait(run, path: str | os.PathLike, title: str) -> str:
     r = run.solution.metrics.radius
     if not math.isfinite(r):
         radius_text = "straight"
-    elif abs(r) >= 10000.0:
-        radius_text = f"straight (r = {r / 1000:+.0f} km)"
+    elif abs(r) >= 10000.0:  # a curve the plot cannot show, but not straight
+        side = "left" if r > 0 else "right"
+        radius_text = f"nearly straight: r = {abs(r) / 1000:.3g} km to the {side}"
     else:
         radius_text = f"r = {r:+.1f} m (+ = left)"
     top.set_title(f"top view, {len(run.section_xy) - 1} strides, {radius_text}", fontsize=10)

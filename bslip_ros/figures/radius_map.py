@@ -317,6 +317,9 @@ def half_row_task(spec: MapSpec, ia: int, direction: int, start: dict[str, Any] 
                 start, start_jac = point, jac
                 break
         if start is None:
+            if first is not None and first["status"] == "no_solution" and candidates:
+                first = dict(first, cause=_symmetric_start_cause(spec, ia, first,
+                                                                 candidates[0]))
             return [first] if direction > 0 and first is not None else []
     out = [start] if direction > 0 else []
     done = _known_half_row(spec, start, direction, known)
@@ -347,6 +350,23 @@ def half_row_task(spec: MapSpec, ia: int, direction: int, start: dict[str, Any] 
     elif prev["status"] == "unstable" and len(history) > 1:
         out[-1] = dict(prev, cause=continued_cause(spec, history[1], prev, direction))
     return out
+
+
+def _symmetric_start_cause(spec: MapSpec, ia: int, first: dict[str, Any],
+                           candidate: tuple) -> str:
+    """The cause of a row's only point (no candidate start was stable, the first has no
+    gait): the first (alphabetical) of its strides' failure from its seeds and the mirror
+    walker's from the reflected seeds, so that a point and its leg-swapped mirror, whose
+    seeds are each other's reflections, get the same name."""
+    from bslip_ros.model import ParameterError
+
+    _ik, _seeds, rows = candidate
+    try:
+        mirror = spec.params(-ia, -first["ik"])
+    except ParameterError:
+        return first["cause"]
+    other = no_solution_cause(mirror, mirror_seeds_of(spec, rows)()) if rows else ""
+    return min(first["cause"], other) if other else first["cause"]
 
 
 def _inside(spec: MapSpec, ik: int) -> bool:
@@ -387,7 +407,7 @@ MAP_CAUSE_TOL = 0.01
 
 
 def continued_cause(spec: MapSpec, good: dict[str, Any], bad: dict[str, Any],
-                    direction: int) -> str:
+                    direction: int, mirror: bool | None = None) -> str:
     """Why the walk from ``good`` (stable) stops at its neighbour ``bad`` (unstable, or
     without a solution), from the pseudo-arclength continuation in Δk from ``good``
     towards ``bad`` (:mod:`bslip_ros.analysis.continuation`). ``bad`` unstable: where
@@ -424,7 +444,32 @@ def continued_cause(spec: MapSpec, good: dict[str, Any], bad: dict[str, Any],
     if end.cause == "limit":
         return ("no_convergence" if abs(end.value - bad["dk"]) < abs(end.value - good["dk"])
                 else "fold")  # it came back to good's Δk: the branch turned
+    if mirror is None and end.cause != "grazing_touchdown":
+        # which stride constraint a failing corrector meets first at an existence boundary
+        # depends on its last iterate: the same continuation on the leg-swapped mirror
+        # (reflected start) can name another one; both sides take the first of the two
+        # names, so the map's causes are point-symmetric
+        other = _mirror_cause(spec, good, bad, direction)
+        if other:
+            return min(end.cause, other)
     return end.cause
+
+
+def _mirror_cause(spec: MapSpec, good: dict[str, Any], bad: dict[str, Any],
+                  direction: int) -> str:
+    """:func:`continued_cause` of the leg-swapped mirror of (good, bad), from the mirror
+    section of ``good``'s gait ("" when it cannot be formed)."""
+    from bslip_ros.model import mirror_section
+
+    xc = mirror_section(spec.params(good["ia"], good["ik"]), row_xc(good))
+    if xc is None:
+        return ""
+    mgood = dict(good, ia=-good["ia"], ik=-good["ik"], dk=-good["dk"],
+                 dalpha_deg=-good["dalpha_deg"], z=xc[0], zdot=xc[1], v=xc[2], l1=xc[3],
+                 zeta=xc[4])
+    mbad = dict(bad, ia=-bad["ia"], ik=-bad["ik"], dk=-bad["dk"],
+                dalpha_deg=-bad["dalpha_deg"])
+    return continued_cause(spec, mgood, mbad, -direction, mirror=True)
 
 
 def compute_map(spec: MapSpec, engine, store: ResultsFile | None = None,
