@@ -7,7 +7,16 @@ failure reasons and sensitivities. See docs/core_api.md.
 """
 
 from .coords import energy, heading, reduced, state_to_xc, wrap_angle, xc_from_reduced, xc_to_state
+from .disturbance import (
+    DIRECTIONS,
+    DisturbanceError,
+    GroundProfile,
+    GroundStep,
+    Push,
+    Schedule,
+)
 from .gait import GaitMetrics, curvature_from_sections, gait_metrics, radius_from_curvature
+from .jit_cache import prepare_cache as _prepare_cache
 from .mirror import mirror_section, mirrored
 from .params import CONFIGS, ParameterError, WalkerParams, reference_walker
 from .periodic import (
@@ -45,8 +54,13 @@ from .stride import stride
 from .trajectory import Trajectory, simulate
 from .walker import Walker, leg_forces
 
+# the kernel compiles lazily, on first call: before that, reuse the compiled kernel of an
+# identical copy (colcon test) or say on stderr that it compiles now (jit_cache)
+_prepare_cache()
+
 __all__ = [
-    "BO", "BranchPath", "CONFIGS", "Event", "FailureReason", "Frame", "FullStability",
+    "BO", "BranchPath", "CONFIGS", "DIRECTIONS", "DisturbanceError", "GroundProfile",
+    "GroundStep", "Push", "Schedule", "Event", "FailureReason", "Frame", "FullStability",
     "GaitMetrics",
     "NoSolutionError", "ParameterError", "PeriodicSensitivity", "PeriodicSolution", "Phase",
     "Placement", "PlacementError", "Policy", "ReducedMap", "StrideFailure", "StrideResult",
