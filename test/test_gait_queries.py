@@ -14,6 +14,7 @@ C's boundary), so the suite stays fast; the same check on the full default maps 
 
 from __future__ import annotations
 
+import json
 import math
 import random
 
@@ -117,3 +118,21 @@ def test_map_causes_are_point_symmetric_and_a_cell_without_a_gait_has_no_stabili
 def test_map_causes_are_point_symmetric_at_beta0_0_10(config):
     spec = MapSpec(config=config, beta0=0.10, dalpha_step_deg=2.0, dk_step=500.0)
     assert _asymmetric_causes(compute_map(spec, SerialEngine(), progress=False)) == ([], [])
+
+
+def test_cli_solve_all_and_the_turning_gaits_6d_verdict(capsys):
+    from bslip_ros.cli.main import main
+
+    assert main(["solve", "--config", "A", "--beta0", "0.05", "--dalpha", "-8.7", "--dk",
+                 "-1250", "--all", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    eig = [g["max_abs_eigenvalue"] for g in doc["gaits"]]
+    assert eig[0] == pytest.approx(0.8720, abs=1e-4) and max(eig) > 2.0
+    assert all(g["path"]["method"] for g in doc["gaits"])
+    assert main(["solve", "--config", "A", "--beta0", "0.05", "--dalpha", "-10", "--json"]) == 0
+    one = json.loads(capsys.readouterr().out)
+    assert one["stable"] and one["path"]["folds"] == []
+    assert main(["stability", "--config", "A", "--dk", "800"]) == 0
+    text = capsys.readouterr().out
+    assert "no verdict" in text and "6D full-state map, BO" in text
+    assert "-> UNSTABLE" not in text.split("6D full-state map, BO")[1]
