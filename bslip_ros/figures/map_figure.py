@@ -153,11 +153,8 @@ def map_figure(grid: dict[str, np.ndarray], title: str,
         ax.plot([p["dk"] for p in pts], [p["dalpha_deg"] for p in pts],
                 CAUSE_MARKERS.get(cause, "o"), color=CAUSE_COLOURS.get(cause, "k"), ms=3,
                 ls="none", label=f"boundary: {cause} ({len(pts)})")
-    for name, m_da, m_dk in marks or []:
+    for _name, m_da, m_dk in marks or []:
         ax.plot([m_dk], [m_da], "*", color="w", mec="k", ms=13, zorder=5)
-        ax.annotate(name, (m_dk, m_da), textcoords="offset points", xytext=(7, 5),
-                    fontsize=10, weight="bold", zorder=6,
-                    bbox={"boxstyle": "round,pad=0.15", "fc": "w", "alpha": 0.7, "lw": 0})
     # below the map, so that it hides no gait
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.09), ncol=3, fontsize=7,
               framealpha=0.8)
@@ -167,7 +164,42 @@ def map_figure(grid: dict[str, np.ndarray], title: str,
     ax.grid(alpha=0.2)
     fig.tight_layout()
     labels = place_labels(ax, sets)
+    labels = _place_marks(fig, ax, marks or [], labels)
     return fig, labels
+
+
+#: offsets (points) tried in turn for a --mark label, the first that overlaps no other
+#: mark's label wins
+MARK_OFFSETS = ((7, 5), (7, -14), (-30, 5), (-30, -14), (7, 18), (-30, 18))
+
+
+def _place_marks(fig, ax, marks: list[tuple[str, float, float]], labels: list) -> list:
+    """Label each mark where its label overlaps no other mark's (:data:`MARK_OFFSETS`), and
+    drop the radius labels under a mark's label (a mark is what the user asked for).
+    Returns the radius labels kept."""
+    renderer = fig.canvas.get_renderer()
+    taken: list[tuple[float, float, float, float]] = []
+    for name, m_da, m_dk in marks:
+        for i, offset in enumerate(MARK_OFFSETS):
+            text = ax.annotate(name, (m_dk, m_da), textcoords="offset points", xytext=offset,
+                               fontsize=10, weight="bold", zorder=6,
+                               bbox={"boxstyle": "round,pad=0.15", "fc": "w", "alpha": 0.7,
+                                     "lw": 0})
+            bb = text.get_window_extent(renderer)
+            box = (bb.x0, bb.y0, bb.x1, bb.y1)
+            if not any(_boxes_overlap(box, b, pad=1.0) for b in taken) or (
+                    i == len(MARK_OFFSETS) - 1):
+                taken.append(box)
+                break
+            text.remove()
+    kept = []
+    for t in labels:
+        bb = t.get_window_extent(renderer)
+        if any(_boxes_overlap((bb.x0, bb.y0, bb.x1, bb.y1), b, pad=1.0) for b in taken):
+            t.remove()
+        else:
+            kept.append(t)
+    return kept
 
 
 def plot_map(grid: dict[str, np.ndarray], path: str | os.PathLike, title: str,
