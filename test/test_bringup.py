@@ -35,7 +35,7 @@ def test_bringup_walks_n_strides_and_prints_the_result(launch, tmp_path):
     xc = np.array(_numbers(lines["periodic solution (core)"].split("= [")[-1])[:5])
     assert np.abs(xc - solution.xc).max() < 1e-9
     model_r = _numbers(lines["walking radius (core)"])[-1]
-    measured = lines["walking radius measured from 4 stride poses"]
+    measured = lines["walking radius measured over 4 strides (the estimator of ~/walking_radius)"]
     assert model_r == pytest.approx(solution.metrics.radius, rel=1e-5)
     assert _numbers(measured)[-1] == pytest.approx(model_r, rel=1e-5)
     assert "done: max_strides = 4" in out

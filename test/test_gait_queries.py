@@ -126,12 +126,13 @@ def test_cli_solve_all_and_the_turning_gaits_6d_verdict(capsys):
     assert main(["solve", "--config", "A", "--beta0", "0.05", "--dalpha", "-8.7", "--dk",
                  "-1250", "--all", "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
-    eig = [g["max_abs_eigenvalue"] for g in doc["gaits"]]
+    eig = [g["max_abs_eig"] for g in doc["gaits"]]
     assert eig[0] == pytest.approx(0.8720, abs=1e-4) and max(eig) > 2.0
-    assert all(g["path"]["method"] for g in doc["gaits"])
+    assert doc["gaits"][0]["found"]["method"] == "continuation"
+    assert all(p["method"] for p in doc["paths"]) and doc["paths"][0]["folds"] == []
     assert main(["solve", "--config", "A", "--beta0", "0.05", "--dalpha", "-10", "--json"]) == 0
     one = json.loads(capsys.readouterr().out)
-    assert one["stable"] and one["path"]["folds"] == []
+    assert one["stable"] and one["found"]["folds_passed"] == 0
     assert main(["stability", "--config", "A", "--dk", "800"]) == 0
     text = capsys.readouterr().out
     assert "no verdict" in text and "6D full-state map, BO" in text

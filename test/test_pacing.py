@@ -17,6 +17,7 @@ import pytest
 
 from bslip_ros.model import BO, find_periodic, reference_walker
 from bslip_ros.parameters.walker import WALKER_PARAMS, walker_from_values
+from bslip_ros.results import GaitMonitor
 from bslip_ros.session import (
     FailureRecord,
     PlacementRecord,
@@ -38,7 +39,6 @@ from bslip_ros.session.pacing import (
     PacedWalk,
     stamp_ns,
 )
-from bslip_ros.session.radius import RadiusMonitor
 from bslip_ros.session.start import StartError, check_gait, start_walker
 from bslip_ros.session.updates import WalkerUpdates
 
@@ -180,7 +180,7 @@ def test_done_and_failed_are_one_state_as_released(straight):
     items = list(walk.release(0.001))
     failures = [i for i in items if isinstance(i, FailureRecord)]
     assert len(failures) == 1 and walk.state is SessionState.FAILED
-    assert walk.reason == str(failures[0]) and "no valid placement" in walk.reason
+    assert walk.reason == str(failures[0]) and "no_valid_placement" in walk.reason
 
 
 def test_a_walker_update_without_a_gait_leaves_the_walker_as_it_was(straight):
@@ -220,14 +220,14 @@ def test_the_gait_check_never_raises_and_the_start_names_its_reason(straight):
 
 def test_the_stride_pose_radius_of_a_circle_is_its_radius():
     radius, n = 7.5, 12
-    monitor = RadiusMonitor()
+    monitor = GaitMonitor()
     for i in range(n):  # poses on a CCW circle, heading tangent
         phi = 0.3 * i
-        monitor.add(i * 10**9, radius * math.sin(phi), radius * (1 - math.cos(phi)), phi)
-    out = monitor.measured(window=5)
-    assert out["n_strides"] == 5 and out["window"] == 5
-    assert out["radius_of_mean_curvature"] == pytest.approx(radius, rel=1e-12)
-    assert out["stride_stamps"] == pytest.approx([6.0, 7.0, 8.0, 9.0, 10.0, 11.0])
-    monitor.add(0, 0.0, 0.0, 0.0)  # sim time went backwards: a new run
+        monitor.add(float(i), radius * math.sin(phi), radius * (1 - math.cos(phi)), phi)
+    out = monitor.walking_radius(window=5)
+    assert out.n_strides == 5 and out.window == 5
+    assert out.radius_of_mean_curvature == pytest.approx(radius, rel=1e-12)
+    assert out.stride_stamps == pytest.approx([6.0, 7.0, 8.0, 9.0, 10.0, 11.0])
+    monitor.add(0.0, 0.0, 0.0, 0.0)  # sim time went backwards: a new run
     with pytest.raises(ValueError, match="at least 2 stride poses"):
-        monitor.measured(window=5)
+        monitor.walking_radius(window=5)

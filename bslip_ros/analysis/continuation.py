@@ -252,10 +252,10 @@ class _Probe:
         if out is None:
             self.last_failure = "unreachable_state"
             return None
-        if out[0] != 0:
-            self.last_failure = failure_label(out[0])
+        if not out.ok:
+            self.last_failure = failure_label(out.outcome)
             return None
-        return msens.section_regular(out[2], out[3])[0]
+        return msens.section_regular(out.y, out.foot1)[0]
 
 
 #: the model's exact ∂S/∂p (``ReducedMap.evaluate``) as a combination of its parameter
@@ -456,9 +456,9 @@ def touchdown_margin(solution) -> float:
 
     smap = ReducedMap(solution.params, solution.policy)
     out = smap.run(reduced(solution.xc))
-    if out is None or out[0] != 0:
+    if out is None or out.outcome != 0:
         return math.inf
-    ev_y = out[5]
+    ev_y = out.event_y
     g = solution.params.g
     return float(min(ev_y[0][5] ** 2, ev_y[2][5] ** 2) / (2.0 * g))
 
@@ -871,23 +871,18 @@ def _num(x: float | None) -> float | None:
 
 
 def point_row(spec: BranchSpec, p: BranchPoint) -> dict[str, Any]:
-    """One point in the CLI's units (the parameter in its CLI unit; SI otherwise)."""
-    sol = p.solution
-    m = sol.metrics
-    speed = m.stride_length / m.stride_duration if m.stride_duration > 0 else math.nan
-    xc = [float(v) for v in sol.xc]
-    return {
-        "value": p.value / spec.pdef.to_si, "s": p.s,
-        "z": xc[0], "zdot": xc[1], "v": xc[2], "l1": xc[3], "zeta": xc[4],
-        "max_abs_eigenvalue": p.max_abs_eigenvalue, "stable": p.stable,
-        "curvature": m.curvature, "radius": _num(m.radius), "step_width": m.step_width,
-        "speed": speed, "stride_duration": m.stride_duration,
-    }
+    """One point in the CLI's units (the parameter in its CLI unit; SI otherwise): ``value``,
+    ``s`` and the Solution's columns (docs/results.md, "Sweep rows")."""
+    from bslip_ros.results import Solution
+    from bslip_ros.results.solution import BRANCH_COLUMNS
+
+    return {"value": p.value / spec.pdef.to_si, "s": p.s,
+            **Solution.of(p.solution).to_row(BRANCH_COLUMNS)}
 
 
 def end_dict(spec: BranchSpec, e: BranchEnd) -> dict[str, Any]:
     return {"value": e.value / spec.pdef.to_si, "cause": e.cause,
-            "max_abs_eigenvalue": _num(e.max_abs_eigenvalue),
+            "max_abs_eig": _num(e.max_abs_eigenvalue),
             "tolerance": e.tolerance / spec.pdef.to_si,
             "direction": e.direction, "detail": e.detail}
 

@@ -21,6 +21,7 @@ from bslip_ros.bags.integrity import BagFileError, McapScan, find_mcap, scan_mca
 from bslip_ros.bags.recorder import TYPESTORE, WALKER_INFO_TOPIC
 from bslip_ros.bags.topics import check_topics
 from bslip_ros.bounded_io import BoundedReadError, load_yaml, read_limited
+from bslip_ros.results import yaw_from_quaternion
 
 
 class BagReadError(RuntimeError):
@@ -62,11 +63,6 @@ class WalkerBag:
     #: the run analysed (1 = first) of a bag holding ``runs`` > 1 runs, else None
     run: int | None = None
     runs: int = 1
-
-
-def yaw_of(qx: np.ndarray, qy: np.ndarray, qz: np.ndarray, qw: np.ndarray) -> np.ndarray:
-    """Rotation about world z [rad] of quaternions (x, y, z, w)."""
-    return np.arctan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
 
 
 def _find(topics: dict[str, str], suffix: str) -> str | None:
@@ -381,8 +377,8 @@ def read_walker_bag(path: str | Path, allow_corrupt: bool = False,
                  m.pose.orientation.w]})
     if stride is not None:
         q = stride.values.get("quat", np.zeros((0, 4)))
-        stride.values["yaw"] = yaw_of(q[:, 0], q[:, 1], q[:, 2], q[:, 3]) if len(q) \
-            else np.zeros(0)
+        stride.values["yaw"] = (yaw_from_quaternion(q[:, 0], q[:, 1], q[:, 2], q[:, 3])
+                                if len(q) else np.zeros(0))
         stride.values.setdefault("pos", np.zeros((0, 3)))
     walker = None
     if wanted.get("walker"):

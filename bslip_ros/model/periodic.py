@@ -20,11 +20,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from bslip_ros.results import Found, RawStride
+
 from . import kernel as kn
 from . import sensitivity as sens
 from .coords import reduced, section_kinetic_energy, state_to_xc, xc_to_state
 from .gait import GaitMetrics, gait_metrics
-from .kernel import OK
 from .mirror import mirror_section, mirrored
 from .params import BETA0_VALUES, CONFIGS, ParameterError, WalkerParams, reference_walker
 from .policies import BO, WO
@@ -88,6 +89,8 @@ class PeriodicSolution:
     jacobian: np.ndarray | None = dataclasses.field(default=None, repr=False, compare=False)
     #: how the gait was reached (:class:`BranchPath`; None when solved from a given state)
     path: BranchPath | None = dataclasses.field(default=None, repr=False, compare=False)
+    #: how it was found (filled by the solver or sweep that found it; None: not told)
+    found: Found | None = dataclasses.field(default=None, compare=False)
 
     @property
     def max_abs_eigenvalue(self) -> float:
@@ -96,20 +99,6 @@ class PeriodicSolution:
     @property
     def stable(self) -> bool:
         return bool(self.max_abs_eigenvalue < 1.0)
-
-    def as_dict(self) -> dict:
-        """The JSON schema of ``bslip solve --json``."""
-        out = {
-            "xc": [float(v) for v in self.xc],
-            "residual": self.residual,
-            "eigenvalues": [[float(e.real), float(e.imag)] for e in self.eigenvalues],
-            "max_abs_eigenvalue": self.max_abs_eigenvalue,
-            "stable": self.stable,
-        }
-        out.update(self.metrics.as_dict())
-        if self.path is not None:
-            out["path"] = self.path.as_dict()
-        return out
 
 
 class ReducedMap:
@@ -145,23 +134,22 @@ class ReducedMap:
             return None
         return np.array([z, zd, math.sqrt(2.0 * kinetic / p.m), l1, zeta])
 
-    def run(self, x4: Sequence[float]):
-        """Raw stride from x4: (status, y0, y_end, foot1_end, ev_t, ev_y, ev_p, T)."""
+    def run(self, x4: Sequence[float]) -> RawStride | None:
+        """The stride from x4 (None when E cannot reach that state)."""
         xc = self.xc(x4)
         if xc is None:
             return None
         y0, foot1 = xc_to_state(xc)
-        st, t, y, f1, ev_t, ev_y, ev_p, _n, *_ = stride_fast(
+        return RawStride.of(stride_fast(
             y0, foot1, self._k, self._l0, self._alpha, self._beta, self.params.m,
-            self.params.g, policy_frame(self.policy), self.policy.psi0, self.rtol, self.atol)
-        return st, y0, y, f1, ev_t, ev_y, ev_p, t
+            self.params.g, policy_frame(self.policy), self.policy.psi0, self.rtol, self.atol))
 
     def __call__(self, x4: Sequence[float]) -> np.ndarray | None:
         """S(x4), or None when the stride fails (or the state is unreachable)."""
         out = self.run(x4)
-        if out is None or out[0] != OK:
+        if out is None or not out.ok:
             return None
-        return reduced(state_to_xc(out[2], out[3]))
+        return reduced(state_to_xc(out.y, out.foot1))
 
     # --- exact sensitivities ----------------------------------------------------------
     def _seeded(self, chart, x: Sequence[float], names: Sequence[str]) -> SeededStride | None:
@@ -179,9 +167,8 @@ class ReducedMap:
         raw = stride_fast(y0, self._foot, self._k, self._l0, self._alpha, self._beta,
                           self.params.m, self.params.g, self._frame, self.policy.psi0,
                           self.rtol, self.atol, (dy0, no_foot, dpar))
-        if raw[0] != OK:
-            return None
-        return SeededStride(raw[:8], y0, dy0, raw[8], raw[9])
+        run = SeededStride(RawStride.of(raw), y0, dy0)
+        return run if run.ok else None
 
     def evaluate(self, x4: Sequence[float], names: Sequence[str] = (), regular: bool = False):
         """(S, ∂S/∂x (4, 4), ∂S/∂p (4, len(names)), SeededStride) at x4 (x4 chart) or, with
@@ -193,13 +180,13 @@ class ReducedMap:
                 self.policy.psi0, self.rtol, self.atol)
             if not ok:
                 return None
-            return value, jac, np.zeros((4, 0)), SeededStride(raw[:8], y0, dy0, raw[8], raw[9])
+            return value, jac, np.zeros((4, 0)), SeededStride(RawStride.of(raw), y0, dy0)
         chart, section = ((sens.chart_regular, sens.section_regular) if regular
                           else (sens.chart_x4, sens.section_x4))
         run = self._seeded(chart, x4, names)
         if run is None:
             return None
-        value, jy, jf = section(run.out[2], run.out[3])
+        value, jy, jf = section(run.raw.y, run.raw.foot1)
         total = jy @ run.dy + jf @ run.dfoot
         return value, total[:, :4], total[:, 4:], run
 
@@ -274,7 +261,7 @@ def _newton(smap: ReducedMap, guess: Sequence[float], tol: float, max_iter: int,
     if outcome == sens.NEWTON_START_FAILS:
         raise NoSolutionError("the stride from the starting guess fails (no walk)")
     if outcome == sens.NEWTON_CONVERGED or res < ACCEPT_TOL:
-        run = SeededStride(raw[:8], y0, dy0, raw[8], raw[9])
+        run = SeededStride(RawStride.of(raw), y0, dy0)
         return sens.regular_to_x4(r), float(res), int(it), jac, run
     raise NoSolutionError(f"Newton did not converge (residual {res:.2e} after {it} iterations)")
 
@@ -295,9 +282,8 @@ def _solution(smap: ReducedMap, x4: np.ndarray, residual: float, iterations: int
     """The PeriodicSolution from Newton's last evaluation: ``jac`` = dS/dR and the seeded
     stride ``run`` at the solution (no further stride)."""
     eig = _sorted_eigenvalues(jac)
-    _st, t, y1, _f1, _ev_t, _ev_y, ev_p, _n = run.out
-    footholds = [np.zeros(3), ev_p[0], ev_p[2]]
-    metrics = gait_metrics(run.y0, y1, footholds, t)
+    raw = run.raw
+    metrics = gait_metrics(run.y0, raw.y, raw.footholds(np.zeros(3)), raw.duration)
     return PeriodicSolution(smap.params, smap.xc(x4), residual, eig, metrics, iterations,
                             smap.policy, jac)
 
@@ -383,9 +369,9 @@ def periodic_sensitivity(solution: PeriodicSolution, names: Sequence[str]
     n = len(names)
     dy0 = run.dy0[:, :4] @ dr + run.dy0[:, 4:4 + n]
     dy1 = run.dy[:, :4] @ dr + run.dy[:, 4:4 + n]
-    g0, g1 = sens.curvature_gradient(run.y0, run.out[2])
+    g0, g1 = sens.curvature_gradient(run.y0, run.raw.y)
     dkappa = g0 @ dy0 + g1 @ dy1
-    y0, y1 = run.y0, run.out[2]
+    y0, y1 = run.y0, run.raw.y
     dpsi = [(y[3] * d[4] - y[4] * d[3]) / (y[3] ** 2 + y[4] ** 2)
             for y, d in ((y1, dy1), (y0, dy0))]
     a, b, z = r4[0], r4[1], r4[2]
@@ -509,6 +495,18 @@ def _reference(params: WalkerParams, policy: BO | WO | None) -> _Reference:
     return ref
 
 
+def _reached(sol: PeriodicSolution, path: BranchPath) -> PeriodicSolution:
+    """``sol`` with how it was reached: ``path`` and the results layer's ``found``
+    (method "newton" from a guess or the start, "continuation" along the branch; the path
+    parameter λ at 1; the folds passed)."""
+    method = "newton" if path.method in ("guess", "newton from the start") else "continuation"
+    found = Found(method=method, path_parameter="" if method == "newton" else "lambda",
+                  path_value=math.nan if method == "newton" else 1.0,
+                  folds_passed=len(path.folds), iterations=int(sol.iterations),
+                  seconds=math.nan)
+    return dataclasses.replace(sol, path=path, found=found)
+
+
 def _dp_dlambda(a: WalkerParams, b: WalkerParams) -> np.ndarray:
     return np.array([getattr(b, n) - getattr(a, n) for n in sens.PARAMETERS])
 
@@ -565,7 +563,7 @@ def _direct(ref: _Reference, params: WalkerParams, policy: BO | WO | None
             or np.sign(np.linalg.det(eye - jm)) != np.sign(np.linalg.det(eye - ref.jac))):
         return None
     sol = _solution(smap, x4, res, it, jac, run)
-    return dataclasses.replace(sol, path=BranchPath(ref.name, "direct", (), 3))
+    return _reached(sol, BranchPath(ref.name, "direct", (), 3))
 
 
 def _follow(start: WalkerParams, start_r: np.ndarray, target: WalkerParams,
@@ -617,7 +615,7 @@ def continue_to(start: WalkerParams, start_x4: np.ndarray, target: WalkerParams,
                      policy, progress, min_step)
     if result.solution is None:
         raise _path_error(result, start, target, start_name)
-    return dataclasses.replace(result.solution, path=BranchPath(
+    return _reached(result.solution, BranchPath(
         start_name, "continuation", tuple(result.folds), len(result.points)))
 
 
@@ -647,7 +645,7 @@ def _along_branch(ref: _Reference, params: WalkerParams, policy: BO | WO | None,
     gait's own sheet, as the map's rows reach it), else the first that gets there at all."""
     first = _follow(ref.params, ref.r, params, policy, progress)
     if first.solution is not None and not first.folds:
-        return dataclasses.replace(first.solution, path=BranchPath(
+        return _reached(first.solution, BranchPath(
             ref.name, "continuation", (), len(first.points)))
     reached = []
     if first.solution is not None:
@@ -665,11 +663,11 @@ def _along_branch(ref: _Reference, params: WalkerParams, policy: BO | WO | None,
         path = BranchPath(ref.name + via, "continuation", folds,
                           len(leg1.points) + len(leg2.points))
         if not folds:
-            return dataclasses.replace(leg2.solution, path=path)
+            return _reached(leg2.solution, path)
         reached.append((leg2.solution, path))
     if reached:
         sol, path = reached[0]
-        return dataclasses.replace(sol, path=path)
+        return _reached(sol, path)
     raise _path_error(first, ref.params, params, ref.name)
 
 
@@ -691,7 +689,7 @@ def find_periodic(params: WalkerParams, guess: Sequence[float] | None = None,
     if guess is not None:
         try:
             sol = solve_from(params, guess, policy)
-            return dataclasses.replace(sol, path=BranchPath("the guess", "guess"))
+            return _reached(sol, BranchPath("the guess", "guess"))
         except (NoSolutionError, ParameterError):
             pass
     ref = _reference(params, policy)
@@ -726,12 +724,12 @@ def find_periodic_all(params: WalkerParams, policy: BO | WO | None = None,
     except NoSolutionError:
         crossings = []
     for point, folds, n in crossings:
-        add(dataclasses.replace(point.solution, path=BranchPath(
+        add(_reached(point.solution, BranchPath(
             ref.name, "branch past the walker" if folds else "continuation", folds, n)))
     try:
         sol = solve_from(params, ReducedMap(ref.params, policy).xc(sens.regular_to_x4(ref.r)),
                          policy)
-        add(dataclasses.replace(sol, path=BranchPath(ref.name, "newton from the start")))
+        add(_reached(sol, BranchPath(ref.name, "newton from the start")))
     except (NoSolutionError, ParameterError):
         pass
     return found

@@ -51,6 +51,8 @@ from bslip_ros.bags.recorder import (
     default_bag_name,
     header_stamp_ns,
 )
+from bslip_ros.interfaces import DIAGNOSTICS
+from bslip_ros.nodes.diagnostic_names import own_statuses
 from bslip_ros.nodes.parameters import NodeParameterError, declare_node_parameters
 from bslip_ros.nodes.recorder_report import FailureReport, bag_info
 from bslip_ros.nodes.recorder_topics import (
@@ -63,6 +65,7 @@ from bslip_ros.nodes.runner import run_nodes
 from bslip_ros.nodes.service_qos import service_qos
 from bslip_ros.nodes.walker_params import walker_from_values, walker_values
 from bslip_ros.parameters.nodes import ANALYZER_PARAMS
+from bslip_ros.results import document
 
 PROG = "bslip-analyzer"
 
@@ -154,9 +157,13 @@ class RecorderNode(Node):
         """
         counts = self.received
         cls = msg_class(msgtype)
+        # /diagnostics is shared by every walker: this bag keeps its own walker's statuses
+        own = own_statuses(self) if topic == DIAGNOSTICS else None
 
         def record(data: bytes) -> None:
             if recent is not None and not recent.first(data):
+                return
+            if own is not None and not own(data):
                 return
             counts[topic] += 1
             stamp = header_stamp_ns(msgtype, data)
@@ -199,7 +206,7 @@ class RecorderNode(Node):
             params = walker_from_values(values).as_dict()
         except ValueError as exc:
             params = {"error": str(exc)}
-        return json.dumps({"parameters": values, "walker": params}, default=str)
+        return json.dumps(document({"parameters": values, "walker": params}), default=str)
 
     def _write_walker(self, stamp: int) -> None:
         text = self._walker_json()
@@ -233,7 +240,7 @@ class RecorderNode(Node):
             self._walker_pending = True
             self.last_bag = path
         self.get_logger().info(f"recording {len(self.topic_types)} topics into {path}")
-        return True, json.dumps({"bag": str(path), "topics": sorted(self.topic_types)})
+        return True, json.dumps(document({"bag": str(path), "topics": sorted(self.topic_types)}))
 
     def drain_queues(self, limit: int = 1_000_000) -> int:
         """Record every message still queued in the subscriptions (at shutdown: the executor
@@ -285,7 +292,7 @@ class RecorderNode(Node):
         info = bag_info(rec, drained)
         if log:
             self.get_logger().info(f"bag closed: {rec.path} ({info['messages']} messages)")
-        return True, json.dumps(info)
+        return True, json.dumps(document(info))
 
     def _tick(self) -> None:
         self.failure.tick()
