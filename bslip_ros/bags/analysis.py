@@ -316,6 +316,8 @@ def analyze(bag: WalkerBag) -> dict:
     report["walker"] = bag.walker
     if bag.run is not None:  # one run of a bag that holds several (analyze-bag --run N)
         report["run"] = {"n": bag.run, "of": bag.runs}
+    # lost between simulator and recorder (None: no simulator diagnostics in the bag)
+    report["loss"] = bag.loss
     if bag.integrity is not None:  # --allow-corrupt: what the analysis is missing
         report["integrity"] = bag.integrity
     return report

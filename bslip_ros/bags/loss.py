@@ -10,8 +10,8 @@ topic arrive in order), every message of X up to t that will ever arrive has arr
 
     lost_X = (N - N_0) - (recorded_X(<= t) - recorded_X(<= t_0))
 
-with checkpoint 0 the first one recorded (a recorder that starts late does not count what was
-published before it as lost). :meth:`LossCounter.finish` evaluates the checkpoints still open
+with checkpoint 0 the first one recorded after the topic's first message (a recorder that
+starts or matches late does not count what was published before it as lost). :meth:`LossCounter.finish` evaluates the checkpoints still open
 with everything recorded so far (the end of a bag, a stopped recorder). The count is exact
 when the simulator's diagnostics themselves arrive; messages published after the last
 recorded checkpoint are not covered (at most one ``diagnostics_period``). ``/diagnostics``
@@ -63,6 +63,7 @@ class _Topic:
     recent: deque = field(default_factory=lambda: deque(maxlen=RECENT))  # stamps, in order
     baseline: tuple[int, int] | None = None  # (published, recorded) at checkpoint 0
     lost: int = 0
+    first: int = 0  # stamp of the first recorded message
 
     def evaluate(self, published: int, recorded: int) -> None:
         if self.baseline is None:
@@ -95,6 +96,8 @@ class LossCounter:
             state = self._topics[topic] = _Topic()
         while state.pending and stamp_ns > state.pending[0][1]:
             state.evaluate(state.pending.popleft()[0], state.recorded)
+        if not state.recorded:
+            state.first = stamp_ns
         state.recorded += 1
         state.recent.append(stamp_ns)
 
@@ -107,6 +110,8 @@ class LossCounter:
             state = self._topics.get(topic)
             if state is None:
                 state = self._topics[topic] = _Topic()
+            if state.recorded and stamp_ns < state.first:
+                continue  # before the recorder had this topic (matched late): no baseline
             if state.recent and state.recent[-1] > stamp_ns and not state.pending:
                 state.evaluate(n, state.recorded_up_to(stamp_ns))  # overtaken: count back
             else:

@@ -18,6 +18,7 @@ from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import Reader
 
 from bslip_ros.bags.integrity import BagFileError, McapScan, find_mcap, scan_mcap
+from bslip_ros.bags.loss import LossCounter, published_counts
 from bslip_ros.bags.recorder import TYPESTORE, WALKER_INFO_TOPIC
 from bslip_ros.bags.topics import check_topics
 from bslip_ros.bounded_io import BoundedReadError, load_yaml, read_limited
@@ -62,6 +63,8 @@ class WalkerBag:
     #: the run analysed (1 = first) of a bag holding ``runs`` > 1 runs, else None
     run: int | None = None
     runs: int = 1
+    #: messages lost between the simulator and the recorder (:mod:`bslip_ros.bags.loss`)
+    loss: dict | None = None
 
 
 def yaw_of(qx: np.ndarray, qy: np.ndarray, qz: np.ndarray, qw: np.ndarray) -> np.ndarray:
@@ -335,6 +338,7 @@ def read_walker_bag(path: str | Path, allow_corrupt: bool = False,
     if run is not None and not 1 <= run <= n_runs:
         raise BagReadError(f"--run = {run} is out of range: the bag holds {n_runs} run(s)")
     rows = _rows(scan, keys, run)
+    loss = _loss(scan, run)
     counts = scan.topic_counts()
     integrity = None
     if not scan.intact:
@@ -401,8 +405,27 @@ def read_walker_bag(path: str | Path, allow_corrupt: bool = False,
                  if (s := series(f"leg{leg}/takeoff", lambda m: {"point": point(m.point)}))
                  is not None},
         stride=stride, walker=walker, integrity=integrity,
-        run=run if n_runs > 1 else None, runs=n_runs,
+        run=run if n_runs > 1 else None, runs=n_runs, loss=loss,
     )
+
+
+def _loss(scan: McapScan, run: int | None) -> dict | None:
+    """Messages lost between the simulator and the recorder, from the simulator's counts in
+    its recorded diagnostics (:mod:`bslip_ros.bags.loss`); None without such diagnostics."""
+    topics = scan.topic_types()
+    diag = _find(topics, "diagnostics")
+    counter = LossCounter()
+    for topic, msgtype, t_ns, raw in _rows(scan, {t: t for t in topics}, run):
+        counter.message(topic, t_ns)
+        if topic == diag:
+            try:
+                published = published_counts(TYPESTORE.deserialize_cdr(raw, msgtype))
+            except Exception:  # noqa: BLE001 - a foreign message on diagnostics: no counts
+                published = None
+            if published:
+                counter.checkpoint(published, t_ns)
+    counter.finish()
+    return counter.report() if counter.checkpoints else None
 
 
 def bag_summary(path: str | Path) -> dict:

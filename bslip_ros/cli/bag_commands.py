@@ -147,6 +147,7 @@ def format_report(r: dict) -> str:
                      f"({_fmt(e['relative_max_abs_deviation'], '', 3)} relative)")
     for p in r.get("plots", []):
         lines.append(f"plot: {p}")
+    lines.append(_loss_line(r.get("loss")))
     if r.get("run"):
         lines.append(f"run: {r['run']['n']} of {r['run']['of']} in the bag")
     if r.get("integrity"):
@@ -156,6 +157,20 @@ def format_report(r: dict) -> str:
         lines.append(f"integrity: damaged bag, {i['corrupt_chunks']} of {i['chunks']} chunks "
                      f"corrupt, {lost} messages lost ({i['problem']})")
     return "\n".join(lines)
+
+
+def _loss_line(loss: dict | None) -> str:
+    """Messages lost between the simulator and the recorder, in words."""
+    if loss is None:
+        return "loss: not checked (no simulator diagnostics in the bag)"
+    checked = f"{len(loss['lost'])} topics checked against {loss['checkpoints']} simulator " \
+              "diagnostics"
+    if not loss["total"]:
+        return f"loss: none ({checked})"
+    worst = ", ".join(f"{t} {n}" for t, n in sorted(loss["lost"].items(), key=lambda x: -x[1])
+                      if n)
+    return f"loss: {loss['total']} messages LOST between simulator and recorder: {worst} " \
+           f"({checked})"
 
 
 def _radius_line(rad: dict | None) -> str:
