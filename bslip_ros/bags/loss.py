@@ -11,8 +11,9 @@ topic arrive in order), every message of X up to t that will ever arrive has arr
     lost_X = (N - N_0) - (recorded_X(<= t) - recorded_X(<= t_0))
 
 with checkpoint 0 the first one recorded after the topic's first message (a recorder that
-starts or matches late does not count what was published before it as lost). :meth:`LossCounter.finish` evaluates the checkpoints still open
-with everything recorded so far (the end of a bag, a stopped recorder). The count is exact
+starts or matches late does not count what was published before it as lost).
+:meth:`LossCounter.finish` evaluates the checkpoints still open with everything recorded so
+far (the end of a bag, a stopped recorder). The count is exact
 when the simulator's diagnostics themselves arrive; messages published after the last
 recorded checkpoint are not covered (at most one ``diagnostics_period``). ``/diagnostics``
 itself is not checked (other nodes publish there too).
