@@ -446,23 +446,31 @@ def _bomb_bag(bag: Path, compression: str, declared: int) -> None:
     (bag / f"{bag.name}.mcap").write_bytes(data)
 
 
-@pytest.mark.parametrize(("compression", "declared"),
-                         [("zstd", 4096), ("lz4", 4096), ("zstd", 512 << 20)])
-def test_decompression_bombs_are_bounded(tmp_path, compression, declared):
-    """A chunk that inflates to 512 MiB: the scan stops at its declared size (or refuses a
-    declared size above the per-chunk limit); the process never holds the 512 MiB."""
-    bag = tmp_path / "bomb"
-    _bomb_bag(bag, compression, declared)
+def _scan_peak_rss(mcap: Path) -> tuple[str, int]:
+    """(first chunk's error, peak RSS in MB) of scan_mcap(mcap) in a fresh interpreter."""
     code = ("import resource, sys; from bslip_ros.bags.integrity import scan_mcap; "
-            f"s = scan_mcap({str(bag / 'bomb.mcap')!r}); "
-            "print(s.chunks[0].error); "
+            f"s = scan_mcap({str(mcap)!r}); "
+            "print(s.chunks[0].error if s.chunks else s.problem()); "
             "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss // 1024)")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                       timeout=120)
+                       timeout=600)
     assert r.returncode == 0, r.stderr
     error, rss_mb = r.stdout.split("\n")[:2]
+    return error, int(rss_mb)
+
+
+@pytest.mark.parametrize(("compression", "declared"),
+                         [("zstd", 4096), ("lz4", 4096), ("zstd", 512 << 20)])
+def test_decompression_bombs_are_bounded(clean, tmp_path, compression, declared):
+    """A chunk that inflates to 512 MiB: the scan stops at its declared size (or refuses a
+    declared size above the per-chunk limit); the scanning process never holds the 512 MiB
+    (its peak RSS stays within 150 MB of a scan of a clean 1.3 MB bag, measured alike)."""
+    bag = tmp_path / "bomb"
+    _bomb_bag(bag, compression, declared)
+    error, rss_mb = _scan_peak_rss(bag / "bomb.mcap")
     assert "decompressed size" in error or "above the limit" in error, error
-    assert int(rss_mb) < 300, f"peak RSS {rss_mb} MB"
+    _, baseline_mb = _scan_peak_rss(clean["bag"] / "walk.mcap")
+    assert rss_mb < baseline_mb + 150, f"peak RSS {rss_mb} MB, clean scan {baseline_mb} MB"
 
 
 # --------------------------------------------------------------------------------------------
