@@ -25,6 +25,28 @@ PLACEMENT_FRAMES = (WORLD, HEADING)
 #: odometry's child frame (world-aligned: identity orientation)
 COM = "com"
 
+#: longest accepted ``frame_id`` parameter (every message carries it)
+MAX_FRAME_ID = 255
+#: what :func:`frame_id_problem` accepts, in words
+FRAME_ID_RULE = (f"a frame id: 1 to {MAX_FRAME_ID} printable ASCII characters, no whitespace, "
+                 "not starting with '/'")
+
+
+def frame_id_problem(frame: object) -> str | None:
+    """Why ``frame`` cannot be a ``header.frame_id`` (:data:`FRAME_ID_RULE`; tf2 refuses a
+    leading '/'), or None."""
+    if not isinstance(frame, str) or not frame:
+        return "is empty"
+    if len(frame) > MAX_FRAME_ID:
+        return f"has {len(frame)} characters"
+    bad = next((c for c in frame if not (c.isascii() and c.isprintable()) or c.isspace()),
+               None)
+    if bad is not None:
+        return f"contains {bad!r}"
+    if frame.startswith("/"):
+        return "starts with '/'"
+    return None
+
 ODOMETRY = "nav_msgs/msg/Odometry"
 POSE = "geometry_msgs/msg/PoseStamped"
 WRENCH = "geometry_msgs/msg/WrenchStamped"

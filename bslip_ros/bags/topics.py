@@ -18,8 +18,6 @@ is refused here with one line naming the topic.
 - :func:`parse_topic_list`: the recorder's ``topics`` parameter: ``name`` (a walker topic,
   its contract type) or ``name:pkg/msg/Type``; names relative or absolute, valid after
   expansion in the node's namespace, types from the allow-list, no topic twice.
-- :func:`frame_id_problem`: a ``header.frame_id`` parameter: 1 to :data:`MAX_FRAME_ID`
-  printable ASCII characters, no whitespace, no leading ``/`` (tf2 refuses it).
 - :func:`contract_type_problem`: a walker topic (``odom``, ``leg1/wrench`` ..., matched by its
   relative name like the reader does) must carry its contract type
   (:data:`bslip_ros.interfaces.WALKER_TOPICS`).
@@ -127,25 +125,6 @@ def check_topics(topics: dict[str, str], known_types: bool = True,
             problem = contract_type_problem(topic, msgtype)
             if problem is not None:
                 return problem
-    return None
-
-
-#: longest accepted frame id (tf2 has no limit; every message carries it)
-MAX_FRAME_ID = 255
-
-
-def frame_id_problem(frame: object) -> str | None:
-    """Why ``frame`` cannot be a ``header.frame_id``, or None (module docstring)."""
-    if not isinstance(frame, str) or not frame:
-        return "must be a non-empty frame name"
-    if len(frame) > MAX_FRAME_ID:
-        return f"has {len(frame)} characters, at most {MAX_FRAME_ID} allowed"
-    bad = next((c for c in frame if not (c.isascii() and c.isprintable()) or c.isspace()),
-               None)
-    if bad is not None:
-        return f"contains {bad!r}: only printable ASCII characters without whitespace"
-    if frame.startswith("/"):
-        return "must not start with '/' (tf2 frame ids are relative)"
     return None
 
 

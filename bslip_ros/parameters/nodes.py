@@ -38,7 +38,7 @@ SIMULATOR_PARAMS: tuple[Param, ...] = (
           low=-360.0, high=360.0, unit="deg"),
     Param("time_offset", 0.0, "added to model time in every header.stamp; at run time it "
           "may only grow (stamps never move backwards)", low=0.0, high=1.0e9, unit="s"),
-    Param("frame_id", "world", "fixed frame of every message"),
+    Param("frame_id", "world", "fixed frame of every message", frame=True),
     Param("markers_rate", 30.0, "marker rate (of model time); 0 = no markers",
           low=0.0, high=1000.0, unit="Hz"),
     Param("trail_length", 400, "CoM trail points in the markers", low=0, high=100000),
@@ -114,7 +114,7 @@ ANALYZER_PARAMS: tuple[Param, ...] = (
 HEARTBEAT_PARAMS: tuple[Param, ...] = (
     Param("rate", 10.0, "publishing rate; changeable at run time", low=0.1, high=1000.0,
           unit="Hz"),
-    Param("frame_id", "world", "header.frame_id of every message"),
+    Param("frame_id", "world", "header.frame_id of every message", frame=True),
 )
 
 #: parameters every rclpy node has (declared by rclpy itself, never unknown)

@@ -11,6 +11,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from bslip_ros.interfaces import FRAME_ID_RULE, frame_id_problem
+
 Value = bool | int | float | str | tuple
 
 
@@ -43,6 +45,8 @@ class Param:
     read_only: bool = False
     length: int | None = None
     unit: str = ""
+    #: a string that is a ``header.frame_id`` (:func:`bslip_ros.interfaces.frame_id_problem`)
+    frame: bool = False
 
     @property
     def kind(self) -> type:
@@ -68,6 +72,8 @@ class Param:
         if self.kind is bool:
             return "true or false"
         if self.kind is str:
+            if self.frame:
+                return FRAME_ID_RULE
             return "one of " + ", ".join(self.choices) if self.choices else "a string"
         if self.kind is tuple:
             if self.is_string_list:
@@ -126,6 +132,10 @@ class Param:
         if self.kind is str:
             if not isinstance(value, str) or (self.choices and value not in self.choices):
                 raise bad
+            if self.frame and frame_id_problem(value) is not None:
+                raise NodeParameterError(self.name, f"{self.name} = {value[:40]!r} refused: "
+                                         f"it {frame_id_problem(value)}; {self.name} must be "
+                                         f"{FRAME_ID_RULE}")
             return value
         if self.kind is tuple:
             return self._coerce_list(value, bad)
