@@ -109,7 +109,8 @@ class SwingRequest:
 class PlacementRecord:
     """The placement applied to the swing of ``leg`` requested at ``t``: ``direction`` (3,)
     in ``frame`` ("world" | "heading"), chosen by ``source``; ``heading`` (rad) the CoM
-    velocity heading at the request (NaN if unknown)."""
+    velocity heading at the request (NaN if unknown); ``refusal``: the refused answer it
+    replaced (None when the answer itself was applied)."""
 
     leg: int
     t: float
@@ -117,6 +118,7 @@ class PlacementRecord:
     frame: str
     source: PlacementSource
     heading: float = math.nan
+    refusal: Refusal | None = None
 
     @property
     def alpha(self) -> float:
@@ -154,6 +156,12 @@ class Refusal:
     frame: str
     reason: str
     used: PlacementSource | None
+
+    def __str__(self) -> str:
+        used = "nothing valid" if self.used is None else f"the {self.used.value} one"
+        return (f"placement for leg {self.leg} (request t = {self.t:.4f} s, frame "
+                f"{self.frame!r}, direction {list(self.direction)}) refused: {self.reason}; "
+                f"used {used}")
 
 
 @dataclass(frozen=True)
@@ -226,6 +234,15 @@ class DisturbanceRecord:
     leg: int = 0
     dh: float = 0.0
     height: float = 0.0
+
+    def as_dict(self) -> dict:
+        """JSON-ready: ``kind``, ``t`` and, for a push, ``dv`` (world), ``frame`` and
+        ``requested``; for a ground step ``step``, ``leg``, ``dh``, ``height``."""
+        if self.kind is DisturbanceKind.PUSH:
+            return {"kind": self.kind.value, "t": self.t, "dv": [float(c) for c in self.dv],
+                    "frame": self.frame, "requested": [float(c) for c in self.requested]}
+        return {"kind": self.kind.value, "t": self.t, "step": self.step, "leg": self.leg,
+                "dh": self.dh, "height": self.height}
 
 
 Record = Sample | EventRecord | SwingRequest | PlacementRecord | Refusal | StrideRecord \
