@@ -115,6 +115,7 @@ def assert_diagnostics_complete_after_start(bag: Path, published: int) -> None:
         conns = [c for c in reader.connections if c.topic == "/diagnostics"]
         values = [dict((kv.key, kv.value) for kv in reader.deserialize(raw, c.msgtype)
                        .status[0].values) for c, _, raw in reader.messages(connections=conns)]
+    values = [v for v in values if "published /diagnostics" in v]  # the simulator's only
     seq = [int(v["published /diagnostics"]) for v in values]
     assert seq and seq == list(range(seq[0], published + 1)), (seq, published)
     assert seq[0] == 1 or int(values[0]["published /odom"]) == 0, \

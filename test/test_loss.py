@@ -61,6 +61,19 @@ def test_no_loss_is_zero_also_when_checkpoints_are_overtaken_or_the_recorder_is_
     assert count(walk())["lost"] == dict.fromkeys(TOPICS, 0)
 
 
+def test_stamp_ties_never_count_as_loss():
+    """The simulator's status at the end of a hold (published 0, stamp 0) precedes the first
+    samples, stamped 0 too; later statuses follow the samples of their stamp."""
+    events = [("/diagnostics", 0, {"/odom": 0})]
+    for i in range(1000):
+        events.append(("/odom", i * 1_000_000, None))
+        if i % 100 == 99:
+            events.append(("/diagnostics", i * 1_000_000, {"/odom": i + 1}))
+    assert count(events)["lost"] == {"/odom": 0}
+    del events[500]  # one real loss is still seen
+    assert count(events)["lost"] == {"/odom": 1}
+
+
 def test_known_losses_are_counted_exactly():
     holes = {"/odom": set(range(1000, 1037)), "/clock": set(range(2200, 2900)) | {5, 2999}}
     for overtake in (0, 30):

@@ -66,12 +66,17 @@ class _Topic:
     lost: int = 0
     first: int = 0  # stamp of the first recorded message
 
-    def evaluate(self, published: int, recorded: int) -> None:
+    def evaluate(self, published: int, stamp_ns: int) -> None:
+        """Checkpoint (``published`` up to ``stamp_ns``) against what was recorded. A message
+        stamped exactly ``stamp_ns`` counts as published before the diagnostics (the
+        simulator stamps them with its last sample's stamp); the baseline's recorded count
+        is capped at its published count (the status that ends a hold says 0 published and
+        precedes the first sample, stamped alike)."""
         if self.baseline is None:
-            self.baseline = (published, recorded)
+            self.baseline = (published, min(published, self.recorded_up_to(stamp_ns)))
             return
         n0, r0 = self.baseline
-        self.lost = max(self.lost, (published - n0) - (recorded - r0))
+        self.lost = max(self.lost, (published - n0) - (self.recorded_up_to(stamp_ns) - r0))
 
     def recorded_up_to(self, stamp_ns: int) -> int:
         """Messages recorded with a stamp <= ``stamp_ns`` (from the recent stamps)."""
@@ -96,7 +101,7 @@ class LossCounter:
         if state is None:
             state = self._topics[topic] = _Topic()
         while state.pending and stamp_ns > state.pending[0][1]:
-            state.evaluate(state.pending.popleft()[0], state.recorded)
+            state.evaluate(*state.pending.popleft())
         if not state.recorded:
             state.first = stamp_ns
         state.recorded += 1
@@ -114,7 +119,7 @@ class LossCounter:
             if state.recorded and stamp_ns < state.first:
                 continue  # before the recorder had this topic (matched late): no baseline
             if state.recent and state.recent[-1] > stamp_ns and not state.pending:
-                state.evaluate(n, state.recorded_up_to(stamp_ns))  # overtaken: count back
+                state.evaluate(n, stamp_ns)  # overtaken by the topic's messages: count back
             else:
                 state.pending.append((n, stamp_ns))
 
@@ -122,7 +127,7 @@ class LossCounter:
         """Evaluate every open checkpoint with what was recorded so far."""
         for state in self._topics.values():
             while state.pending:
-                state.evaluate(state.pending.popleft()[0], state.recorded)
+                state.evaluate(*state.pending.popleft())
 
     @property
     def lost(self) -> dict[str, int]:

@@ -20,7 +20,7 @@ from rosbags.rosbag2 import Reader
 from bslip_ros.bags.integrity import BagFileError, McapScan, find_mcap, scan_mcap
 from bslip_ros.bags.loss import LossCounter, published_counts
 from bslip_ros.bags.recorder import TYPESTORE, WALKER_INFO_TOPIC
-from bslip_ros.bags.topics import check_topics
+from bslip_ros.bags.topics import check_topics, contract_type
 from bslip_ros.bounded_io import BoundedReadError, load_yaml, read_limited
 
 
@@ -219,10 +219,13 @@ def refuse_inconsistent(path: Path, scan: McapScan) -> None:
 
 
 def run_topics(scan: McapScan) -> dict[int, int]:
-    """channel id -> time resets of the walker's stream topics (the recorder's walker
-    parameters topic is written once per bag and at every change: not a run marker)."""
+    """channel id -> time resets of the walker's own topics (:func:`~bslip_ros.bags.topics.
+    contract_type`: one publisher each, the simulator or the controller). Not run markers:
+    ``diagnostics`` (several nodes, each with its own clock), the recorder's walker
+    parameters, a user's extra topics."""
     return {cid: n for cid, n in scan.time_resets.items()
-            if scan.channels[cid][0] != WALKER_INFO_TOPIC}
+            if contract_type(scan.channels[cid][0]) is not None
+            and not scan.channels[cid][0].endswith("/diagnostics")}
 
 
 def runs_problem(path: Path, scan: McapScan, what: str) -> str | None:

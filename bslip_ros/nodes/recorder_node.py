@@ -31,15 +31,18 @@ from __future__ import annotations
 import json
 import sys
 import threading
+import time
 from pathlib import Path
 
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.serialization import serialize_message
+from rclpy.serialization import deserialize_message, serialize_message
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
+from bslip_ros.bags.loss import LossCounter, published_counts
 from bslip_ros.bags.recorder import (
     WALKER_INFO_TOPIC,
     WALKER_INFO_TYPE,
@@ -51,12 +54,13 @@ from bslip_ros.bags.recorder import (
     default_bag_name,
     header_stamp_ns,
 )
+from bslip_ros.interfaces import DIAGNOSTICS_TYPE
 from bslip_ros.nodes.parameters import NodeParameterError, declare_node_parameters
 from bslip_ros.nodes.recorder_report import FailureReport, bag_info
 from bslip_ros.nodes.recorder_topics import (
     RecentMessages,
     msg_class,
-    parse_topic_entry,
+    parse_topic_entries,
     topic_readers,
 )
 from bslip_ros.nodes.runner import run_nodes
@@ -73,6 +77,11 @@ MIN_FREE_CHUNKS = 4
 #: Extra messages a callback takes from its subscription's queue (SingleThreadedExecutor).
 DRAIN_BATCH = 16
 
+#: At stop, queues are drained until nothing arrived for this long (s, wall) ...
+DRAIN_QUIET_S = 0.3
+#: ... or at most this long (s, wall)
+DRAIN_LONGEST_S = 5.0
+
 
 class RecorderNode(Node):
     """Records the walker topics into a bag (see module docstring)."""
@@ -81,7 +90,8 @@ class RecorderNode(Node):
         super().__init__(node_name, **kwargs)
         values = declare_node_parameters(self, "bslip_analyzer", self._check_node_values)
         self.values = {p.name: values[p.name] for p in ANALYZER_PARAMS}
-        self.topic_specs = [parse_topic_entry(str(e)) for e in self.values["topics"]]
+        self.topic_specs = parse_topic_entries(list(self.values["topics"]),
+                                               self.get_namespace())
         self.add_post_set_parameters_callback(self._after_set)
 
         self.recorder: BagRecorder | None = None
@@ -94,6 +104,8 @@ class RecorderNode(Node):
         self._takers: list[tuple[list, type, object]] = []  # (subscription holder, cls, record)
         self.last_stamp_ns: int | None = None
         self._walker_pending = True  # write /bslip/walker at the next recorded stamp
+        #: messages lost between the simulator and this bag (bslip_ros.bags.loss)
+        self.loss = LossCounter()
         self._lock = threading.Lock()  # recorder access (executor thread vs. shutdown)
         self.subs = []
         self.topic_types: dict[str, str] = {}
@@ -171,6 +183,7 @@ class RecorderNode(Node):
                                 self._write_walker(stamp)
                             rec.write(topic, stamp, data)
                             self.last_stamp_ns = stamp
+                            self._count_loss(topic, msgtype, stamp, data)
             except StorageError as exc:  # disk full, I/O error, bag removed: stop this bag
                 self._storage_failed(rec, exc)
             except Exception as exc:  # noqa: BLE001 - never crash on one message
@@ -192,6 +205,18 @@ class RecorderNode(Node):
                     record(taken[0])
 
         return callback
+
+    def _count_loss(self, topic: str, msgtype: str, stamp: int, data: bytes) -> None:
+        """Feed the loss counter (a simulator diagnostics message is a checkpoint)."""
+        self.loss.message(topic, stamp)
+        if msgtype == DIAGNOSTICS_TYPE:
+            try:
+                published = published_counts(deserialize_message(data, DiagnosticArray))
+            except Exception:  # noqa: BLE001 - a malformed message: no checkpoint
+                published = None
+            if published:
+                self.loss.checkpoint(published, stamp)
+                self.failure.loss(self.recorder, self.loss)
 
     def _walker_json(self) -> str:
         values = walker_values(self)
@@ -229,15 +254,36 @@ class RecorderNode(Node):
                                f"{str(self.values['output_dir'])!r}): {kind}{exc}")
             path = rec.path
             self.recorder = rec
+            self.loss = LossCounter()
             self.failure.clear()
             self._walker_pending = True
             self.last_bag = path
         self.get_logger().info(f"recording {len(self.topic_types)} topics into {path}")
         return True, json.dumps({"bag": str(path), "topics": sorted(self.topic_types)})
 
-    def drain_queues(self, limit: int = 1_000_000) -> int:
+    def drain_queues(self, limit: int = 1_000_000, quiet: float = DRAIN_QUIET_S,
+                     longest: float = DRAIN_LONGEST_S) -> int:
         """Record every message still queued in the subscriptions (at shutdown: the executor
-        no longer runs); returns how many were taken."""
+        no longer runs), and what DDS still delivers, until nothing arrived for ``quiet``
+        seconds (at most ``longest``; a recorder resumed after a stop gets the writers'
+        backlog only now); returns how many were taken."""
+        taken_total = 0
+        deadline = time.monotonic() + longest
+        idle_since = time.monotonic()
+        while taken_total < limit and time.monotonic() < deadline:
+            n = self._drain_once(limit - taken_total)
+            taken_total += n
+            now = time.monotonic()
+            if n:
+                idle_since = now
+            elif now - idle_since >= quiet:
+                break
+            else:
+                time.sleep(0.01)
+        return taken_total
+
+    def _drain_once(self, limit: int) -> int:
+        """One pass over every subscription's queue; returns the messages taken."""
         taken_total = 0
         for holder, cls, record in self._takers:
             if not holder:
@@ -273,6 +319,8 @@ class RecorderNode(Node):
                 if self._walker_pending and self.last_stamp_ns is not None:
                     self.recorder = rec
                     self._write_walker(self.last_stamp_ns)
+                self.loss.finish()
+                rec.set_custom_data("bslip.loss", json.dumps(self.loss.report()))
                 rec.close()
             except StorageError as exc:
                 failed = exc
@@ -282,9 +330,14 @@ class RecorderNode(Node):
             self._report_failure(rec, failed)
             return False, (f"bag {rec.path} stopped with an error: {failed}; its complete "
                            f"chunks are on disk: run 'bslip bag-reindex {rec.path}'")
-        info = bag_info(rec, drained)
+        info = bag_info(rec, drained, self.loss)
+        lost = info["loss"]["total"]
+        if lost:
+            self.get_logger().error(f"bag {rec.path}: {lost} messages LOST between the "
+                                    f"simulator and the recorder: {info['loss']['lost']}")
         if log:
-            self.get_logger().info(f"bag closed: {rec.path} ({info['messages']} messages)")
+            self.get_logger().info(f"bag closed: {rec.path} ({info['messages']} messages, "
+                                   f"{lost} lost)")
         return True, json.dumps(info)
 
     def _tick(self) -> None:

@@ -15,16 +15,19 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 
+from bslip_ros.bags.loss import LossCounter
 from bslip_ros.bags.recorder import BagRecorder, StorageError
 
 #: period (s, wall) of the storage failure's diagnostics status while it lasts
 FAILURE_PERIOD_S = 1.0
 
 
-def bag_info(rec: BagRecorder, drained: int) -> dict:
-    """The summary of the closed bag ``rec`` (``drained``: messages taken at stop)."""
+def bag_info(rec: BagRecorder, drained: int, loss: LossCounter | None = None) -> dict:
+    """The summary of the closed bag ``rec`` (``drained``: messages taken at stop; ``loss``:
+    messages lost between the simulator and the bag, :mod:`bslip_ros.bags.loss`)."""
     stats = rec.stats
     return {
+        "loss": (loss or LossCounter()).report(),
         "bag": str(rec.path),
         "counts": rec.counts,
         "messages": sum(rec.counts.values()),
@@ -47,6 +50,7 @@ class FailureReport:
         #: the failure in words (None before the first)
         self.text: str | None = None
         self._due = 0.0
+        self._lost = 0  # the loss count last reported
 
     def report(self, rec: BagRecorder, exc: StorageError) -> None:
         """Log the failure of bag ``rec`` (ERROR) and publish it (now and periodically)."""
@@ -64,9 +68,31 @@ class FailureReport:
         self.status = status
         self.publish()
 
+    def loss(self, rec: BagRecorder | None, counter: LossCounter) -> None:
+        """Messages lost into bag ``rec`` so far: a WARN status (published now and
+        periodically, so the bag records it too) once the count grows; logged once per
+        growth."""
+        total = counter.total()
+        if not total or total == self._lost:
+            return
+        self._lost = total
+        node = self._node
+        lost = {t: n for t, n in counter.lost.items() if n}
+        where = "" if rec is None else f" into {rec.path}"
+        node.get_logger().warning(f"{total} messages lost between the simulator and the "
+                                  f"recorder{where}: {lost}", throttle_duration_sec=5.0)
+        status = DiagnosticStatus(level=DiagnosticStatus.WARN,
+                                  name=f"{node.get_name()}: recorder",
+                                  message=f"{total} messages lost{where}", hardware_id="bslip")
+        status.values = [KeyValue(key="messages lost", value=str(total)),
+                         *(KeyValue(key=f"lost {t}", value=str(n)) for t, n in lost.items())]
+        self.status = status
+        self.publish()
+
     def clear(self) -> None:
         """Recording again: the failure is no longer current."""
         self.status = None
+        self._lost = 0
 
     def tick(self) -> None:
         """Republish the current failure when it is due."""

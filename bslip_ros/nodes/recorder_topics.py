@@ -1,7 +1,8 @@
 """The recorder's topics: which topics, with which message class and readers (QoS).
 
-``topics`` entries (:func:`parse_topic_entry`): a walker topic name (its type is known,
-:data:`bslip_ros.bags.recorder.WALKER_TOPIC_TYPES`) or ``name:pkg/msg/Type``. Readers
+``topics`` entries (:func:`parse_topic_entries`): a walker topic name (its type is known,
+:data:`bslip_ros.bags.recorder.WALKER_TOPIC_TYPES`) or ``name:pkg/msg/Type``, validated
+(names, allow-listed types, no duplicates). Readers
 (:func:`topic_readers`): all RELIABLE, KEEP_LAST ``qos_depth``; VOLATILE, except the
 placement contract's ``leg{N}/swing`` and ``leg{N}/placement``, each read twice:
 TRANSIENT_LOCAL (requests and placements that a TRANSIENT_LOCAL writer sent before the
@@ -20,7 +21,7 @@ from collections import deque
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from bslip_ros.bags.recorder import WALKER_TOPIC_TYPES
+from bslip_ros.bags.topics import parse_topic_list
 from bslip_ros.interfaces import is_transient_local
 from bslip_ros.nodes.parameters import NodeParameterError
 from bslip_ros.nodes.topic_qos import contract_qos, stream_qos
@@ -35,22 +36,21 @@ def msg_class(msgtype: str) -> type:
     return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
 
 
-def parse_topic_entry(entry: str) -> tuple[str, str]:
-    """``"odom"`` -> ("odom", known type); ``"/x:std_msgs/msg/String"`` -> ("/x", type)."""
-    if ":" in entry:
-        name, msgtype = entry.split(":", 1)
-    else:
-        name, msgtype = entry, WALKER_TOPIC_TYPES.get(entry, "")
-    if not name or not msgtype or msgtype.count("/") != 2:
-        raise NodeParameterError(
-            "topics", f"topics entry {entry!r} refused: give a walker topic "
-            f"({', '.join(WALKER_TOPIC_TYPES)}) or 'name:pkg/msg/Type'")
+def parse_topic_entries(entries: list[str], namespace: str = "/") -> list[tuple[str, str]]:
+    """[(name, type)] of the ``topics`` entries: a walker topic (``odom``: its contract type)
+    or ``name:pkg/msg/Type``; names valid after expansion in ``namespace``, types from the
+    allow-list of installed message types (nothing is imported by a name from a parameter),
+    no topic twice (:func:`bslip_ros.bags.topics.parse_topic_list`)."""
     try:
-        msg_class(msgtype)
+        specs = parse_topic_list([str(e) for e in entries], namespace)
+        for _name, msgtype in specs:
+            msg_class(msgtype)
+    except ValueError as exc:
+        raise NodeParameterError("topics", str(exc)) from None
     except (ImportError, AttributeError) as exc:
-        raise NodeParameterError("topics", f"topics entry {entry!r}: unknown message type "
-                                 f"{msgtype!r}") from exc
-    return name, msgtype
+        raise NodeParameterError("topics", f"topics: message type {msgtype!r} has no "
+                                 f"installed Python class ({type(exc).__name__})") from None
+    return specs
 
 
 def topic_readers(name: str, msgtype: str, depth: int, clock_best_effort: bool) -> list[Reader]:

@@ -51,6 +51,8 @@ from bslip_ros.model import (
     policy_from_name,
 )
 from bslip_ros.nodes import messages as m
+from bslip_ros.nodes.graph_guard import DISCOVERY_S, SameNameGuard
+from bslip_ros.nodes.graph_guard import PERIOD_S as GUARD_PERIOD_S
 from bslip_ros.nodes.parameters import Value, checked_walker, current, declare_node_parameters
 from bslip_ros.nodes.runner import StartupError, run_nodes
 from bslip_ros.nodes.service_qos import service_qos
@@ -112,6 +114,13 @@ class SimulatorNode(Node):
                                      place_qos)
         self.create_service(Trigger, "~/reset", self._on_reset, qos_profile=service_qos())
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        #: another walker with our names on the graph (graph_guard): the walk holds
+        self.guard = SameNameGuard(self, [self.out.pubs[io.ODOM].topic_name,
+                                          *(self.out.pubs[io.swing_topic(leg)].topic_name
+                                            for leg in io.LEGS)])
+        self.duplicate: str | None = None
+        self._guard_at = time.monotonic() + DISCOVERY_S  # first look after discovery
+        self._guard_looked = False
         self._timer = None
         self._make_timer()
         self.create_timer(float(self.cfg["diagnostics_period"]), self._publish_diagnostics,
@@ -253,6 +262,10 @@ class SimulatorNode(Node):
         if self.finished:
             return
         walk, now = self.walk, time.monotonic()
+        if now >= self._guard_at:
+            self._check_graph(now)
+        if self.duplicate is not None or not self._guard_looked:
+            return  # another walker with our names (or not looked yet): hold
         if walk.hold is Hold.SUBSCRIBERS:
             change = walk.subscribers_settled(self._missing_subscribers(),
                                               self.out.subscriber_counts(), now)
@@ -265,6 +278,22 @@ class SimulatorNode(Node):
             self._emit(item)
             if self.finished:
                 break
+
+    def _check_graph(self, now: float) -> None:
+        """Look for another walker with our names (graph_guard); hold while there is one."""
+        self._guard_at = now + GUARD_PERIOD_S
+        self._guard_looked = True
+        problem = self.guard.problem()
+        if problem == self.duplicate:
+            return
+        if problem is not None:
+            self.get_logger().error(problem)
+        else:
+            self.get_logger().info("no other walker with our names on the graph any more: "
+                                   "walking on")
+            self.walk.reanchor()
+        self.duplicate = problem
+        self._publish_diagnostics()
 
     def _emit(self, item: object) -> None:
         """Publish or report one released item."""
@@ -322,6 +351,9 @@ class SimulatorNode(Node):
                                          "walker_updates_refused": str(self.updates.refused)})
 
     def _publish_diagnostics(self) -> None:
+        if getattr(self, "duplicate", None) is not None:
+            self._diag(DiagnosticStatus.ERROR, self.duplicate)
+            return
         self._diag(*self.out.walk_summary(self.walk, self._missing_subscribers))
 
     def destroy_node(self) -> None:

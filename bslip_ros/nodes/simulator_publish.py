@@ -161,7 +161,7 @@ class WalkPublisher:
             values=[KeyValue(key=k, value=v) for k, v in values.items()] + [
                 KeyValue(key=f"published {t}", value=str(n + (t == topic)))
                 for t, n in sorted(self.published.items())])
-        self.diagnostics(status, max(walk.last_ns, walk.stamp(walk.last_t)))
+        self.diagnostics(status, walk.status_stamp())
 
     @staticmethod
     def walk_summary(walk: PacedWalk, missing: Callable[[], str]) -> tuple[bytes, str]:

@@ -113,6 +113,8 @@ class PacedWalk:
         #: stamp (ns) and model time (s) of the last released sample (-1: none yet)
         self.last_ns = -1
         self.last_t = 0.0
+        #: highest stamp (ns) given to anything, status messages during a hold included
+        self.stamped_ns = -1
         self._request_ns = -1
         self._queue: deque[Record] = deque()
         self.configure({**DEFAULTS, **(settings or {}), **options})
@@ -193,12 +195,20 @@ class PacedWalk:
         """The stamp (ns) of model time ``t`` (s)."""
         return stamp_ns(t, self.time_offset)
 
+    def status_stamp(self) -> int:
+        """The stamp (ns) of a status message now: the latest sample's, never below one
+        given out before (a ``time_offset`` lowered while nothing was published yet)."""
+        self.stamped_ns = max(self.stamped_ns, self.last_ns, self.stamp(self.last_t))
+        return self.stamped_ns
+
     def offset_refusal(self, offset: float) -> str | None:
-        """Why ``time_offset = offset`` is refused (stamps would move backwards), or None."""
-        if offset >= self.time_offset or self.last_ns < 0:
+        """Why ``time_offset = offset`` is refused (stamps would move backwards), or None.
+        Stamps given to status messages during a hold count too."""
+        if offset >= self.time_offset or max(self.last_ns, self.stamped_ns) < 0:
             return None
         return (f"stamps would move backwards: the last published stamp is "
-                f"{seconds(self.last_ns)} (model time {self.last_t:.6f} s + time_offset "
+                f"{seconds(max(self.last_ns, self.stamped_ns))} (model time "
+                f"{self.last_t:.6f} s + time_offset "
                 f"{self.time_offset:g} s); time_offset {offset:g} s would stamp it "
                 f"{seconds(stamp_ns(self.last_t, offset))}. time_offset may only grow while "
                 "the node runs")
