@@ -122,6 +122,18 @@ def stop_all(procs, sig: int = signal.SIGINT, timeout: float = 10.0) -> list[int
     return [stop(proc, sig, timeout) for proc in procs]
 
 
+def wait_text(proc: subprocess.Popen, text: str, timeout: float = 60.0) -> bool:
+    """Wait until ``text`` is in the child's stderr (False if it exits or ``timeout`` s pass)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if text in proc.stderr_path.read_text(errors="replace"):
+            return True
+        if proc.poll() is not None:
+            return False
+        time.sleep(0.05)
+    return False
+
+
 def node_output(proc: subprocess.Popen) -> str:
     """The child's exit status, stdout and stderr as one string (for assertion messages)."""
     parts = [f"--- {getattr(proc, 'name', proc.args)}: exit status {proc.poll()}"]

@@ -102,6 +102,20 @@ def test_time_offset_only_grows_once_stamps_are_out(straight):
     assert walk.last_ns == stamp_ns(walk.last_t, 100.0)
 
 
+def test_time_offset_cannot_move_status_stamps_back_during_a_hold(straight):
+    """Issue 24: a status published during the subscriber hold (nothing released yet) is
+    stamped too; a lower time_offset afterwards would send /diagnostics back in time."""
+    walk = _walk(straight, time_offset=100.0)
+    walk.hold_for_subscribers("odom has 0 of 1 subscribers", 0.0)
+    first = walk.status_stamp()
+    assert first == stamp_ns(0.0, 100.0) and walk.last_ns < 0
+    reason = walk.offset_refusal(50.0)
+    assert reason is not None and "backwards" in reason and "100" in reason, reason
+    assert walk.offset_refusal(150.0) is None
+    walk.configure({"time_offset": 150.0})
+    assert walk.status_stamp() > first  # and every later status stamp only grows
+
+
 def test_a_missing_placement_is_held_reported_once_and_precisely(straight):
     walk = _walk(straight, policy=None, command_timeout=1.0, lockstep=True)
     items = list(walk.release(0.0))

@@ -19,23 +19,12 @@ import time
 
 import pytest
 from bag_checks import BIN, check_bag
-from ros_helpers import node_output, published_per_topic, stop
+from ros_helpers import node_output, published_per_topic, stop, wait_text
 from walker_probe import SIM, node_args
 
 pytestmark = pytest.mark.ros
 
 STREAMS = ("/odom", "/com_pose", "/leg1/wrench", "/leg2/wrench", "/clock")
-
-
-def _wait_text(proc, text: str, timeout: float = 60.0) -> bool:  # noqa: ANN001
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if text in proc.stderr_path.read_text(errors="replace"):
-            return True
-        if proc.poll() is not None:
-            return False
-        time.sleep(0.05)
-    return False
 
 
 def _closed(proc) -> dict:  # noqa: ANN001
@@ -54,12 +43,12 @@ def test_a_stalled_recorders_loss_is_counted_and_reported(launch, tmp_path, endi
     out = tmp_path / "bags"
     analyzer = launch(["bslip-analyzer", "--ros-args", "-p", f"output_dir:={out}",
                        "-p", "bag_name:=stall", "-p", "qos_depth:=200"], "analyzer")
-    assert _wait_text(analyzer, "recording"), node_output(analyzer)
+    assert wait_text(analyzer, "recording"), node_output(analyzer)
     sim = launch(node_args("bslip-simulator", SIM, "walker.yaml", leg_placement="bo",
                            max_strides=5, shutdown_on_done=True, publish_rate=1000.0,
                            qos_depth=200, wait_for_subscribers=1, real_time_factor=1.0),
                  "simulator")
-    assert _wait_text(sim, "walking"), node_output(sim)
+    assert wait_text(sim, "walking"), node_output(sim)
     time.sleep(1.0)
     os.kill(analyzer.pid, signal.SIGSTOP)
     time.sleep(2.0)
@@ -100,10 +89,10 @@ def test_a_second_walker_with_the_same_names_is_detected(launch, tmp_path):
     first = launch(node_args("bslip-simulator", SIM, "walker.yaml", **args), "first")
     second = launch(node_args("bslip-simulator", SIM, "walker.yaml", **args), "second")
     for proc in (first, second):
-        assert _wait_text(proc, "another walker on this graph", 90.0), node_output(proc)
+        assert wait_text(proc, "another walker on this graph", 90.0), node_output(proc)
     log = second.stderr_path.read_text()
     assert "publishers on /odom" in log or "publishers on /leg" in log, log
     assert stop(second) == 0, node_output(second)
-    assert _wait_text(first, "walking on", 30.0), node_output(first)
+    assert wait_text(first, "walking on", 30.0), node_output(first)
     assert first.wait(timeout=120) == 0, node_output(first)
     assert "done: max_strides = 25" in first.stderr_path.read_text(), node_output(first)

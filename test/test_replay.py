@@ -17,24 +17,13 @@ import pytest
 import yaml
 from bag_checks import BIN, call_trigger, check_bag, wait_radius
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from ros_helpers import node_output, spin_until, stop
+from ros_helpers import node_output, spin_until, stop, wait_text
 from rosgraph_msgs.msg import Clock
 
 pytestmark = pytest.mark.ros
 
 REPO = Path(__file__).resolve().parents[1]
 NODE = "/bslip_analyzer"
-
-
-def _wait_text(proc, text: str, timeout: float = 30.0) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if text in proc.stderr_path.read_text(errors="replace"):
-            return True
-        if proc.poll() is not None:
-            return False
-        time.sleep(0.05)
-    return False
 
 
 def test_replay_into_fresh_analyzer_gives_the_live_radius(launch, ros_node, tmp_path):
@@ -48,7 +37,7 @@ def test_replay_into_fresh_analyzer_gives_the_live_radius(launch, ros_node, tmp_
     live = launch(["bslip-analyzer", "--ros-args", "--params-file", str(params),
                    "-p", f"output_dir:={tmp_path / 'live'}", "-p", "bag_name:=run",
                    "-p", "radius_window:=100"], "live_analyzer")
-    assert _wait_text(live, "recording"), node_output(live)
+    assert wait_text(live, "recording"), node_output(live)
     sim = launch(["bslip-simulator", "--ros-args", "--params-file", str(params)], "simulator")
     assert sim.wait(timeout=90) == 0, node_output(sim)
     live_radius = wait_radius(ros_node, 6)
@@ -60,7 +49,7 @@ def test_replay_into_fresh_analyzer_gives_the_live_radius(launch, ros_node, tmp_
     fresh = launch(["bslip-analyzer", "--ros-args", "--params-file", str(params),
                     "-p", "use_sim_time:=true", "-p", f"output_dir:={tmp_path / 'replayed'}",
                     "-p", "bag_name:=run", "-p", "radius_window:=100"], "fresh_analyzer")
-    assert _wait_text(fresh, "recording"), node_output(fresh)
+    assert wait_text(fresh, "recording"), node_output(fresh)
     ok, msg = call_trigger(ros_node, f"{NODE}/walking_radius")
     assert not ok  # nothing replayed yet
 
