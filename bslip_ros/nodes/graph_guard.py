@@ -10,6 +10,8 @@ another walker (or a ``bslip replay``) publishes there. The simulator's document
 once after a discovery window (:data:`DISCOVERY_S`), and it holds (no samples, no swing
 requests), with an ERROR in the log and on ``diagnostics`` every second, while another
 publisher is there; it walks on when that one is gone. Checked every :data:`PERIOD_S`.
+A SIGKILLed walker stays in the graph until its DDS participant lease expires (Fast DDS:
+~20 s): a simulator restarted at once holds until then, the ERROR naming the stale node.
 """
 
 from __future__ import annotations
