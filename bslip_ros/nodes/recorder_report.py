@@ -17,6 +17,8 @@ from rclpy.node import Node
 
 from bslip_ros.bags.loss import LossCounter
 from bslip_ros.bags.recorder import BagRecorder, StorageError
+from bslip_ros.interfaces import DIAGNOSTICS
+from bslip_ros.nodes.diagnostic_names import hardware_id, status_name
 
 #: period (s, wall) of the storage failure's diagnostics status while it lasts
 FAILURE_PERIOD_S = 1.0
@@ -45,7 +47,7 @@ class FailureReport:
 
     def __init__(self, node: Node) -> None:
         self._node = node
-        self._pub = node.create_publisher(DiagnosticArray, "diagnostics", 100)
+        self._pub = node.create_publisher(DiagnosticArray, DIAGNOSTICS, 100)
         self.status: DiagnosticStatus | None = None
         #: the failure in words (None before the first)
         self.text: str | None = None
@@ -60,8 +62,9 @@ class FailureReport:
                      "running")
         node.get_logger().error(self.text)
         status = DiagnosticStatus(level=DiagnosticStatus.ERROR,
-                                  name=f"{node.get_name()}: recorder",
-                                  message=f"recording stopped: {exc}", hardware_id="bslip")
+                                  name=status_name(node, "recorder"),
+                                  message=f"recording stopped: {exc}",
+                                  hardware_id=hardware_id(node))
         status.values = [KeyValue(key="bag", value=str(rec.path)),
                          KeyValue(key="reason", value=str(exc)),
                          KeyValue(key="messages written", value=str(sum(rec.counts.values())))]
@@ -82,8 +85,9 @@ class FailureReport:
         node.get_logger().warning(f"{total} messages lost between the simulator and the "
                                   f"recorder{where}: {lost}", throttle_duration_sec=5.0)
         status = DiagnosticStatus(level=DiagnosticStatus.WARN,
-                                  name=f"{node.get_name()}: recorder",
-                                  message=f"{total} messages lost{where}", hardware_id="bslip")
+                                  name=status_name(node, "recorder"),
+                                  message=f"{total} messages lost{where}",
+                                  hardware_id=hardware_id(node))
         status.values = [KeyValue(key="messages lost", value=str(total)),
                          *(KeyValue(key=f"lost {t}", value=str(n)) for t, n in lost.items())]
         self.status = status

@@ -51,6 +51,7 @@ from bslip_ros.model import (
     policy_from_name,
 )
 from bslip_ros.nodes import messages as m
+from bslip_ros.nodes.diagnostic_names import status_name
 from bslip_ros.nodes.graph_guard import DISCOVERY_S, SameNameGuard
 from bslip_ros.nodes.graph_guard import PERIOD_S as GUARD_PERIOD_S
 from bslip_ros.nodes.parameters import Value, checked_walker, current, declare_node_parameters
@@ -346,7 +347,7 @@ class SimulatorNode(Node):
 
     # --- diagnostics ------------------------------------------------------------------------
     def _diag(self, level: bytes, message: str) -> None:
-        self.out.walk_status(f"{self.get_fully_qualified_name()}: walker", level, message,
+        self.out.walk_status(status_name(self, "walker"), level, message,
                              self.walk, {"leg_placement": str(self.cfg["leg_placement"]),
                                          "walker_updates_refused": str(self.updates.refused)})
 
