@@ -39,6 +39,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from bslip_ros import results
+
 #: the pinned foxglove-sdk (requirements.txt); only needed by ``bslip live`` / ``--live``
 FOXGLOVE_REQUIREMENT = "foxglove-sdk==0.30.3"
 #: N drawn as 1 m by the force arrows here and on ``markers`` (the weight, 785 N: ~0.8 m)
@@ -143,7 +145,7 @@ class WalkerState:
             (int(t_ns), DIAGNOSTIC_LEVELS.get(int(level), "Unknown"), name, text))
 
     def heading(self) -> float:
-        return math.atan2(float(self.velocity[1]), float(self.velocity[0]))
+        return results.heading(self.velocity)
 
     def has_com(self) -> bool:
         return bool(np.all(np.isfinite(self.com)))

@@ -27,6 +27,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from bslip_ros.results import heading
+
 from .policies import Frame
 
 #: the directions of ``bslip robustness`` (heading frame: x forward, y left, z up)
@@ -109,7 +111,7 @@ class Push:
         dv = np.array(self.dv)
         if self.frame is Frame.WORLD:
             return dv
-        psi = math.atan2(v[1], v[0])
+        psi = heading(v)
         c, s = math.cos(psi), math.sin(psi)
         return np.array([c * dv[0] - s * dv[1], s * dv[0] + c * dv[1], dv[2]])
 

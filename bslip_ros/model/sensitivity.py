@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from bslip_ros.results import Failure, RawStride
+from bslip_ros.results import Failure, RawStride, heading
 
 from . import kernel as kn
 from .coords import wrap_angle
@@ -447,7 +447,7 @@ def stride_sensitivity(params: WalkerParams, y0: Sequence[float], foot1: Sequenc
 def curvature_gradient(y0: np.ndarray, y1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(∂κ/∂y0, ∂κ/∂y1), each (6,), of κ = 2 sin(γ/2)/d between section states ``y0`` and
     ``y1`` (γ the heading change, d the horizontal distance; docs/model.md "Walking radius")."""
-    gamma = wrap_angle(math.atan2(y1[4], y1[3]) - math.atan2(y0[4], y0[3]))
+    gamma = wrap_angle(heading(y1[3:]) - heading(y0[3:]))
     dx, dy = y1[0] - y0[0], y1[1] - y0[1]
     d = math.hypot(dx, dy)
     kg = math.cos(0.5 * gamma) / d  # ∂κ/∂γ
