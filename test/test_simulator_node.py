@@ -20,9 +20,11 @@ import time
 from pathlib import Path
 
 import numpy as np
+import psutil
 import pytest
 from rclpy.parameter import Parameter
 from ros_helpers import node_output, published_per_topic, stop
+from rosgraph_msgs.msg import Clock as ClockMsg
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker
 from walker_probe import (
@@ -62,7 +64,7 @@ def _wait_exit(proc, probe: WalkerProbe, timeout: float) -> None:
     """Wait for the simulator to exit (0), then until the probe has taken all it published."""
     probe.spin_until(lambda: proc.poll() is not None, timeout)
     assert proc.poll() == 0, node_output(proc)
-    probe.receive_all(published_per_topic(proc))
+    probe.receive_all(published_per_topic(proc), timeout)
 
 
 def test_free_run_events_forces_energy_and_bo_stays_periodic(launch, ros_node):
@@ -334,24 +336,33 @@ def test_wo_drifts_away_and_the_fall_is_reported(launch, ros_node):
 
 
 def test_real_time_rate_and_bad_parameter_updates(launch, ros_node):
-    probe = WalkerProbe(ros_node)
+    probe = WalkerProbe(ros_node, topics=("odom",))  # odom alone: the probe keeps up
     sim = launch(_sim("walker.yaml", leg_placement="bo", real_time_factor=1.0,
                       publish_rate=500.0, time_offset=100.0), "sim")
     assert probe.spin_until(lambda: len(probe.odom) > 50, 30.0), node_output(sim)
 
     # odom at the configured rate: 500 per model second, and model time paced by the wall
-    # clock. A loaded test process takes messages late and in bursts, so the pacing is
-    # measured on the least-delayed arrivals (min of arrival - stamp) at both ends.
+    # clock: never ahead of it, and with it whenever the machine leaves the simulator the
+    # CPU it needs (~0.5 core at 500 Hz); on a machine too busy for that it re-anchors
+    # instead of bursting (simulator.MAX_LAG), so model time then advances slower. A loaded
+    # test process takes messages late and in bursts, so the pacing is measured on the
+    # least-delayed arrivals (min of arrival - stamp) at both ends of a window of >= 2 s of
+    # model time; the idle CPU of the machine over the window says which case this is.
     n0 = len(probe.odom)
-    probe.spin_until(lambda: False, 4.0)
+    idle0, t0 = psutil.cpu_times().idle, time.monotonic()
+    probe.spin_until(lambda: len(probe.odom) > n0 and ns(probe.odom[-1].header.stamp)
+                     - ns(probe.odom[n0].header.stamp) > 2_500_000_000, 120.0)
+    idle_cores = (psutil.cpu_times().idle - idle0) / (time.monotonic() - t0)
     got, arrival = probe.odom[n0:], np.array(probe.odom_arrival[n0:])
     stamp = np.array([ns(o.header.stamp) for o in got]) * 1e-9
     lag = arrival - stamp
     head, tail = stamp < stamp[0] + 1.0, stamp > stamp[-1] - 1.0
     model = stamp[-1] - stamp[0]
     wall = model + lag[tail].min() - lag[head].min()
-    assert model / wall == pytest.approx(1.0, abs=0.1), (model, wall)
-    assert model > 2.0  # kept up (a 4 s window)
+    assert model > 2.0, (model, wall)  # it walks on, however busy the machine
+    assert model / wall < 1.1, (model, wall)  # never ahead of the wall clock
+    if idle_cores > 0.5:  # the simulator could have had the CPU: then it kept pace
+        assert model / wall == pytest.approx(1.0, abs=0.1), (model, wall, idle_cores)
     grid = [ns(o.header.stamp) for o in got if ns(o.header.stamp) % DT_NS == 0]
     assert len(grid) == pytest.approx(500.0 * model, abs=2)
     assert np.all(np.diff(grid) == DT_NS)
@@ -360,15 +371,18 @@ def test_real_time_rate_and_bad_parameter_updates(launch, ros_node):
     ros_node.node.set_parameters([Parameter("use_sim_time", value=True)])
     clock = ros_node.node.get_clock()
     assert probe.spin_until(lambda: clock.now().nanoseconds > 0, 10.0), "no /clock in 10 s"
-    live, n = clock.now().nanoseconds, len(probe.odom)
+    live, n = ns(probe.odom[-1].header.stamp), len(probe.odom)
 
-    def clock_at_odom() -> bool:  # a fresh odom 0.5 s of model time on, within 0.1 s of now
+    def clock_at_odom() -> bool:
+        """An odom 0.5 s of model time on, and the clock not behind it. (Not "within 0.1 s
+        of it" both ways: on a busy machine the probe takes the 500 Hz odom seconds late,
+        while /clock, best effort and depth 1, is always the latest.)"""
         if len(probe.odom) == n:
             return False
         stamp = ns(probe.odom[-1].header.stamp)
-        return stamp > live + 500_000_000 and abs(clock.now().nanoseconds - stamp) < 100_000_000
+        return stamp > live + 500_000_000 and clock.now().nanoseconds > stamp - 100_000_000
 
-    assert probe.spin_until(clock_at_odom, 20.0), \
+    assert probe.spin_until(clock_at_odom, 60.0), \
         (live, clock.now().nanoseconds, ns(probe.odom[-1].header.stamp))
 
     # every parameter is described, with its range
@@ -409,11 +423,12 @@ def test_real_time_rate_and_bad_parameter_updates(launch, ros_node):
     assert not result.successful and "backwards" in result.reason, result.reason
     assert "time_offset" in result.reason
     n = len(probe.odom)
-    assert probe.spin_until(lambda: len(probe.odom) > n + 50, 20.0), node_output(sim)
-    # ... and a larger one is taken at once: the stamps jump forward and go on
+    assert probe.spin_until(lambda: len(probe.odom) > n + 50, 60.0), node_output(sim)
+    # ... and a larger one is taken at once: the stamps jump forward and go on (the waits
+    # bound a probe that is seconds behind on a busy machine, they time nothing)
     (result,) = set_parameters(ros_node, SIM, time_offset=300.0)
     assert result.successful, result.reason
-    assert probe.spin_until(lambda: ns(probe.odom[-1].header.stamp) > 300_000_000_000, 20.0)
+    assert probe.spin_until(lambda: ns(probe.odom[-1].header.stamp) > 300_000_000_000, 120.0)
     stamps = [ns(o.header.stamp) for o in probe.odom]
     assert stamps == sorted(set(stamps))
 
@@ -421,7 +436,7 @@ def test_real_time_rate_and_bad_parameter_updates(launch, ros_node):
         late = [ns(o.header.stamp) for o in probe.odom[-3:]]
         return len(late) == 3 and bool(np.all(np.diff(late) == 2 * DT_NS))
 
-    assert probe.spin_until(at_250_hz, 30.0), node_output(sim)
+    assert probe.spin_until(at_250_hz, 120.0), node_output(sim)
     assert sim.poll() is None
     assert stop(sim, signal.SIGTERM) == 0, node_output(sim)
     err = sim.stderr_path.read_text()
@@ -433,11 +448,16 @@ def test_without_lockstep_the_latest_placement_is_used(launch, ros_node):
     first ones are waited for). BO's heading-frame placement is the same at every step, so
     even the previous step's answer gives the stride map exactly."""
     probe = WalkerProbe(ros_node)
+    # the walk starts only when every topic has its subscriber (/clock: this one), so no
+    # message can go out before the probe matched it, however slow discovery is on a busy
+    # machine (with odom alone, CI once started before the probe matched the other topics:
+    # "probe still behind" for ever)
+    ros_node.node.create_subscription(ClockMsg, "/clock", lambda _m: None, 10)
     sim = launch(_sim("walker.yaml", lockstep=False, real_time_factor=1.0, max_strides=3,
-                      shutdown_on_done=True, wait_for_subscribers=1, command_timeout=5.0),
-                 "sim")
+                      shutdown_on_done=True, wait_for_subscribers=1, wait_for_all_topics=True,
+                      command_timeout=5.0), "sim")
     ctrl = launch(_ctrl("walker.yaml"), "controller")
-    _wait_exit(sim, probe, 60.0)
+    _wait_exit(sim, probe, 120.0)
     solution = find_periodic(reference_walker("A", 0.05))
     xcs = probe.section_xcs()
     assert len(xcs) == 3, node_output(sim)

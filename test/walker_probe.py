@@ -79,7 +79,11 @@ class WalkerProbe:
     EVENT_TOPICS = tuple(io.touchdown_topic(leg) for leg in io.LEGS) + tuple(
         io.takeoff_topic(leg) for leg in io.LEGS)
 
-    def __init__(self, handle: RosTestNode, depth: int = 50000) -> None:
+    def __init__(self, handle: RosTestNode, depth: int = 50000,
+                 topics: tuple[str, ...] | None = None) -> None:
+        """``topics``: subscribe to only these of the simulator's (relative names, e.g.
+        ``("odom",)``; default all, and the placements): a test that reads odom alone then
+        keeps up at 500 Hz on a busy machine."""
         self.handle = handle
         node = handle.node
         qos = QoSProfile(depth=depth, reliability=ReliabilityPolicy.RELIABLE)
@@ -99,6 +103,8 @@ class WalkerProbe:
         self._placement_subs: list = []
 
         def subscribe(msg_type, topic: str, kept: list, callback=None) -> None:
+            if topics is not None and topic not in topics:
+                return
             sub = node.create_subscription(msg_type, topic, callback or kept.append, qos)
             self.received[sub.topic_name] = kept
 
@@ -115,6 +121,8 @@ class WalkerProbe:
             subscribe(Odometry, io.swing_topic(leg), self.swing[leg])
             # not the simulator's: kept out of ``received`` (see receive_all); read as a
             # recorder does (TRANSIENT_LOCAL, bslip_ros.nodes.topic_qos)
+            if topics is not None:
+                continue
             self._placement_subs.append(node.create_subscription(
                 Vector3Stamped, io.placement_topic(leg), self.placement[leg].append,
                 contract_qos(depth)))
