@@ -162,7 +162,7 @@ def test_a_late_recorder_still_gets_the_placements_already_sent(ros_node, tmp_pa
     of them: a (re)started simulator is never handed old answers."""
     from rclpy.parameter import Parameter
 
-    from bslip_ros.nodes.analyzer import AnalyzerNode
+    from bslip_ros.nodes.recorder_node import RecorderNode
 
     node = ControllerNode(controller=lambda leg, state: ((0.0, 0.0, -1.0), "heading"),
                           context=ros_node.context)
@@ -178,7 +178,7 @@ def test_a_late_recorder_still_gets_the_placements_already_sent(ros_node, tmp_pa
         subs = [ros_node.node.create_subscription(Vector3Stamped, io.placement_topic(leg),
                                                   late[leg].append, VOLATILE)
                 for leg in io.LEGS]
-        analyzer = AnalyzerNode(context=ros_node.context, parameter_overrides=[
+        analyzer = RecorderNode(context=ros_node.context, parameter_overrides=[
             Parameter("output_dir", value=str(tmp_path)), Parameter("bag_name", value="late")])
         ros_node.executor.add_node(analyzer)
         topics = [f"/leg{leg}/{kind}" for leg in io.LEGS for kind in ("placement", "swing")]
@@ -219,9 +219,9 @@ def test_a_users_volatile_placement_writer_is_recorded_once(ros_node, tmp_path):
     and keeps each message once (a TRANSIENT_LOCAL writer reaches both readers)."""
     from rclpy.parameter import Parameter
 
-    from bslip_ros.nodes.analyzer import AnalyzerNode
+    from bslip_ros.nodes.recorder_node import RecorderNode
 
-    analyzer = AnalyzerNode(context=ros_node.context, parameter_overrides=[
+    analyzer = RecorderNode(context=ros_node.context, parameter_overrides=[
         Parameter("output_dir", value=str(tmp_path)), Parameter("bag_name", value="user")])
     ros_node.executor.add_node(analyzer)
     topics = {io.placement_topic(1): VOLATILE, io.placement_topic(2): contract_qos(100)}
@@ -272,7 +272,7 @@ def test_placements_are_recorded_without_loss_through_a_recorder_stall(launch, t
     controller = launch(node_args("bslip-controller", CTRL, "walker.yaml"), "controller")
     cfg = yaml.safe_load((CONFIG / "walker.yaml").read_text())
     strides = 6
-    cfg["bslip_simulator"]["ros__parameters"].update(
+    cfg["/**/bslip_simulator"]["ros__parameters"].update(
         max_strides=strides, shutdown_on_done=True, real_time_factor=1.0,
         publish_rate=1000.0, wait_for_subscribers=1, wait_for_all_topics=True)
     run_yaml = tmp_path / "run.yaml"

@@ -17,6 +17,8 @@ SUBCOMMAND_MODULES = (
     "bslip_ros.cli.figure_commands",  # map, gait, energy
     "bslip_ros.cli.bag_commands",  # replay, analyze-bag, bag-reindex
     "bslip_ros.cli.analysis_commands",  # continue, ranges, veer, predict
+    "bslip_ros.cli.robustness_commands",  # robustness
+    "bslip_ros.cli.live_command",  # live
 )
 
 
@@ -61,6 +63,20 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"bslip {args.command}: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # `bslip ... | head -1`: the reader left; no traceback
+        _silence_stdout()
+        return 141  # 128 + SIGPIPE, as a shell reports a pipe writer killed by it
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null so the interpreter's final flush cannot fail again."""
+    import os
+
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass
 
 
 if __name__ == "__main__":

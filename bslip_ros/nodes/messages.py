@@ -33,6 +33,8 @@ from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
 
 from bslip_ros.interfaces import COM, WORLD  # also the frames other modules take from here
+from bslip_ros.live.view import FORCE_SCALE
+from bslip_ros.results import GaitMonitor, heading, yaw_from_quaternion
 
 
 # --- time ----------------------------------------------------------------------------------
@@ -72,13 +74,16 @@ def yaw_quaternion(yaw: float) -> Quaternion:
 
 
 def quaternion_yaw(q: Quaternion) -> float:
-    """Yaw (rad) of a rotation about z (x = y = 0)."""
-    return 2.0 * math.atan2(q.z, q.w)
+    """Yaw (rad) of a geometry_msgs/Quaternion (the results layer's one helper)."""
+    return yaw_from_quaternion(q.x, q.y, q.z, q.w)
 
 
-def velocity_heading(v: Sequence[float]) -> float:
-    """Heading of the horizontal velocity, atan2(v_y, v_x) (rad, counter-clockwise)."""
-    return math.atan2(float(v[1]), float(v[0]))
+def add_stride_pose(monitor: GaitMonitor, msg: PoseStamped) -> None:
+    """A ``stride`` pose into a :class:`~bslip_ros.results.GaitMonitor` (stamp in s, CoM x,
+    y, velocity heading): the one way, for the gait service's ``walking_radius`` and the
+    bringup summary alike."""
+    p = msg.pose.position
+    monitor.add(ns_of(msg.header.stamp) * 1e-9, p.x, p.y, quaternion_yaw(msg.pose.orientation))
 
 
 def point(p: Sequence[float]) -> Point:
@@ -117,7 +122,7 @@ def com_pose(ns: int, y: Sequence[float], frame_id: str = WORLD) -> PoseStamped:
     """CoM pose; orientation = heading of the horizontal velocity (yaw only)."""
     msg = PoseStamped(header=header(ns, frame_id))
     msg.pose.position = point(y[:3])
-    msg.pose.orientation = yaw_quaternion(velocity_heading(y[3:6]))
+    msg.pose.orientation = yaw_quaternion(heading(y[3:6]))
     return msg
 
 
@@ -154,10 +159,14 @@ def walker_markers(
     trail: Iterable[Sequence[float]],
     frame_id: str = WORLD,
     namespace: str = "walker",
+    forces: Sequence[Sequence[float]] | None = None,
+    force_scale: float = FORCE_SCALE,
 ) -> MarkerArray:
     """The walker for RViz / Foxglove: CoM sphere (id 0), legs in stance as lines (id 1),
     recent footholds colored by leg (id 2: leg 1 (right) blue, leg 2 (left) orange), CoM trail
-    (id 3)."""
+    (id 3), and with ``forces`` ((2, 3), N, world) the force of each leg in stance as an arrow
+    starting at its foot (id 10 + leg; ``force_scale`` N drawn as 1 m; a leg in swing gets a
+    DELETE of its arrow)."""
     hdr = header(ns, frame_id)
     forever = Duration(sec=0, nanosec=0)
     com = Marker(header=hdr, ns=namespace, id=0, type=Marker.SPHERE, action=Marker.ADD,
@@ -190,7 +199,33 @@ def walker_markers(
     markers = [com, legs, holds]
     if len(path.points) >= 2:  # a LINE_STRIP needs two points
         markers.append(path)
+    if forces is not None:
+        markers += force_arrows(hdr, feet, forces, force_scale, namespace)
     return MarkerArray(markers=markers)
+
+
+def force_arrows(hdr: Header, feet: dict[int, Sequence[float]],
+                 forces: Sequence[Sequence[float]], force_scale: float = FORCE_SCALE,
+                 namespace: str = "walker") -> list[Marker]:
+    """One ARROW marker per leg (id 10 + leg) from the foot along the leg's force (the
+    ground reaction force acts at the foot); DELETE for a leg in swing."""
+    out = []
+    for leg in (1, 2):
+        arrow = Marker(header=hdr, ns=namespace, id=10 + leg, type=Marker.ARROW,
+                       lifetime=Duration(sec=0, nanosec=0))
+        foot = feet.get(leg)
+        f = np.asarray(forces[leg - 1], dtype=float)
+        if foot is None or not np.any(f):
+            arrow.action = Marker.DELETE
+        else:
+            arrow.action = Marker.ADD
+            arrow.pose.orientation.w = 1.0
+            tip = np.asarray(foot, dtype=float) + f / float(force_scale)
+            arrow.points = [point(foot), point(tip)]
+            arrow.scale = Vector3(x=0.02, y=0.05, z=0.08)  # shaft, head diameter, head length
+            arrow.color = LEG_COLORS[leg]
+        out.append(arrow)
+    return out
 
 
 class StateMessages:
@@ -222,7 +257,7 @@ class StateMessages:
         v.x, v.y, v.z = vx, vy, vz
         q = self.pose.pose.position
         q.x, q.y, q.z = x, yy, z
-        half = 0.5 * math.atan2(vy, vx)
+        half = 0.5 * heading((vx, vy))
         o = self.pose.pose.orientation
         o.z, o.w = math.sin(half), math.cos(half)
         for leg in (1, 2):

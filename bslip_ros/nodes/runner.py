@@ -22,8 +22,11 @@ Executor: one policy for every executable, :data:`EXECUTOR` (chosen by
 
 from __future__ import annotations
 
+import atexit
+import os
 import signal
 import sys
+import tempfile
 import threading
 import time
 from collections.abc import Callable, Sequence
@@ -44,7 +47,12 @@ from bslip_ros.nodes.parameters import NodeParameterError
 from bslip_ros.parameters.entry import EARLY_SIGNALS
 from bslip_ros.parameters.help import handle_help
 from bslip_ros.parameters.nodes import EXECUTABLES
-from bslip_ros.parameters.ros_args import RosArgsError, check_ros_args
+from bslip_ros.parameters.ros_args import (
+    RosArgsError,
+    check_ros_args,
+    namespaced_node_params,
+    with_walker_clock,
+)
 
 #: The executor of every bslip executable: ``"single"`` (rclpy's SingleThreadedExecutor, the
 #: analyzer draining its subscription queues in its callbacks). Measured against the
@@ -76,17 +84,40 @@ class StartupError(Exception):
     """A node cannot start with its configuration (e.g. no periodic gait); exit status 2."""
 
 
+#: the params-file notes printed so far (each once per process)
+_NOTED: set[str] = set()
+
+
 def preflight(prog: str, argv: Sequence[str], description: str, options: str = "") -> int | None:
     """``--help`` (print the parameters, return 0) and the ``--ros-args`` check (print why,
-    return 2) for executable ``prog``; None = go on. Touches no DDS."""
+    return 2; its notes once on stderr) for executable ``prog``; None = go on. Touches no DDS."""
     if handle_help(prog, description, argv, options):
         return EXIT_OK
     try:
-        check_ros_args(argv, EXECUTABLES[prog])
+        notes = check_ros_args(argv, EXECUTABLES[prog])
     except RosArgsError as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
+    for note in notes:
+        if note not in _NOTED:  # bslip-bringup checks twice: each note once
+            _NOTED.add(note)
+            print(f"{prog}: note: {note}", file=sys.stderr)
     return None
+
+
+def ros_init_args(prog: str, argv: Sequence[str]) -> list[str]:
+    """The arguments for ``rclpy.init``: a namespaced walker's clock is its own
+    (``-r /clock:=clock``, :func:`~bslip_ros.parameters.ros_args.with_walker_clock`), and
+    ``-p <our node>:name:=value`` still reaches that node in a namespace (moved into a params
+    file, :func:`~bslip_ros.parameters.ros_args.namespaced_node_params`; removed at exit)."""
+    args, text = namespaced_node_params(argv, EXECUTABLES[prog])
+    if text:
+        fd, path = tempfile.mkstemp(prefix="bslip_node_params_", suffix=".yaml")
+        with os.fdopen(fd, "w") as fh:
+            fh.write(text)
+        atexit.register(lambda: os.path.exists(path) and os.unlink(path))
+        args += ["--ros-args", "--params-file", path]
+    return with_walker_clock(args)
 
 
 def make_executor(kind: str = EXECUTOR) -> Executor:
@@ -125,7 +156,7 @@ def run_nodes(
     args: list[str] | None = None,
     on_finished: Callable[[list[Node]], None] | None = None,
     on_exit: Callable[[list[Node]], None] | None = None,
-    executor: str = EXECUTOR,
+    executor: str | Callable[[list[Node]], str] = EXECUTOR,
     description: str = "",
     options: str = "",
 ) -> int:
@@ -137,7 +168,8 @@ def run_nodes(
     ``shutdown_on_done``), the loop ends and ``on_finished(nodes)`` is called before the
     nodes are destroyed; the status is :data:`EXIT_WALK_FAILED` when a node's ``failed``
     attribute is true (its ``reason`` is printed). ``on_exit(nodes)`` runs in ``finally`` on
-    every exit (close files).
+    every exit (close files). ``executor`` is an executor kind (:func:`make_executor`) or
+    a function of the built nodes that returns one (e.g. from a node's parameter).
     """
     argv = list(sys.argv if args is None else args)
     early = preflight(prog, argv, description, options)
@@ -151,7 +183,7 @@ def run_nodes(
     try:
         # rclpy's own handlers would raise KeyboardInterrupt inside whatever callback runs
         # (the EventsExecutor then logs it as a FATAL traceback); ours only ask the loop to end
-        rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+        rclpy.init(args=ros_init_args(prog, argv), signal_handler_options=SignalHandlerOptions.NO)
     except RuntimeError as exc:  # RCLError: unreadable --params-file, bad --ros-args
         print(f"{prog}: error: {str(exc).splitlines()[0]}", file=sys.stderr)
         return EXIT_USAGE
@@ -159,22 +191,19 @@ def run_nodes(
     if EARLY_SIGNALS:  # a signal while the executable was still loading
         stop.set()
     nodes: list[Node] = []
-    spinner = make_executor(executor)
+    spinner: Executor | None = None
     status = EXIT_OK
     try:
         for factory in factories:
             if stop.is_set():
                 break
             try:
-                node = factory()
+                nodes.append(factory())
             except CONFIG_ERRORS + (StartupError, ValueError) as exc:
                 # bad parameters, no periodic gait, ... (ValueError: the core's ParameterError)
                 print(f"{prog}: error: {exc}", file=sys.stderr)
                 return EXIT_USAGE
-            if executor == "single" and hasattr(node, "drain"):
-                node.drain = True  # safe: every callback runs in this one thread
-            nodes.append(node)
-            spinner.add_node(node)
+        spinner = _spinner(executor, nodes)
         while rclpy.ok() and not stop.is_set():
             spinner.spin_once(timeout_sec=0.05)
             if any(getattr(node, "finished", False) for node in nodes):
@@ -197,20 +226,43 @@ def run_nodes(
         if rclpy.ok():
             raise
     finally:
-        if on_exit is not None:
-            try:
-                on_exit(nodes)
-            except Exception as exc:  # noqa: BLE001 - never lose the shutdown below
-                print(f"{prog}: error while closing: {exc}", file=sys.stderr)
-        spinner.shutdown(timeout_sec=1.0)
-        for node in nodes:
-            node.destroy_node()
-        rclpy.try_shutdown()
+        _shut_down(prog, nodes, spinner, on_exit)
         for sig, handler in previous.items():
             # an executable keeps ignoring signals until it has exited (a late SIGINT under
             # Python's default handler would print a KeyboardInterrupt traceback)
             signal.signal(sig, signal.SIG_IGN if _is_main(argv) else handler)
     return status
+
+
+def _shut_down(prog: str, nodes: list[Node], spinner: Executor | None,
+               on_exit: Callable[[list[Node]], None] | None) -> None:
+    """``on_exit(nodes)`` (close files; an error there is printed, never raised), then stop
+    the executor, destroy the nodes and shut rclpy down."""
+    if on_exit is not None:
+        try:
+            on_exit(nodes)
+        except Exception as exc:  # noqa: BLE001 - never lose the shutdown below
+            print(f"{prog}: error while closing: {exc}", file=sys.stderr)
+    if spinner is not None:
+        spinner.shutdown(timeout_sec=1.0)
+    for node in nodes:
+        node.destroy_node()
+    rclpy.try_shutdown()
+
+
+def _spinner(executor: str | Callable[[list[Node]], str], nodes: list[Node]) -> Executor:
+    """The executor of ``nodes`` (``executor``: a kind, or the kind the built nodes ask for),
+    with every node that does not spin itself (``node.spins_itself``) added; in a
+    SingleThreadedExecutor a node with a ``drain`` attribute may drain its queues."""
+    kind = executor(nodes) if callable(executor) else executor
+    spinner = make_executor(kind)
+    for node in nodes:
+        if getattr(node, "spins_itself", False):
+            continue
+        if kind == "single" and hasattr(node, "drain"):
+            node.drain = True  # safe: every callback runs in this one thread
+        spinner.add_node(node)
+    return spinner
 
 
 def _is_main(argv: Sequence[str]) -> bool:

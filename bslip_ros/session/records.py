@@ -15,6 +15,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from bslip_ros.results import FAILURE_REASONS, Event, Failure, heading
+
+#: the session's events and failures are the results layer's records (the model's too);
+#: the old names stay until every front end says Event / Failure
+EventRecord = Event
+FailureRecord = Failure
+#: the stable termination codes of a failed walk (:attr:`Failure.termination`): the
+#: results layer's failure reasons (docs/results.md)
+TERMINATIONS = tuple(FAILURE_REASONS)
+
 
 class SessionState(enum.Enum):
     """Where a :class:`~bslip_ros.session.WalkSession` stands."""
@@ -30,11 +40,6 @@ class SessionState(enum.Enum):
 
     def __str__(self) -> str:
         return self.value
-
-
-class EventKind(enum.Enum):
-    TOUCHDOWN = "touchdown"
-    TAKEOFF = "takeoff"
 
 
 class PlacementSource(enum.Enum):
@@ -65,17 +70,6 @@ class Sample:
 
 
 @dataclass(frozen=True)
-class EventRecord:
-    """A touchdown or takeoff of ``leg`` at ``t``: its foot ``point`` and the CoM state."""
-
-    kind: EventKind
-    leg: int
-    t: float
-    point: np.ndarray
-    y: np.ndarray
-
-
-@dataclass(frozen=True)
 class SwingRequest:
     """Leg ``leg`` took off (or swings at the start section) at ``t``: where should it land?
 
@@ -102,19 +96,47 @@ class SwingRequest:
     def heading(self) -> float:
         """Heading of the horizontal CoM velocity, atan2(v_y, v_x) (rad, counter-clockwise
         from world x)."""
-        return math.atan2(float(self.y[4]), float(self.y[3]))
+        return heading(self.y[3:])
 
 
 @dataclass(frozen=True)
 class PlacementRecord:
     """The placement applied to the swing of ``leg`` requested at ``t``: ``direction`` (3,)
-    in ``frame`` ("world" | "heading"), chosen by ``source``."""
+    in ``frame`` ("world" | "heading"), chosen by ``source``; ``heading`` (rad) the CoM
+    velocity heading at the request (NaN if unknown); ``refusal``: the refused answer it
+    replaced (None when the answer itself was applied)."""
 
     leg: int
     t: float
     direction: np.ndarray
     frame: str
     source: PlacementSource
+    heading: float = math.nan
+    refusal: Refusal | None = None
+
+    @property
+    def alpha(self) -> float:
+        """Elevation of the leg below the horizontal, asin(-u_z) (rad)."""
+        return math.asin(max(-1.0, min(1.0, -float(self.direction[2]))))
+
+    @property
+    def beta(self) -> float:
+        """Azimuth of the leg towards the right of the heading (rad, docs/model.md): of the
+        heading frame for a ``heading`` placement, of the CoM velocity at the request for a
+        ``world`` one (NaN if :attr:`heading` is unknown)."""
+        u = self.direction
+        azimuth = math.atan2(float(u[1]), float(u[0]))
+        reference = 0.0 if self.frame == "heading" else self.heading
+        return math.remainder(reference - azimuth, 2.0 * math.pi)
+
+    def describe(self) -> str:
+        """``"leg-2 placement α = 80.0°, β = 3.0° (heading frame, request stamped 2.1000 s)"``."""
+        beta = self.beta
+        angles = f"α = {math.degrees(self.alpha):.1f}°"
+        if math.isfinite(beta):
+            angles += f", β = {math.degrees(beta):.1f}°"
+        return (f"leg-{self.leg} placement {angles} ({self.frame} frame, request stamped "
+                f"{self.t:.4f} s, {self.source.value})")
 
 
 @dataclass(frozen=True)
@@ -128,6 +150,12 @@ class Refusal:
     frame: str
     reason: str
     used: PlacementSource | None
+
+    def __str__(self) -> str:
+        used = "nothing valid" if self.used is None else f"the {self.used.value} one"
+        return (f"placement for leg {self.leg} (request t = {self.t:.4f} s, frame "
+                f"{self.frame!r}, direction {list(self.direction)}) refused: {self.reason}; "
+                f"used {used}")
 
 
 @dataclass(frozen=True)
@@ -145,21 +173,40 @@ class StrideRecord:
     heading: float
 
 
+class DisturbanceKind(enum.Enum):
+    #: a velocity change of the CoM (:class:`bslip_ros.model.disturbance.Push`)
+    PUSH = "push"
+    #: a touchdown on ground of another height than the previous one (a step up or down)
+    GROUND_STEP = "ground_step"
+
+
 @dataclass(frozen=True)
-class FailureRecord:
-    """The motion stopped being a walk at ``t``: ``reason`` (a short label: "fall",
-    "flight", "no touchdown", "no valid placement", ...) and a human-readable ``detail``."""
+class DisturbanceRecord:
+    """A disturbance applied at ``t``: a ``push`` of ``dv`` (3,) (m/s, world; the request's
+    ``frame`` and Δv in it in ``requested``) or a ``ground_step``: touchdown ``step``
+    (0-based, on leg ``leg``) landed ``dh`` (m) above (> 0) or below the previous one, at
+    ground height ``height`` (m)."""
 
-    reason: str
+    kind: DisturbanceKind
     t: float
-    detail: str = ""
-    code: int | None = None
+    dv: np.ndarray
+    frame: str = "world"
+    requested: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    step: int = -1
+    leg: int = 0
+    dh: float = 0.0
+    height: float = 0.0
 
-    def __str__(self) -> str:
-        text = f"{self.reason} at t = {self.t:.4f} s"
-        return f"{text}: {self.detail}" if self.detail else text
+    def as_dict(self) -> dict:
+        """JSON-ready: ``kind``, ``t`` and, for a push, ``dv`` (world), ``frame`` and
+        ``requested``; for a ground step ``step``, ``leg``, ``dh``, ``height``."""
+        if self.kind is DisturbanceKind.PUSH:
+            return {"kind": self.kind.value, "t": self.t, "dv": [float(c) for c in self.dv],
+                    "frame": self.frame, "requested": [float(c) for c in self.requested]}
+        return {"kind": self.kind.value, "t": self.t, "step": self.step, "leg": self.leg,
+                "dh": self.dh, "height": self.height}
 
 
-Record = Sample | EventRecord | SwingRequest | PlacementRecord | Refusal | StrideRecord \
-    | FailureRecord
+Record = Sample | Event | SwingRequest | PlacementRecord | Refusal | StrideRecord | Failure \
+    | DisturbanceRecord
 
