@@ -192,7 +192,7 @@ def bag_report(bag: WalkerBag) -> BagReport:
         fields["run"] = {"n": bag.run, "of": bag.runs}
     return BagReport(bag=str(bag.path), topics=topics, peak_force=peak,
                      energy=None if es is None else EnergyCheck.of(es[1]), walker=bag.walker,
-                     integrity=bag.integrity, **fields)
+                     integrity=bag.integrity, loss=bag.loss, **fields)
 
 
 def analyze(bag: WalkerBag) -> dict:

@@ -98,6 +98,10 @@ class BagReport(Record):
                                           kind="mapping", default=None)
     integrity: Mapping | None = value("--allow-corrupt: what the analysis is missing (null: "
                                       "an intact bag)", kind="mapping", default=None)
+    loss: Mapping | None = value("messages lost between the simulator and the recorder: "
+                                 "{lost: {topic: n}, total, checkpoints} (null: no simulator "
+                                 "diagnostics in the bag; bslip_ros/bags/loss.py)",
+                                 kind="mapping", default=None)
     plots: tuple[str, ...] = value("PNG files written (--plot)", kind="list")
     lateral_deviation_world_y: tuple[float, ...] = value(
         "CoM distance from the world x axis (its world y; left positive) at each stride "
