@@ -178,6 +178,7 @@ def bag_report(bag: WalkerBag) -> BagReport:
         heading, lateral = heading_and_lateral(s.values["pos"], s.values["yaw"])
         fields["heading_deg"] = tuple(np.degrees(heading).tolist())
         fields["lateral_deviation"] = tuple(lateral.tolist())
+        fields["lateral_deviation_world_y"] = tuple(float(y) for y in s.values["pos"][:, 1])
         td_t, legs, pts = footholds(bag)
         fields["step_width"] = Stats.of(stride_step_widths(s.t, s.values["pos"], td_t, legs,
                                                            pts))

@@ -20,12 +20,14 @@ from .jit_cache import prepare_cache as _prepare_cache
 from .mirror import mirror_section, mirrored
 from .params import CONFIGS, ParameterError, WalkerParams, reference_walker
 from .periodic import (
+    BranchPath,
     NoSolutionError,
     PeriodicSensitivity,
     PeriodicSolution,
     ReducedMap,
     continue_to,
     find_periodic,
+    find_periodic_all,
     newton,
     periodic_sensitivity,
     reference_solution,
@@ -57,12 +59,14 @@ from .walker import Walker, leg_forces
 _prepare_cache()
 
 __all__ = [
-    "BO", "CONFIGS", "DIRECTIONS", "DisturbanceError", "GroundProfile", "GroundStep", "Push",
-    "Schedule", "Event", "Failure", "FailureReason", "Frame", "FullStability", "GaitMetrics",
+    "BO", "BranchPath", "CONFIGS", "DIRECTIONS", "DisturbanceError", "GroundProfile",
+    "GroundStep", "Push", "Schedule", "Event", "Failure", "FailureReason", "Frame",
+    "FullStability", "GaitMetrics",
     "NoSolutionError", "ParameterError", "PeriodicSensitivity", "PeriodicSolution", "Phase",
     "Placement", "PlacementError", "Policy", "ReducedMap", "StrideResult",
     "StrideSensitivity", "Trajectory", "WO", "WOTransfer", "Walker", "WalkerParams", "continue_to",
     "curvature_from_sections", "energy", "failure_from_code", "find_periodic",
+    "find_periodic_all",
     "full_state_eigenvalues", "gait_metrics",
     "heading", "heading_direction", "leg_direction", "leg_forces", "mirror_section", "mirrored",
     "newton", "periodic_sensitivity", "policy_from_name", "radius_from_curvature", "reduced",

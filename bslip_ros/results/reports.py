@@ -83,8 +83,8 @@ class BagReport(Record):
     heading_deg: tuple[float, ...] = value("heading change from the first stride pose "
                                            "(unwrapped, CCW positive)", "deg", kind="floats")
     lateral_deviation: tuple[float, ...] = value(
-        "CoM distance from the start line (left positive) at each stride pose", "m",
-        kind="floats")
+        "CoM distance from the walking line (through the first stride pose along the first "
+        "stride's chord; left positive) at each stride pose", "m", kind="floats")
     step_width: Stats = value("step width of the strides with three known footholds", "m",
                               kind="record", record=Stats)
     peak_force: Mapping[str, float | None] = value("leg1, leg2: largest |leg force| (null: "
@@ -103,6 +103,9 @@ class BagReport(Record):
                                  "diagnostics in the bag; bslip_ros/bags/loss.py)",
                                  kind="mapping", default=None)
     plots: tuple[str, ...] = value("PNG files written (--plot)", kind="list")
+    lateral_deviation_world_y: tuple[float, ...] = value(
+        "CoM distance from the world x axis (its world y; left positive) at each stride "
+        "pose", "m", kind="floats")
 
 
 @dataclass(frozen=True)
