@@ -102,7 +102,7 @@ def test_time_offset_only_grows_once_stamps_are_out(straight):
     assert walk.last_ns == stamp_ns(walk.last_t, 100.0)
 
 
-def test_a_missing_placement_is_held_reported_once_and_precisely(straight):
+def test_a_missing_placement_is_held_and_reported_precisely_while_it_lasts(straight):
     walk = _walk(straight, policy=None, command_timeout=1.0, lockstep=True)
     items = list(walk.release(0.0))
     request = next(i for i in items if isinstance(i, SwingRequest))
@@ -111,8 +111,16 @@ def test_a_missing_placement_is_held_reported_once_and_precisely(straight):
     assert not [i for i in walk.release(0.5) if isinstance(i, HoldOverdue)]
     overdue = [i for i in walk.release(1.5) if isinstance(i, HoldOverdue)]
     assert len(overdue) == 1 and "has arrived yet" in overdue[0].why
-    assert "leg 2" in walk.reason and "within 1 s" in walk.reason
-    assert not list(walk.release(3.0))  # reported once per hold
+    # the leg, the request's own stamp, how long it has waited, the last answer
+    assert str(overdue[0]) == (f"no placement for the leg-2 swing request stamped 0.000 s "
+                               f"(model time t = {request.t:.4f} s) after 1.5 s; last "
+                               "answer: no placement for leg 2 has arrived yet")
+    assert walk.reason == str(overdue[0])
+    assert not list(walk.release(2.0))  # every command_timeout s while it lasts
+    again = [i for i in walk.release(3.0) if isinstance(i, HoldOverdue)]
+    assert len(again) == 1 and again[0].waited == pytest.approx(3.0)
+    assert walk.holding_text(3.2).endswith("after 3.2 s; last answer: no placement for leg 2 "
+                                           "has arrived yet")
     # an answer with another stamp: diagnosed with both stamps
     walk.put(2, Answer(walk.request_ns + 1_000_000, (0.0, 0.0, -1.0), "heading"))
     list(walk.release(3.5))
@@ -125,6 +133,42 @@ def test_a_missing_placement_is_held_reported_once_and_precisely(straight):
     ended = [i for i in items if isinstance(i, HoldChange) and not i.started]
     assert ended and ended[0].waited == pytest.approx(4.0)
     assert walk.hold is Hold.NONE and walk.reason == ""
+
+
+def test_a_hold_past_the_placement_deadline_ends_the_walk_naming_the_request(straight):
+    walk = _walk(straight, policy=None, command_timeout=1.0, placement_deadline=10.0)
+    list(walk.release(0.0))
+    assert not [i for i in walk.release(9.9) if isinstance(i, FailureRecord)]
+    failures = [i for i in walk.release(10.0) if isinstance(i, FailureRecord)]
+    assert len(failures) == 1 and failures[0].termination == "no_placement"
+    assert walk.state is SessionState.FAILED
+    assert str(failures[0]) == walk.reason == (
+        "no_placement at t = 0.0000 s: no placement for the leg-2 swing request stamped "
+        "0.000 s (model time t = 0.0000 s) after 10.0 s; last answer: no placement for leg 2 "
+        "has arrived yet (placement_deadline 10 s)")
+    assert not list(walk.release(11.0))  # ended: nothing more
+    assert walk.held == pytest.approx(10.0)
+
+
+def test_achieved_rate_shows_a_slow_lockstep_controller(straight):
+    """Answers that take 0.5 wall s each: the model time released per wall second (the
+    real-time factor achieved) drops below the factor asked for."""
+    walk = _walk(straight, policy=None, real_time_factor=1.0, command_timeout=5.0)
+    now = 0.0
+    for _ in range(6):
+        list(walk.release(now))
+        request = walk.session.request
+        now += 0.5  # the controller thinks
+        u = BO()(request.leg, request.t, request.y, straight.params)
+        walk.put(request.leg, Answer(walk.request_ns, tuple(u.direction), u.frame.value))
+        for _ in range(100):  # release what is due as wall time passes
+            list(walk.release(now))
+            if walk.session.request is not None and walk.hold is Hold.PLACEMENT:
+                break
+            now += 0.01
+    rate = walk.achieved_rate()
+    assert rate is not None and rate < 0.8, rate
+    assert walk.held > 2.5
 
 
 def test_a_refused_answer_comes_back_from_answer_and_is_not_applied_again(straight):

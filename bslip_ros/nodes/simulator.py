@@ -69,7 +69,7 @@ from bslip_ros.session import (
     WalkSession,
 )
 from bslip_ros.session.inbox import Answer
-from bslip_ros.session.pacing import Hold, HoldChange, HoldOverdue, PacedWalk
+from bslip_ros.session.pacing import AUTO_DEADLINE, Hold, HoldChange, HoldOverdue, PacedWalk
 from bslip_ros.session.start import StartError, noise_hook, start_walker
 from bslip_ros.session.updates import WalkerUpdates
 
@@ -160,7 +160,8 @@ class SimulatorNode(Node):
     def _apply_settings(self, names: set[str]) -> None:
         self.cfg = current(self, SIMULATOR_PARAMS)
         walk = self.walk
-        walk.configure(self.cfg, reanchor=bool(names & {"real_time_factor", "publish_rate"}))
+        walk.configure(self._walk_settings(),
+                       reanchor=bool(names & {"real_time_factor", "publish_rate"}))
         if names & {"real_time_factor", "publish_rate"}:
             self._make_timer()
         if "max_strides" in names:
@@ -212,7 +213,7 @@ class SimulatorNode(Node):
         if self.walk is None:
             self.walk = PacedWalk(WalkSession(walker, policy=policy, fallback=fallback,
                                               max_strides=int(cfg["max_strides"]),
-                                              swing_hook=hook), cfg)
+                                              swing_hook=hook), self._walk_settings())
         else:
             session = self.walk.session
             session.policy, session.fallback, session.swing_hook = policy, fallback, hook
@@ -221,6 +222,16 @@ class SimulatorNode(Node):
             self.walk.hold_for_subscribers(self._missing_subscribers(), time.monotonic())
             self.get_logger().info(self.walk.reason)
         self._publish_diagnostics()
+
+    def _walk_settings(self) -> dict[str, Value]:
+        """The pacing settings: the parameters, the placement deadline made effective (0 =
+        automatic: :data:`AUTO_DEADLINE` when the run is bounded, else none)."""
+        cfg = dict(self.cfg)
+        deadline = float(cfg["placement_deadline"])
+        if deadline <= 0.0 and int(cfg["max_strides"]) > 0 and bool(cfg["shutdown_on_done"]):
+            deadline = AUTO_DEADLINE
+        cfg["placement_deadline"] = deadline
+        return cfg
 
     def _policies(self):  # noqa: ANN202
         """(in-process policy or None, fallback): leg_placement bo / wo answer the swing
@@ -285,8 +296,8 @@ class SimulatorNode(Node):
             self._diag(DiagnosticStatus.WARN, str(item))
         elif isinstance(item, FailureRecord):
             self._ended("walker failed", DiagnosticStatus.ERROR)
-        elif isinstance(item, HoldOverdue):
-            self.get_logger().error(str(item))
+        elif isinstance(item, HoldOverdue):  # every command_timeout s while it lasts
+            self.get_logger().error(f"holding: {item}")
             self._publish_diagnostics()
         elif isinstance(item, HoldChange) and not item.started:
             self.get_logger().info(str(item))
@@ -298,6 +309,7 @@ class SimulatorNode(Node):
             self.get_logger().error(f"{what}: {self.reason}; stepping stopped")
         else:
             self.get_logger().info(f"{what}: {self.reason}")
+        self.get_logger().info(self.pace_summary())
         self._publish_diagnostics()
         if self.cfg["shutdown_on_done"]:
             self.finished = True  # the runner exits (EXIT_WALK_FAILED when failed)
@@ -316,10 +328,29 @@ class SimulatorNode(Node):
         return response
 
     # --- diagnostics ------------------------------------------------------------------------
+    def pace_summary(self) -> str:
+        """The real-time factor achieved and the placement waits, in words."""
+        walk = self.walk
+        rate = walk.achieved_rate()
+        asked = float(self.cfg["real_time_factor"])
+        achieved = "n/a" if rate is None else f"{rate:.3g}"
+        return (f"real-time factor achieved {achieved} (asked "
+                f"{'as fast as possible' if asked == 0.0 else f'{asked:g}'}); waited "
+                f"{walk.held:.2f} s in all for placements")
+
     def _diag(self, level: bytes, message: str) -> None:
+        walk = self.walk
+        rate = walk.achieved_rate()
+        last = walk.session.last_refusal
         self.out.walk_status(f"{self.get_fully_qualified_name()}: walker", level, message,
-                             self.walk, {"leg_placement": str(self.cfg["leg_placement"]),
-                                         "walker_updates_refused": str(self.updates.refused)})
+                             walk, {"leg_placement": str(self.cfg["leg_placement"]),
+                                    "walker_updates_refused": str(self.updates.refused),
+                                    "hold": walk.holding_text(time.monotonic()),
+                                    "placement_wait": f"{walk.held:.3f}",
+                                    "real_time_factor_achieved":
+                                        "" if rate is None else f"{rate:.4g}",
+                                    "last_refusal": "" if last is None else
+                                        f"leg {last.leg} at t = {last.t:.4f} s: {last.reason}"})
 
     def _publish_diagnostics(self) -> None:
         self._diag(*self.out.walk_summary(self.walk, self._missing_subscribers))

@@ -21,6 +21,11 @@ SIMULATOR_PARAMS: tuple[Param, ...] = (
           "placement of that leg"),
     Param("command_timeout", 1.0, "wall time to wait for a placement before reporting it "
           "(the simulator then holds and keeps waiting)", low=0.001, high=3600.0, unit="s"),
+    Param("placement_deadline", 0.0, "wall time a placement hold may last before the walk "
+          "ends as failed (exit status 3 with shutdown_on_done, the reason names the request);"
+          " 0 = automatic: 10 s when the run is bounded (max_strides > 0 with "
+          "shutdown_on_done, e.g. bslip-bringup --strides N), never otherwise",
+          low=0.0, high=1e6, unit="s"),
     Param("publish_rate", 500.0, "state publishing rate (of model time)",
           low=1.0, high=10000.0, unit="Hz"),
     Param("real_time_factor", 1.0, "model seconds per wall second; 0 = as fast as "

@@ -19,7 +19,13 @@ drives it with a fake clock):
 - **Holds**: the walk waits for subscribers (:meth:`PacedWalk.hold_for_subscribers`, until
   :meth:`PacedWalk.subscribers_settled`) or for a placement; each start and end is a
   :class:`HoldChange` in the released stream, a placement missing for ``command_timeout``
-  wall s one :class:`HoldOverdue` (once per hold) saying precisely why.
+  wall s a :class:`HoldOverdue` saying precisely why (the leg, the request's own stamp, how
+  long it has waited, the last answer), repeated every ``command_timeout`` s while the hold
+  lasts; past ``placement_deadline`` wall s (> 0) the walk ends: a :class:`FailureRecord`
+  ``no_placement`` with that sentence.
+- **Accounting**: :attr:`PacedWalk.held` wall s spent waiting for placements, and
+  :meth:`PacedWalk.achieved_rate` the model seconds released per wall second (a slow
+  lockstep controller shows as a real-time factor below the one asked for).
 - **One state**: :attr:`PacedWalk.state` is the walk as released so far (DONE / FAILED once
   their record went out), :attr:`PacedWalk.hold` why it is not moving, :attr:`reason` the
   words for both.
@@ -52,7 +58,10 @@ SUBSCRIBER_SETTLE_MAX = 3.0
 #: the settings of a :class:`PacedWalk` and their defaults (the simulator's parameters)
 DEFAULTS: dict[str, object] = {"real_time_factor": 1.0, "time_offset": 0.0,
                                "free_run_batch": 20, "lockstep": True, "command_timeout": 1.0,
-                               "publish_rate": 500.0}
+                               "publish_rate": 500.0, "placement_deadline": 0.0}
+
+#: the automatic placement deadline of a bounded run (wall s): ``placement_deadline`` 0
+AUTO_DEADLINE = 10.0
 
 
 def stamp_ns(t: float, offset: float = 0.0) -> int:
@@ -86,17 +95,20 @@ class HoldChange:
 
 @dataclass(frozen=True)
 class HoldOverdue:
-    """The placement for ``request`` is missing for ``timeout`` wall s: ``why`` (the inbox's
-    diagnosis, e.g. "placements for leg 2 arrive stamped 12.301 s, the request was 0.274 s")."""
+    """The placement for ``request`` (released stamped ``stamp_ns``) is missing after
+    ``waited`` wall s: ``why`` (the inbox's diagnosis of the last answer, e.g. "placements
+    for leg 2 arrive stamped 12.301 s, the request was 0.274 s")."""
 
     request: SwingRequest
-    timeout: float
+    waited: float
     why: str
+    stamp_ns: int = -1
 
     def __str__(self) -> str:
         r = self.request
-        return (f"no placement for leg {r.leg} within {self.timeout:g} s of its swing "
-                f"request (model time t = {r.t:.4f} s); holding: {self.why}")
+        stamp = seconds(self.stamp_ns) if self.stamp_ns >= 0 else f"{r.t:.4f} s"
+        return (f"no placement for the leg-{r.leg} swing request stamped {stamp} (model time "
+                f"t = {r.t:.4f} s) after {self.waited:.1f} s; last answer: {self.why}")
 
 
 #: what :meth:`PacedWalk.release` yields
@@ -131,6 +143,8 @@ class PacedWalk:
         self.lockstep = bool(s["lockstep"])
         self.command_timeout = float(s["command_timeout"])
         self.publish_rate = float(s["publish_rate"])
+        #: wall s a placement hold may last (0: no limit); see :data:`AUTO_DEADLINE`
+        self.placement_deadline = float(s["placement_deadline"])
         self.session.dt_out = 1.0 / self.publish_rate
         if reanchor:
             self.reanchor()
@@ -140,7 +154,8 @@ class PacedWalk:
             return dict(DEFAULTS)
         return {"real_time_factor": self._rtf, "time_offset": self.time_offset,
                 "free_run_batch": self.free_run_batch, "lockstep": self.lockstep,
-                "command_timeout": self.command_timeout, "publish_rate": self.publish_rate}
+                "command_timeout": self.command_timeout, "publish_rate": self.publish_rate,
+                "placement_deadline": self.placement_deadline}
 
     def restart(self, records: list[Record]) -> None:
         """Start releasing again from ``records`` (the session's start records, e.g. after a
@@ -151,7 +166,12 @@ class PacedWalk:
         #: index of the last released stride
         self.strides = 0
         self.hold, self._since, self._reported = Hold.NONE, 0.0, False
+        self._next_report = 0.0
         self.reason = ""
+        #: wall s spent holding for placements; (wall, model t) of the first release
+        self.held = 0.0
+        self._first: tuple[float, float] | None = None
+        self._last_release: tuple[float, float] | None = None
         self.reanchor()
 
     # --- the one state ----------------------------------------------------------------------
@@ -219,7 +239,7 @@ class PacedWalk:
         """The records due at wall time ``now`` (s), in order, with the hold changes; stops
         when nothing more is due (pacing, a hold, the free-run slice, the walk's end).
         A consumer may stop iterating at any time: what it did not take stays queued."""
-        if self.hold is Hold.SUBSCRIBERS:
+        if self.hold is Hold.SUBSCRIBERS or self._ended is SessionState.FAILED:
             return
         budget_end = now + FREE_RUN_SLICE
         batch = self.free_run_batch
@@ -241,6 +261,9 @@ class PacedWalk:
             elif batch <= 0 or now > budget_end:
                 return
             self._queue.popleft()
+            if self._first is None:
+                self._first = (now, item.t)
+            self._last_release = (now, item.t)
             if isinstance(item, Sample):
                 batch -= 1
                 ns = self.stamp(item.t)
@@ -296,12 +319,41 @@ class PacedWalk:
     def _holding_for(self, request: SwingRequest, now: float) -> Iterator[Released]:
         if self.hold is not Hold.PLACEMENT:
             yield self._begin(Hold.PLACEMENT, now)
-        if self._reported or now - self._since < self.command_timeout:
+            self._next_report = now + self.command_timeout
+        waited = now - self._since
+        deadline = self.placement_deadline
+        if deadline > 0.0 and waited >= deadline:
+            overdue = HoldOverdue(request, waited, self.placement_diagnosis(), self.request_ns)
+            failure = FailureRecord("no_placement", request.t,
+                                    f"{overdue} (placement_deadline {deadline:g} s)")
+            self.held += waited
+            self.hold = Hold.NONE
+            self._ended, self.reason = SessionState.FAILED, str(failure)
+            yield failure
+            return
+        if now < self._next_report:
             return
         self._reported = True
-        overdue = HoldOverdue(request, self.command_timeout, self.placement_diagnosis())
+        self._next_report = now + self.command_timeout  # visible while it lasts
+        overdue = HoldOverdue(request, waited, self.placement_diagnosis(), self.request_ns)
         self.reason = str(overdue)
         yield overdue
+
+    def holding_text(self, now: float) -> str:
+        """The open placement hold in words (its wait at wall time ``now``), "" when not
+        holding."""
+        if self.hold is not Hold.PLACEMENT or self.session.request is None:
+            return ""
+        return str(HoldOverdue(self.session.request, max(0.0, now - self._since),
+                               self.placement_diagnosis(), self.request_ns))
+
+    def achieved_rate(self) -> float | None:
+        """Model seconds released per wall second since the first release (None: too
+        little walked to say)."""
+        if self._first is None or self._last_release is None:
+            return None
+        wall = self._last_release[0] - self._first[0]
+        return None if wall <= 0.0 else (self._last_release[1] - self._first[1]) / wall
 
     def placement_diagnosis(self) -> str:
         """Why the open request has no answer (the inbox's words)."""
@@ -317,6 +369,8 @@ class PacedWalk:
         hold, self.hold = self.hold, Hold.NONE
         if hold is Hold.NONE:
             return
+        if hold is Hold.PLACEMENT:
+            self.held += now - self._since
         reported = self._reported or hold is Hold.SUBSCRIBERS
         if reported:
             self.reason = ""

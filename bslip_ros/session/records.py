@@ -181,7 +181,7 @@ class StrideRecord:
 
 #: the stable termination codes of a failed walk (:attr:`FailureRecord.termination`)
 TERMINATIONS = ("fall", "flight", "no_touchdown", "no_takeoff", "leading_leg_unloaded",
-                "numerical", "no_valid_placement", "invalid_parameter")
+                "numerical", "no_valid_placement", "invalid_parameter", "no_placement")
 
 
 @dataclass(frozen=True)
