@@ -96,10 +96,9 @@ def events_from_statuses(statuses) -> WalkLog:  # noqa: ANN001
         if refusal and refusal not in seen_refusals:
             seen_refusals.add(refusal)
             log.refusals.append(WalkEvent("refusal", t, refusal))
-        try:
-            log.refusal_count = max(log.refusal_count, int(values.get("refusals", 0)))
-        except ValueError:
-            pass
+        count = values.get("refusals", "0")
+        if count.isdigit():
+            log.refusal_count = max(log.refusal_count, int(count))
     return log
 
 

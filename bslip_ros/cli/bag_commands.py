@@ -102,6 +102,14 @@ def cmd_analyze(args: argparse.Namespace) -> int:
         text = " ".join(str(exc).split())
         raise UsageError(f"{args.bag}: cannot analyse the recorded data: "
                          f"{type(exc).__name__}: {text}") from exc
+    from bslip_ros.bags.walk_log import read_walk_log
+
+    try:  # who walked, the failure, refusals and holds: printed before the gait summary
+        walk = read_walk_log(args.bag, bag.walker)
+    except Exception as exc:  # noqa: BLE001 - the gait report stands without it
+        walk = None
+        report["walk_log_error"] = f"{type(exc).__name__}: {exc}"
+    report["walk"] = None if walk is None else walk.to_json()
     if args.plot:
         try:
             report["plots"] = plot(bag, args.plot)
@@ -111,7 +119,10 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     if args.json:
         print(dumps(report, indent=2))
     else:
-        print(format_report(report))
+        from bslip_ros.bags.walk_log import format_walk_log
+
+        lines = format_walk_log(walk) if walk is not None else []
+        print("\n".join([*lines, format_report(report)]))
     return 0
 
 

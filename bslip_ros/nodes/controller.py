@@ -65,6 +65,7 @@ from bslip_ros.nodes.parameters import Value, declare_node_parameters
 from bslip_ros.nodes.runner import run_nodes
 from bslip_ros.nodes.topic_qos import contract_qos
 from bslip_ros.nodes.walker_params import policy_from_values, walker_from_values, walker_values
+from bslip_ros.nodes.who_walked import CONTROLLER_INFO_TOPIC, InfoPublisher, controller_info
 from bslip_ros.session import SwingRequest, frame_name
 
 #: what a controller returns: a direction (3 numbers) and its frame ("world" | "heading")
@@ -172,6 +173,9 @@ class ControllerNode(Node):
         for leg in io.LEGS:
             self.create_subscription(Odometry, io.swing_topic(leg),
                                      lambda msg, leg=leg: self._on_request(leg, msg), qos)
+        #: who places (bslip/controller_info, latched): for the recorder's provenance
+        self._info = InfoPublisher(self, CONTROLLER_INFO_TOPIC)
+        self._info.publish(controller_info(self, self.source))
         self.get_logger().info(f"controller ready: {self.source}: {self.controller!r}")
 
     def _on_request(self, leg: int, msg: Odometry) -> None:
@@ -210,6 +214,7 @@ class ControllerNode(Node):
         values = walker_values(self)
         self.walker_params = walker_from_values(values)
         self.controller.configure(self.walker_params, values)
+        self._info.publish(controller_info(self, self.source))
 
 
 def last_traceback_line(exc: BaseException) -> str:

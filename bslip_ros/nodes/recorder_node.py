@@ -51,6 +51,7 @@ from bslip_ros.bags.recorder import (
     default_bag_name,
     header_stamp_ns,
 )
+from bslip_ros.bags.walk_log import PROVENANCE_KEY
 from bslip_ros.nodes.parameters import NodeParameterError, declare_node_parameters
 from bslip_ros.nodes.recorder_report import FailureReport, bag_info
 from bslip_ros.nodes.recorder_topics import (
@@ -62,6 +63,7 @@ from bslip_ros.nodes.recorder_topics import (
 from bslip_ros.nodes.runner import run_nodes
 from bslip_ros.nodes.service_qos import service_qos
 from bslip_ros.nodes.walker_params import walker_from_values, walker_values
+from bslip_ros.nodes.who_walked import CONTROLLER_INFO_TOPIC, WALK_INFO_TOPIC, info_qos, merge
 from bslip_ros.parameters.nodes import ANALYZER_PARAMS
 
 PROG = "bslip-analyzer"
@@ -82,6 +84,16 @@ class RecorderNode(Node):
         values = declare_node_parameters(self, "bslip_analyzer", self._check_node_values)
         self.values = {p.name: values[p.name] for p in ANALYZER_PARAMS}
         self.topic_specs = [parse_topic_entry(str(e)) for e in self.values["topics"]]
+        names = {name for name, _ in self.topic_specs}
+        for entry in self.values["extra_topics"]:  # adds to the defaults
+            if str(entry).strip():
+                spec = parse_topic_entry(str(entry).strip())
+                if spec[0] not in names:
+                    names.add(spec[0])
+                    self.topic_specs.append(spec)
+        #: who walked: the simulator's and the controller's latched descriptions
+        self._walk_info: dict | None = None
+        self._controller_info: dict | None = None
         self.add_post_set_parameters_callback(self._after_set)
 
         self.recorder: BagRecorder | None = None
@@ -113,6 +125,10 @@ class RecorderNode(Node):
             self.topic_types[topic] = msgtype
             self.received[topic] = 0
 
+        for topic, attr in ((WALK_INFO_TOPIC, "_walk_info"),
+                            (CONTROLLER_INFO_TOPIC, "_controller_info")):
+            self.create_subscription(String, topic,
+                                     lambda msg, attr=attr: self._on_info(attr, msg), info_qos())
         #: storage failures (ERROR) on ``diagnostics``, next to the simulator's
         self.failure = FailureReport(self)
         qos = service_qos()
@@ -193,18 +209,38 @@ class RecorderNode(Node):
 
         return callback
 
+    def _on_info(self, attr: str, msg: String) -> None:
+        try:
+            info = json.loads(msg.data)
+        except ValueError:
+            self.get_logger().warning(f"{attr[1:]}: not JSON, ignored", throttle_duration_sec=5.0)
+            return
+        if info != getattr(self, attr):
+            setattr(self, attr, info)
+            self._walker_pending = True  # re-announced in the bag at the next stamp
+
+    @property
+    def who_walked(self) -> dict | None:
+        """The bag's provenance (:mod:`bslip_ros.bags.walk_log`), None before any arrived."""
+        return merge(self._walk_info, self._controller_info)
+
     def _walker_json(self) -> str:
         values = walker_values(self)
         try:
             params = walker_from_values(values).as_dict()
         except ValueError as exc:
             params = {"error": str(exc)}
-        return json.dumps({"parameters": values, "walker": params}, default=str)
+        return json.dumps({"parameters": values, "walker": params,
+                           "who_walked": self.who_walked}, default=str)
 
     def _write_walker(self, stamp: int) -> None:
         text = self._walker_json()
         self.recorder.write(WALKER_INFO_TOPIC, stamp, serialize_message(String(data=text)))
         self.recorder.set_custom_data("bslip.walker", text)
+        who = self.who_walked
+        if who is not None:
+            self.recorder.set_custom_data(PROVENANCE_KEY,
+                                          json.dumps(who, sort_keys=True, default=str))
         self._walker_pending = False
 
     def start_recording(self) -> tuple[bool, str]:

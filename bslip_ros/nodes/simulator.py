@@ -57,6 +57,7 @@ from bslip_ros.nodes.service_qos import service_qos
 from bslip_ros.nodes.simulator_publish import WalkPublisher
 from bslip_ros.nodes.topic_qos import stream_qos
 from bslip_ros.nodes.walker_params import WALKER_PARAMS, walker_from_values
+from bslip_ros.nodes.who_walked import WALK_INFO_TOPIC, InfoPublisher, walk_info
 from bslip_ros.parameters.nodes import NOISE_PARAMS, SIMULATOR_PARAMS
 from bslip_ros.session import (
     EventRecord,
@@ -111,13 +112,20 @@ class SimulatorNode(Node):
                                      lambda msg, leg=leg: self._on_placement(leg, msg),
                                      place_qos)
         self.create_service(Trigger, "~/reset", self._on_reset, qos_profile=service_qos())
+        #: who walks (bslip/walk_info, latched): for the recorder's provenance
+        self._info = InfoPublisher(self, WALK_INFO_TOPIC)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._timer = None
         self._make_timer()
         self.create_timer(float(self.cfg["diagnostics_period"]), self._publish_diagnostics,
                           clock=self._steady)  # (and at every change of state)
         self._start()  # StartupError if the start state cannot be made
+        self._publish_info()
         self.add_post_set_parameters_callback(self._after_set)
+
+    def _publish_info(self) -> None:
+        self._info.publish(walk_info(self, self.walker_params.as_dict(), self.cfg,
+                                     self.noise_cfg))
 
     @property
     def failed(self) -> bool:
@@ -156,6 +164,7 @@ class SimulatorNode(Node):
         if names & {s.name for s in SIMULATOR_PARAMS}:
             self._apply_settings(names)
         self.walk.session.policy, self.walk.session.fallback = self._policies()
+        self._publish_info()
 
     def _apply_settings(self, names: set[str]) -> None:
         self.cfg = current(self, SIMULATOR_PARAMS)

@@ -114,6 +114,9 @@ ANALYZER_PARAMS: tuple[Param, ...] = (
           choices=("single", "events"), read_only=True),
     Param("topics", DEFAULT_TOPICS, "recorded topics: walker topic names (relative to the "
           "namespace) or 'name:pkg/msg/Type'", read_only=True),
+    Param("extra_topics", ("",), "more topics recorded besides 'topics' (e.g. a "
+          "controller's debug topic 'ctrl/error:std_msgs/msg/Float64'); '' entries are "
+          "ignored, a topic already in 'topics' is recorded once", read_only=True),
 )
 
 HEARTBEAT_PARAMS: tuple[Param, ...] = (
