@@ -39,7 +39,7 @@ from rclpy.utilities import remove_ros_args
 from bslip_ros.exit_codes import EXIT_USAGE
 from bslip_ros.model import curvature_from_sections, radius_from_curvature
 from bslip_ros.nodes import messages as m
-from bslip_ros.nodes.controller import ControllerNode
+from bslip_ros.nodes.controller import ControllerNode, PolicyController
 from bslip_ros.nodes.controller_loader import ControllerLoadError, controller_factory
 from bslip_ros.nodes.runner import preflight, run_nodes
 from bslip_ros.nodes.simulator import SimulatorNode
@@ -102,6 +102,12 @@ def result_lines(nodes: list[Node], closed: dict[str, dict]) -> list[str]:
         lines.append(f"bag: {path} ({info.get('messages', 0)} messages; "
                      f"{recorded_vs_published(sim, info.get('counts', {}))})")
     lines.append(f"simulator: {sim.walk.state}{': ' + sim.reason if sim.reason else ''}")
+    lines.append(f"pace: {sim.pace_summary()}")
+    builtin = any(isinstance(getattr(n, "controller", None), PolicyController)
+                  for n in nodes if isinstance(n, ControllerNode))
+    if sim.cfg["leg_placement"] == "external" and not builtin:  # a user's controller
+        lines += _own_strides(sim, nodes)
+        return lines
     if sim.out.section_xc:
         xc = sim.out.section_xc[-1]
         line = f"x_c after stride {len(sim.out.section_xc)} (from odom + touchdown points): " \
@@ -117,6 +123,32 @@ def result_lines(nodes: list[Node], closed: dict[str, dict]) -> list[str]:
         lines.append(f"walking radius (core): {sol.metrics.radius:.6g} m")
     r, n = measured_radius(list(sim.out.stride_poses))
     lines.append(f"walking radius measured from {n} stride poses: {r:.6g} m")
+    return lines
+
+
+def _own_strides(sim: SimulatorNode, nodes: list[Node]) -> list[str]:
+    """An external controller's walk against itself: who placed, its strides' radius, the
+    heading change and the drift of x_c over the last strides (not the built-in gait's
+    periodic solution: the controller walks its own gait)."""
+    who = [f"{getattr(n, 'source', type(n).__name__)} (node {n.get_fully_qualified_name()})"
+           for n in nodes if isinstance(n, ControllerNode)]
+    lines = [f"placements by: {', '.join(who) or 'an external controller (another process)'}"]
+    poses = list(sim.out.stride_poses)
+    r, n = measured_radius(poses)
+    lines.append(f"walking radius measured from {n} stride poses: {r:.6g} m")
+    if len(poses) >= 2:
+        yaw = np.unwrap([2.0 * math.atan2(p.pose.orientation.z, p.pose.orientation.w)
+                         for p in poses])
+        last = min(5, len(yaw) - 1)
+        recent = math.degrees((yaw[-1] - yaw[-1 - last]) / last)
+        lines.append(f"heading change: {math.degrees(yaw[-1] - yaw[0]):+.4f} deg over "
+                     f"{len(yaw) - 1} strides, {recent:+.4f} deg per stride over the last "
+                     f"{last}")
+    xcs = list(sim.out.section_xc)
+    if len(xcs) >= 2:
+        drift = np.max(np.abs(np.asarray(xcs[-1]) - np.asarray(xcs[-2])))
+        lines.append(f"x_c drift over the last stride: max |x_c[n] - x_c[n-1]| = {drift:.2e} "
+                     f"(x_c after stride {len(xcs)}: {np.array2string(xcs[-1], precision=6)})")
     return lines
 
 
