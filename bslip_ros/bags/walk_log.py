@@ -12,9 +12,9 @@
   (a wait for a placement: ``hold`` values) and the refusals (``last_refusal`` values and the
   ``refusals`` count), each with its model time.
 
-The provenance JSON, schema ``bslip_ros.who_walked/1``::
+The provenance JSON, schema ``bslip.who_walked/1``::
 
-    {"schema": "bslip_ros.who_walked/1", "package_version": "0.1.0",
+    {"schema": "bslip.who_walked/1", "package_version": "0.1.0",
      "walker": {...walker parameters...}, "placement_source": "bo" | "wo" | "external",
      "controller": {"node": "/bslip_controller", "source": "module:Class",
                     "parameters": {...}} | null,
@@ -28,9 +28,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 #: metadata.yaml custom_data key of the provenance JSON
-PROVENANCE_KEY = "bslip_ros.who_walked"
+PROVENANCE_KEY = "bslip.who_walked"
 #: its schema name and version
-PROVENANCE_SCHEMA = "bslip_ros.who_walked/1"
+PROVENANCE_SCHEMA = "bslip.who_walked/1"
 #: the simulator's diagnostics status names end so (``/bslip_simulator: walker``)
 WALKER_STATUS_SUFFIX = ": walker"
 
