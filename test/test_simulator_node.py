@@ -259,8 +259,9 @@ def test_an_impossible_placement_is_refused_with_its_reason_while_the_walk_goes_
 
 def test_a_placement_with_the_wrong_stamp_is_diagnosed_precisely(launch, ros_node):
     """Issue 11: a controller stamping with now() made the simulator hold with only "no
-    command for leg 2 within 1 s". Now the hold says what arrives and what was asked, once
-    on the console, and never re-publishes a stamp."""
+    command for leg 2 within 1 s". Now the hold says what arrives and what was asked, on the
+    console every command_timeout while it lasts (issue 19: no silent wait), and never
+    re-publishes a stamp."""
     probe = WalkerProbe(ros_node)
     ProbeController(ros_node, _bo_answer(reference_walker("A", 0.05), 12_301_000_000))
     sim = launch(_sim("walker.yaml", wait_for_subscribers=1, command_timeout=1.0, **FREE),
@@ -274,7 +275,9 @@ def test_a_placement_with_the_wrong_stamp_is_diagnosed_precisely(launch, ros_nod
     assert probe.spin_until(diagnosed, 30.0), [s.message for s in probe.diagnostic_statuses()]
     probe.drain(3.0)  # several command_timeouts
     err = sim.stderr_path.read_text()
-    assert err.count("within 1 s of its swing request") == 1 and text in err, err
+    holds = [x for x in err.splitlines() if "holding: no placement for the leg-2 swing request "
+             "stamped 0.000 s" in x]
+    assert len(holds) >= 2 and all(text in x for x in holds), err  # while it lasts
     assert len(probe.swing[2]) == 1 and not probe.swing[1]  # the request, once
     stamps = [ns(o.header.stamp) for o in probe.odom]
     assert stamps == [0]  # the start sample, then holding: nothing re-published
@@ -457,7 +460,7 @@ def test_controller_death_in_lockstep_holds_and_recovers(launch, ros_node):
     logged_before = len(sim.stderr_path.read_text())  # (a start-up hold may be logged too)
 
     def holding() -> bool:
-        return any(s.level == s.ERROR and "no placement for leg" in s.message
+        return any(s.level == s.ERROR and "no placement for the leg-" in s.message
                    and "the request was" in s.message for s in probe.diagnostic_statuses())
 
     assert probe.spin_until(holding, 10.0), node_output(sim)
@@ -481,7 +484,7 @@ def test_controller_death_in_lockstep_holds_and_recovers(launch, ros_node):
     assert last_request == held
     assert sim.poll() is None, node_output(sim)
     hold_log = sim.stderr_path.read_text()[logged_before:]
-    assert hold_log.count(f"within {timeout:g} s of its swing request") == 1, hold_log
+    assert hold_log.count("holding: no placement for the leg-") >= 1, hold_log
 
     probe.diagnostics.clear()
     ctrl2 = launch(_ctrl("walker.yaml"), "controller2")
