@@ -2,7 +2,8 @@
 
 Every node (simulator, controller, analyzer/recorder) and every test takes its topic names
 from here, so a renamed topic is renamed everywhere. Names are relative (a namespace can
-hold several walkers) except ``/clock``. Types are the ``pkg/msg/Type`` strings of the
+hold several walkers) except ``/clock`` (remapped to the walker's ``<ns>/clock``) and
+``/diagnostics``. Types are the ``pkg/msg/Type`` strings of the
 standard messages (rosbags spells them so; rclpy classes are looked up by the nodes).
 
 The placement contract (docs/placement.md): when leg N takes off, the simulator publishes a
@@ -25,6 +26,28 @@ PLACEMENT_FRAMES = (WORLD, HEADING)
 #: odometry's child frame (world-aligned: identity orientation)
 COM = "com"
 
+#: longest accepted ``frame_id`` parameter (every message carries it)
+MAX_FRAME_ID = 255
+#: what :func:`frame_id_problem` accepts, in words
+FRAME_ID_RULE = (f"a frame id: 1 to {MAX_FRAME_ID} printable ASCII characters, no whitespace, "
+                 "not starting with '/'")
+
+
+def frame_id_problem(frame: object) -> str | None:
+    """Why ``frame`` cannot be a ``header.frame_id`` (:data:`FRAME_ID_RULE`; tf2 refuses a
+    leading '/'), or None."""
+    if not isinstance(frame, str) or not frame:
+        return "is empty"
+    if len(frame) > MAX_FRAME_ID:
+        return f"has {len(frame)} characters"
+    bad = next((c for c in frame if not (c.isascii() and c.isprintable()) or c.isspace()),
+               None)
+    if bad is not None:
+        return f"contains {bad!r}"
+    if frame.startswith("/"):
+        return "starts with '/'"
+    return None
+
 ODOMETRY = "nav_msgs/msg/Odometry"
 POSE = "geometry_msgs/msg/PoseStamped"
 WRENCH = "geometry_msgs/msg/WrenchStamped"
@@ -38,7 +61,11 @@ ODOM = "odom"
 COM_POSE = "com_pose"
 STRIDE = "stride"
 MARKERS = "markers"
-DIAGNOSTICS = "diagnostics"
+#: absolute, where aggregators listen; each status names its walker in ``hardware_id``
+#: (bslip_ros.nodes.diagnostic_names)
+DIAGNOSTICS = "/diagnostics"
+#: absolute here; each walker's executables remap it to ``<namespace>/clock``
+#: (-r /clock:=clock, bslip_ros.parameters.ros_args.with_walker_clock)
 CLOCK = "/clock"
 
 

@@ -10,9 +10,10 @@ topic arrive in order), every message of X up to t that will ever arrive has arr
 
     lost_X = (N - N_0) - (recorded_X(<= t) - recorded_X(<= t_0))
 
-with checkpoint 0 the first one recorded (a recorder that starts late does not count what was
-published before it as lost). :meth:`LossCounter.finish` evaluates the checkpoints still open
-with everything recorded so far (the end of a bag, a stopped recorder). The count is exact
+with checkpoint 0 the first one recorded after the topic's first message (a recorder that
+starts or matches late does not count what was published before it as lost).
+:meth:`LossCounter.finish` evaluates the checkpoints still open with everything recorded so
+far (the end of a bag, a stopped recorder). The count is exact
 when the simulator's diagnostics themselves arrive; messages published after the last
 recorded checkpoint are not covered (at most one ``diagnostics_period``). ``/diagnostics``
 itself is not checked (other nodes publish there too).
@@ -63,13 +64,19 @@ class _Topic:
     recent: deque = field(default_factory=lambda: deque(maxlen=RECENT))  # stamps, in order
     baseline: tuple[int, int] | None = None  # (published, recorded) at checkpoint 0
     lost: int = 0
+    first: int = 0  # stamp of the first recorded message
 
-    def evaluate(self, published: int, recorded: int) -> None:
+    def evaluate(self, published: int, stamp_ns: int) -> None:
+        """Checkpoint (``published`` up to ``stamp_ns``) against what was recorded. A message
+        stamped exactly ``stamp_ns`` counts as published before the diagnostics (the
+        simulator stamps them with its last sample's stamp); the baseline's recorded count
+        is capped at its published count (the status that ends a hold says 0 published and
+        precedes the first sample, stamped alike)."""
         if self.baseline is None:
-            self.baseline = (published, recorded)
+            self.baseline = (published, min(published, self.recorded_up_to(stamp_ns)))
             return
         n0, r0 = self.baseline
-        self.lost = max(self.lost, (published - n0) - (recorded - r0))
+        self.lost = max(self.lost, (published - n0) - (self.recorded_up_to(stamp_ns) - r0))
 
     def recorded_up_to(self, stamp_ns: int) -> int:
         """Messages recorded with a stamp <= ``stamp_ns`` (from the recent stamps)."""
@@ -94,7 +101,9 @@ class LossCounter:
         if state is None:
             state = self._topics[topic] = _Topic()
         while state.pending and stamp_ns > state.pending[0][1]:
-            state.evaluate(state.pending.popleft()[0], state.recorded)
+            state.evaluate(*state.pending.popleft())
+        if not state.recorded:
+            state.first = stamp_ns
         state.recorded += 1
         state.recent.append(stamp_ns)
 
@@ -107,8 +116,10 @@ class LossCounter:
             state = self._topics.get(topic)
             if state is None:
                 state = self._topics[topic] = _Topic()
+            if state.recorded and stamp_ns < state.first:
+                continue  # before the recorder had this topic (matched late): no baseline
             if state.recent and state.recent[-1] > stamp_ns and not state.pending:
-                state.evaluate(n, state.recorded_up_to(stamp_ns))  # overtaken: count back
+                state.evaluate(n, stamp_ns)  # overtaken by the topic's messages: count back
             else:
                 state.pending.append((n, stamp_ns))
 
@@ -116,7 +127,7 @@ class LossCounter:
         """Evaluate every open checkpoint with what was recorded so far."""
         for state in self._topics.values():
             while state.pending:
-                state.evaluate(state.pending.popleft()[0], state.recorded)
+                state.evaluate(*state.pending.popleft())
 
     @property
     def lost(self) -> dict[str, int]:

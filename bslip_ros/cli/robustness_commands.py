@@ -27,6 +27,7 @@ from bslip_ros.cli.figure_commands import (
     _walker_args,
 )
 from bslip_ros.cli.jsonout import dumps
+from bslip_ros.results import XC_FIELDS
 
 PERTURBATIONS = ("push", "step", "basin", "gsn")
 #: the JSON summary's schema version (docs/robustness.md)
@@ -182,8 +183,9 @@ def run_robustness(args: argparse.Namespace) -> int:
                    "energy": args.energy},
         "recovery": {"eps": args.eps, "strides": args.strides, "default_eps": EPS,
                      "push_resolution": PUSH_TOL, "step_resolution": STEP_TOL},
-        "gaits": {p: {"xc": c.xc.tolist(), "heading": c.heading, "period": c.period,
-                      "max_abs_eigenvalue": c.max_abs_eigenvalue} for p, c in cases.items()},
+        "gaits": {p: {"x_c": dict(zip(XC_FIELDS, c.xc.tolist(), strict=True)),
+                      "heading": c.heading, "period": c.period,
+                      "max_abs_eig": c.max_abs_eigenvalue} for p, c in cases.items()},
     }
     stem = f"robustness_{args.config}_{args.beta0:g}"
     written: list[Path] = []
@@ -242,7 +244,7 @@ def format_table(doc: dict[str, Any]) -> str:
     def line(label: str, values: list[str]) -> None:
         lines.append(label.ljust(32) + "".join(v.rjust(width + 2) for v in values))
 
-    eig = [doc["gaits"][p]["max_abs_eigenvalue"] for p in policies]
+    eig = [doc["gaits"][p]["max_abs_eig"] for p in policies]
     line("max |λ|", ["n/a" if e is None else f"{e:.4f}" for e in eig])
     for d in (doc.get("push_summary") or {}).get(policies[0], {}):
         line(f"push {d} (min over phase)",
