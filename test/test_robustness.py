@@ -356,3 +356,19 @@ def test_vector_env_refuses_disturbances(gait):
     venv = WalkerVectorEnv(2, params=gait.params)
     with pytest.raises(ValueError, match="use WalkerEnv"):
         venv.reset(options={"pushes": [{"dv": [0, 1, 0], "t": 0.1}]})
+
+
+def test_schedule_json_round_trip_and_refusals():
+    from bslip_ros.model.disturbance import schedule_as_dict, schedule_from_dict
+
+    schedule = Schedule(pushes=(Push((0.1, 0, 0), t=0.5),
+                                Push.along("right", 0.2, leg=2, phase=0.25, stride=3)),
+                        ground=GroundProfile(steps=(GroundStep(-0.01, 4),), heights=(0.0, 0.002)))
+    text = json.dumps(schedule_as_dict(schedule))
+    assert schedule_from_dict(json.loads(text)) == schedule
+    for bad, name in (({"pushes": [{"dv": [0, 1]}]}, "dv"), ({"pushes": [{"t": 1}]}, "dv"),
+                      ({"ground": {"stairs": 1}}, "ground"), ({"schema": "x/2"}, "schema"),
+                      ({"ground": {"steps": [[0.01, -2]]}}, "from_step")):
+        with pytest.raises(DisturbanceError) as err:
+            schedule_from_dict(bad)
+        assert err.value.parameter == name, bad

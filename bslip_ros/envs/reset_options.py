@@ -66,38 +66,24 @@ def _xc(spec: StartSpec, value: Any) -> StartSpec:
 
 
 def _pushes(spec: StartSpec, value: Any) -> StartSpec:
-    from bslip_ros.model import DisturbanceError, Push
+    from bslip_ros.model.disturbance import DisturbanceError, Push, push_from_dict
 
     items = [value] if isinstance(value, (Push, Mapping)) else list(value)
-    pushes = []
-    for item in items:
-        try:
-            pushes.append(item if isinstance(item, Push) else Push(**dict(item)))
-        except (DisturbanceError, TypeError) as exc:
-            raise ValueError(f"reset option 'pushes': {item!r}: {exc} (a Push or a dict of "
-                             "dv (m/s), frame (world | heading), and t (s) or leg, phase, "
-                             "stride)") from None
-    return replace(spec, extra={**spec.extra, "pushes": tuple(pushes)})
+    try:
+        pushes = tuple(push_from_dict(dict(i) if isinstance(i, Mapping) else i)
+                       for i in items)
+    except DisturbanceError as exc:
+        raise ValueError(f"reset option 'pushes': {exc}") from None
+    return replace(spec, extra={**spec.extra, "pushes": pushes})
 
 
 def _ground(spec: StartSpec, value: Any) -> StartSpec:
-    from bslip_ros.model import DisturbanceError, GroundProfile, GroundStep
+    from bslip_ros.model.disturbance import DisturbanceError, ground_from_dict
 
     try:
-        if isinstance(value, GroundProfile):
-            ground = value
-        else:
-            value = dict(value)
-            steps = tuple(s if isinstance(s, GroundStep) else
-                          GroundStep(**s) if isinstance(s, Mapping) else GroundStep(*s)
-                          for s in value.pop("steps", ()))
-            ground = GroundProfile(steps=steps, heights=tuple(value.pop("heights", ())))
-            if value:
-                raise DisturbanceError("ground", f"unknown keys {sorted(value)}")
-    except (DisturbanceError, TypeError, ValueError) as exc:
-        raise ValueError(f"reset option 'ground' = {value!r}: {exc} (a GroundProfile or a dict "
-                         "of steps [[dh (m), from_step], ...] and heights [m per touchdown])"
-                         ) from None
+        ground = ground_from_dict(dict(value) if isinstance(value, Mapping) else value)
+    except DisturbanceError as exc:
+        raise ValueError(f"reset option 'ground': {exc}") from None
     return replace(spec, extra={**spec.extra, "ground": ground})
 
 

@@ -194,3 +194,93 @@ class Schedule:
     @property
     def empty(self) -> bool:
         return not self.pushes and self.ground.flat
+
+
+#: the schema name of a schedule as JSON (:func:`schedule_from_dict`)
+SCHEDULE_SCHEMA = "bslip_disturbances/1"
+
+
+def push_from_dict(item: object) -> Push:
+    """A :class:`Push` from itself or a dict ``{"dv": [3 numbers], "frame": "world" |
+    "heading", "t": s}`` or ``{..., "leg": 1 | 2, "phase": [0, 1), "stride": n}``."""
+    if isinstance(item, Push):
+        return item
+    if not isinstance(item, dict):
+        raise DisturbanceError("pushes", f"push {item!r} is not a dict of dv, frame and t "
+                                         "(or leg, phase, stride)")
+    unknown = sorted(set(item) - {"dv", "frame", "t", "leg", "phase", "stride"})
+    if unknown:
+        raise DisturbanceError("pushes", f"push {item!r}: unknown keys {unknown} (known: dv, "
+                                         "frame, t, leg, phase, stride)")
+    if "dv" not in item:
+        raise DisturbanceError("dv", f"push {item!r} has no dv (3 numbers, m/s)")
+    return Push(**item)
+
+
+def ground_from_dict(value: object) -> GroundProfile:
+    """A :class:`GroundProfile` from itself or ``{"steps": [[dh (m), from_step], ...],
+    "heights": [m per touchdown]}`` (a step may also be ``{"dh": .., "from_step": ..}``)."""
+    if isinstance(value, GroundProfile):
+        return value
+    if not isinstance(value, dict):
+        raise DisturbanceError("ground", f"ground {value!r} is not a dict of steps and heights")
+    unknown = sorted(set(value) - {"steps", "heights"})
+    if unknown:
+        raise DisturbanceError("ground", f"ground: unknown keys {unknown} (known: steps, "
+                                         "heights)")
+    steps = []
+    for s in value.get("steps", ()):
+        if isinstance(s, GroundStep):
+            steps.append(s)
+        elif isinstance(s, dict):
+            steps.append(GroundStep(**s))
+        elif isinstance(s, (list, tuple)) and len(s) == 2:
+            dh, from_step = s
+            if isinstance(from_step, float) and from_step.is_integer():
+                from_step = int(from_step)
+            steps.append(GroundStep(dh, from_step))
+        else:
+            raise DisturbanceError("steps", f"ground step {s!r} is not [dh (m), from_step]")
+    heights = value.get("heights", ())
+    if not isinstance(heights, (list, tuple)):
+        raise DisturbanceError("heights", f"heights = {heights!r} is not a list (m)")
+    return GroundProfile(steps=tuple(steps), heights=tuple(heights))
+
+
+def schedule_from_dict(value: object) -> Schedule:
+    """A :class:`Schedule` from itself or ``{"schema": "bslip_disturbances/1" (optional),
+    "pushes": [...], "ground": {...}}`` (see :func:`push_from_dict`,
+    :func:`ground_from_dict`). Raises DisturbanceError naming what is wrong."""
+    if isinstance(value, Schedule):
+        return value
+    if not isinstance(value, dict):
+        raise DisturbanceError("disturbances", f"{value!r} is not a dict of pushes and ground")
+    schema = value.get("schema", SCHEDULE_SCHEMA)
+    if schema != SCHEDULE_SCHEMA:
+        raise DisturbanceError("schema", f"schema = {schema!r}: this version reads "
+                                         f"{SCHEDULE_SCHEMA!r}")
+    unknown = sorted(set(value) - {"schema", "pushes", "ground"})
+    if unknown:
+        raise DisturbanceError("disturbances", f"unknown keys {unknown} (known: schema, "
+                                               "pushes, ground)")
+    pushes = value.get("pushes", ())
+    if isinstance(pushes, (dict, Push)):
+        pushes = [pushes]
+    return Schedule(pushes=tuple(push_from_dict(p) for p in pushes),
+                    ground=ground_from_dict(value.get("ground", {})))
+
+
+def schedule_as_dict(schedule: Schedule) -> dict:
+    """The JSON form that :func:`schedule_from_dict` reads back."""
+    pushes = []
+    for p in schedule.pushes:
+        d: dict = {"dv": list(p.dv), "frame": p.frame.value}
+        if p.t is not None:
+            d["t"] = p.t
+        else:
+            d.update(leg=p.leg, phase=p.phase, stride=p.stride)
+        pushes.append(d)
+    g = schedule.ground
+    return {"schema": SCHEDULE_SCHEMA, "pushes": pushes,
+            "ground": {"steps": [[s.dh, s.from_step] for s in g.steps],
+                       "heights": list(g.heights)}}
