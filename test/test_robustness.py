@@ -372,3 +372,17 @@ def test_schedule_json_round_trip_and_refusals():
         with pytest.raises(DisturbanceError) as err:
             schedule_from_dict(bad)
         assert err.value.parameter == name, bad
+
+
+def test_ground_step_added_while_walking(gait):
+    """A step added at run time lands the next touchdown on it: the same walk as the
+    schedule's step from that touchdown on."""
+    session = WalkSession(Walker.from_xc(gait.params, gait.xc), policy=BO(), max_strides=3)
+    session.run(1)
+    assert session.add_ground_step(-0.006) == 2
+    records = session.run(2)
+    steps = [r for r in records if isinstance(r, DisturbanceRecord)]
+    assert [(s.step, s.dh) for s in steps] == [(2, pytest.approx(-0.006))]
+    _s, planned = _walk(gait.params, gait.xc,
+                        Schedule(ground=GroundProfile(steps=(GroundStep(-0.006, 2),))), 3)
+    assert np.allclose(_sections(planned)[-1].y, session.y, atol=1e-9)

@@ -35,6 +35,8 @@ import numpy as np
 
 from bslip_ros.model import (
     Frame,
+    GroundProfile,
+    GroundStep,
     ParameterError,
     Placement,
     PlacementError,
@@ -216,6 +218,16 @@ class WalkSession:
         if not isinstance(push, Push):
             raise TypeError(f"push = {push!r} is not a Push")
         self._pushes.append((push.t, push))
+
+    def add_ground_step(self, dh: float) -> int:
+        """The ground changes by ``dh`` (m; < 0 a step down) for every touchdown from the
+        next one on (a swing leg in the air lands on the new ground). Returns the number of
+        that touchdown. Raises DisturbanceError for a non-finite ``dh``."""
+        walker = self.walker
+        ground = walker.ground
+        step = GroundStep(dh, walker.touchdowns)
+        walker.ground = GroundProfile(steps=(*ground.steps, step), heights=ground.heights)
+        return step.from_step
 
     @property
     def pending_pushes(self) -> int:
