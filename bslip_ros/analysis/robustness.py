@@ -81,6 +81,10 @@ PUSH_START, PUSH_CAP, PUSH_TOL = 0.1, 6.4, 0.005  # m/s
 STEP_START, STEP_CAP, STEP_TOL = 0.02, 0.5, 0.001  # m
 #: the stride-phase grid of the push table (fractions of the stride from the section)
 PHASES = 20
+#: integration tolerances of a trial (relative, absolute): 1e-9 moves a section by ~1e-9 per
+#: stride, a millionth of ε, at 0.57 of the default's cost (A(0.05): 0.062 against
+#: 0.108 ms per compiled stride). Targets are solved at the defaults.
+TRIAL_RTOL, TRIAL_ATOL = 1e-9, 1e-10
 
 
 # --- policies -----------------------------------------------------------------------------
@@ -361,6 +365,7 @@ def walk_sections(case: Case, schedule: Schedule, xc0: np.ndarray | None = None)
 
     xc = case.xc if xc0 is None else xc0
     walker = Walker.from_xc(case.params, xc, heading=case.heading)
+    walker.rtol, walker.atol = TRIAL_RTOL, TRIAL_ATOL
     session = WalkSession(walker, policy=case.policy(), disturbances=schedule)
     level_from = schedule.ground.level_from()
     y, foot = walker.y.copy(), walker.feet[1].copy()
@@ -383,7 +388,8 @@ def walk_sections(case: Case, schedule: Schedule, xc0: np.ndarray | None = None)
     frame, psi0 = policy_frame(policy), policy.psi0
     y, foot = y - shift, np.array([foot[0], foot[1], 0.0])
     while True:
-        res = stride_fast(y, foot, *arrays, case.params.m, case.params.g, frame, psi0)
+        res = stride_fast(y, foot, *arrays, case.params.m, case.params.g, frame, psi0,
+                          TRIAL_RTOL, TRIAL_ATOL)
         if res[0] != kn.OK:
             yield None, None, FailureReason(res[0]).label.replace(" ", "_")
             return
