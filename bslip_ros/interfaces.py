@@ -67,6 +67,21 @@ def placement_topic(leg: int) -> str:
     return f"leg{leg}/placement"
 
 
+#: Disturbances (docs/robustness.md, "In the simulator"). Input: a push to apply, Δv (m/s)
+#: in the frame ``header.frame_id`` names (:data:`WORLD` or :data:`HEADING`), at the model
+#: time of ``header.stamp`` (minus time_offset; a stamp not ahead of the walk: at once)
+PUSH = "push"
+#: input: the ground changes by ``point.z`` = Δh (m; < 0 a step down) for every touchdown
+#: from the next one on (``point.x``, ``point.y`` must be 0)
+GROUND_STEP = "ground_step"
+#: output: each push applied, Δv (m/s) in the world frame, stamped at the instant
+PUSH_APPLIED = "disturbance/push"
+#: output: each touchdown on ground of another height than the stance foot's: the foot
+#: point (m, world; z the new ground height), stamped at the touchdown
+GROUND_STEP_APPLIED = "disturbance/ground_step"
+#: the disturbance inputs the simulator subscribes to -> type
+DISTURBANCE_INPUTS: dict[str, str] = {PUSH: VECTOR, GROUND_STEP: POINT}
+
 #: topics the simulator publishes -> type
 SIMULATOR_TOPICS: dict[str, str] = {
     ODOM: ODOMETRY,
@@ -76,6 +91,8 @@ SIMULATOR_TOPICS: dict[str, str] = {
     **{takeoff_topic(leg): POINT for leg in LEGS},
     **{swing_topic(leg): ODOMETRY for leg in LEGS},
     STRIDE: POSE,
+    PUSH_APPLIED: VECTOR,
+    GROUND_STEP_APPLIED: POINT,
     MARKERS: MARKERS_TYPE,
     DIAGNOSTICS: DIAGNOSTICS_TYPE,
     CLOCK: CLOCK_TYPE,

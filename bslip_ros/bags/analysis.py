@@ -313,8 +313,30 @@ def analyze(bag: WalkerBag) -> dict:
                             "max_abs_deviation": float(np.max(np.abs(e - e[0]))),
                             "relative_max_abs_deviation": float(np.max(np.abs(e - e[0])) /
                                                                 abs(e[0]))}
+    report["disturbances"] = disturbances(bag)
     report["walker"] = bag.walker
     return report
+
+
+def disturbances(bag: WalkerBag) -> list[dict]:
+    """The disturbances applied in the bag, in time order: ``{"kind": "push", "t", "dv"
+    (m/s, world)}`` and ``{"kind": "ground_step", "t", "leg", "point" (m, world), "height",
+    "dh"}`` (dh against the last foothold before it; None if there is none)."""
+    out: list[dict] = []
+    if bag.pushes is not None:
+        out += [{"kind": "push", "t": float(t), "dv": dv.tolist()}
+                for t, dv in zip(bag.pushes.t, bag.pushes.values.get("dv", []), strict=False)]
+    if bag.ground_steps is not None:
+        td = sorted((float(t), leg, p) for leg, s in bag.touchdown.items()
+                    for t, p in zip(s.t, s.values.get("point", []), strict=False))
+        for t, p in zip(bag.ground_steps.t, bag.ground_steps.values.get("point", []),
+                        strict=False):
+            before = [q for (tq, _leg, q) in td if tq < t - 1e-12]
+            leg = next((lg for (tq, lg, _q) in td if abs(tq - t) <= 1e-9), None)
+            out.append({"kind": "ground_step", "t": float(t), "leg": leg,
+                        "point": p.tolist(), "height": float(p[2]),
+                        "dh": float(p[2] - before[-1][2]) if before else None})
+    return sorted(out, key=lambda d: d["t"])
 
 
 #: plot colour and side of each leg (docs/model.md: leg 1 is the right leg)

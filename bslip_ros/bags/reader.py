@@ -17,6 +17,7 @@ from rosbags.rosbag2 import Reader
 
 from bslip_ros.bags.integrity import BagFileError, McapScan, find_mcap, scan_mcap
 from bslip_ros.bags.recorder import TYPESTORE, WALKER_INFO_TOPIC
+from bslip_ros.interfaces import GROUND_STEP_APPLIED, PUSH_APPLIED
 
 
 class BagReadError(RuntimeError):
@@ -53,6 +54,10 @@ class WalkerBag:
     takeoff: dict[int, Series]
     stride: Series | None
     walker: dict | None
+    #: each push applied: dv (n,3) [m/s, world] (``disturbance/push``)
+    pushes: Series | None = None
+    #: each touchdown on other ground: point (n,3) [m, world] (``disturbance/ground_step``)
+    ground_steps: Series | None = None
 
 
 def yaw_of(qx: np.ndarray, qy: np.ndarray, qz: np.ndarray, qw: np.ndarray) -> np.ndarray:
@@ -115,7 +120,7 @@ def _one_line(exc: BaseException) -> str:
 
 #: relative walker topic names read by :func:`read_walker_bag`
 _WANTED = ("odom", "leg1/wrench", "leg2/wrench", "leg1/touchdown", "leg2/touchdown",
-           "leg1/takeoff", "leg2/takeoff", "stride")
+           "leg1/takeoff", "leg2/takeoff", "stride", PUSH_APPLIED, GROUND_STEP_APPLIED)
 
 
 def _rows_from_rosbags(path: Path) -> tuple[dict[str, str], dict[str, int], list]:
@@ -244,6 +249,8 @@ def read_walker_bag(path: str | Path, allow_corrupt: bool = False) -> WalkerBag:
                  if (s := series(f"leg{leg}/takeoff", lambda m: {"point": point(m.point)}))
                  is not None},
         stride=stride, walker=walker,
+        pushes=series(PUSH_APPLIED, lambda m: {"dv": point(m.vector)}),
+        ground_steps=series(GROUND_STEP_APPLIED, lambda m: {"point": point(m.point)}),
     )
 
 

@@ -136,6 +136,18 @@ def format_report(r: dict) -> str:
                      f"drift {_fmt(e['drift'], ' J', 3)}"
                      f", max |E - E0| {_fmt(e['max_abs_deviation'], ' J', 3)} "
                      f"({_fmt(e['relative_max_abs_deviation'], '', 3)} relative)")
+    events = r.get("disturbances") or []
+    lines.append(f"disturbances: {len(events) or 'none'}"
+                 + (" (a push changes the energy)" if any(d["kind"] == "push" for d in events)
+                    else ""))
+    for d in events:
+        if d["kind"] == "push":
+            lines.append(f"  push at {d['t']:.4f} s: dv = "
+                         f"({', '.join(f'{c:.4g}' for c in d['dv'])}) m/s (world)")
+        else:
+            dh = "" if d["dh"] is None else f", dh = {d['dh'] * 1000:+.1f} mm"
+            lines.append(f"  ground step at {d['t']:.4f} s: leg {d['leg']} on ground at "
+                         f"{d['height']:.4f} m{dh}")
     for p in r.get("plots", []):
         lines.append(f"plot: {p}")
     return "\n".join(lines)

@@ -139,6 +139,21 @@ def placement(ns: int, u: Sequence[float], frame_id: str) -> Vector3Stamped:
     return Vector3Stamped(header=header(ns, frame_id), vector=vector3(u))
 
 
+def disturbance(record, offset: float = 0.0, frame_id: str = WORLD
+                ) -> tuple[str, Vector3Stamped | PointStamped]:
+    """(topic, message) of an applied disturbance (a
+    :class:`bslip_ros.session.DisturbanceRecord`), stamped at its model time + ``offset``:
+    a push as Δv (m/s, world) on ``disturbance/push``, a ground step as the foot point on
+    ``disturbance/ground_step`` (bslip_ros.interfaces)."""
+    from bslip_ros.interfaces import GROUND_STEP_APPLIED, PUSH_APPLIED
+
+    ns = stamp_ns(record.t, offset)
+    if record.kind.value == "push":
+        return PUSH_APPLIED, Vector3Stamped(header=header(ns, frame_id),
+                                            vector=vector3(record.dv))
+    return GROUND_STEP_APPLIED, point_stamped(ns, record.point, frame_id)
+
+
 # --- markers -------------------------------------------------------------------------------
 def _color(r: float, g: float, b: float, a: float = 1.0) -> ColorRGBA:
     return ColorRGBA(r=r, g=g, b=b, a=a)

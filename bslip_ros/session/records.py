@@ -226,15 +226,18 @@ class DisturbanceRecord:
     leg: int = 0
     dh: float = 0.0
     height: float = 0.0
+    #: a ground step's foot point (3,) (m, world)
+    point: np.ndarray | None = None
 
     def as_dict(self) -> dict:
         """JSON-ready: ``kind``, ``t`` and, for a push, ``dv`` (world), ``frame`` and
-        ``requested``; for a ground step ``step``, ``leg``, ``dh``, ``height``."""
+        ``requested``; for a ground step ``step``, ``leg``, ``dh``, ``height``, ``point``."""
         if self.kind is DisturbanceKind.PUSH:
             return {"kind": self.kind.value, "t": self.t, "dv": [float(c) for c in self.dv],
                     "frame": self.frame, "requested": [float(c) for c in self.requested]}
         return {"kind": self.kind.value, "t": self.t, "step": self.step, "leg": self.leg,
-                "dh": self.dh, "height": self.height}
+                "dh": self.dh, "height": self.height,
+                "point": None if self.point is None else [float(c) for c in self.point]}
 
 
 Record = Sample | EventRecord | SwingRequest | PlacementRecord | Refusal | StrideRecord \

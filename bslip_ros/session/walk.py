@@ -334,7 +334,7 @@ class WalkSession:
         if height != before:
             self._out.append(DisturbanceRecord(
                 DisturbanceKind.GROUND_STEP, t, np.zeros(3), step=step, leg=leg,
-                dh=height - before, height=height))
+                dh=height - before, height=height, point=walker.feet[leg].copy()))
 
     def _run_phase(self) -> None:
         walker = self.walker
