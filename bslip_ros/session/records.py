@@ -109,7 +109,8 @@ class SwingRequest:
 class PlacementRecord:
     """The placement applied to the swing of ``leg`` requested at ``t``: ``direction`` (3,)
     in ``frame`` ("world" | "heading"), chosen by ``source``; ``heading`` (rad) the CoM
-    velocity heading at the request (NaN if unknown)."""
+    velocity heading at the request (NaN if unknown); ``refusal``: the refused answer it
+    replaced (None when the answer itself was applied)."""
 
     leg: int
     t: float
@@ -117,6 +118,7 @@ class PlacementRecord:
     frame: str
     source: PlacementSource
     heading: float = math.nan
+    refusal: Refusal | None = None
 
     @property
     def alpha(self) -> float:
@@ -154,6 +156,12 @@ class Refusal:
     frame: str
     reason: str
     used: PlacementSource | None
+
+    def __str__(self) -> str:
+        used = "nothing valid" if self.used is None else f"the {self.used.value} one"
+        return (f"placement for leg {self.leg} (request t = {self.t:.4f} s, frame "
+                f"{self.frame!r}, direction {list(self.direction)}) refused: {self.reason}; "
+                f"used {used}")
 
 
 @dataclass(frozen=True)
