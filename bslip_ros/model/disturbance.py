@@ -284,3 +284,17 @@ def schedule_as_dict(schedule: Schedule) -> dict:
     return {"schema": SCHEDULE_SCHEMA, "pushes": pushes,
             "ground": {"steps": [[s.dh, s.from_step] for s in g.steps],
                        "heights": list(g.heights)}}
+
+
+def schedule_from_json(text: str) -> Schedule:
+    """The schedule of a JSON text (:func:`schedule_from_dict`; "" or blank: none), e.g. the
+    simulator's ``disturbances`` parameter. Raises DisturbanceError naming what is wrong."""
+    import json
+
+    if not text.strip():
+        return Schedule()
+    try:
+        value = json.loads(text)
+    except ValueError as exc:
+        raise DisturbanceError("disturbances", f"disturbances is not JSON: {exc}") from None
+    return schedule_from_dict(value)

@@ -36,7 +36,7 @@ from typing import Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
-from geometry_msgs.msg import Vector3Stamped
+from geometry_msgs.msg import PointStamped, Vector3Stamped
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -44,12 +44,15 @@ from std_srvs.srv import Trigger
 
 from bslip_ros import interfaces as io
 from bslip_ros.model import (
+    DisturbanceError,
     ParameterError,
     PeriodicSolution,
+    Push,
     Walker,
     WalkerParams,
     policy_from_name,
 )
+from bslip_ros.model.disturbance import schedule_from_json
 from bslip_ros.nodes import messages as m
 from bslip_ros.nodes.parameters import Value, checked_walker, current, declare_node_parameters
 from bslip_ros.nodes.runner import StartupError, run_nodes
@@ -59,6 +62,7 @@ from bslip_ros.nodes.topic_qos import stream_qos
 from bslip_ros.nodes.walker_params import WALKER_PARAMS, walker_from_values
 from bslip_ros.parameters.nodes import NOISE_PARAMS, SIMULATOR_PARAMS
 from bslip_ros.session import (
+    DisturbanceRecord,
     EventRecord,
     FailureRecord,
     Refusal,
@@ -110,6 +114,10 @@ class SimulatorNode(Node):
             self.create_subscription(Vector3Stamped, io.placement_topic(leg),
                                      lambda msg, leg=leg: self._on_placement(leg, msg),
                                      place_qos)
+        # disturbances at run time (docs/robustness.md): refused ones are counted
+        self.disturbance_refusals = 0
+        self.create_subscription(Vector3Stamped, io.PUSH, self._on_push, place_qos)
+        self.create_subscription(PointStamped, io.GROUND_STEP, self._on_ground_step, place_qos)
         self.create_service(Trigger, "~/reset", self._on_reset, qos_profile=service_qos())
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._timer = None
@@ -134,6 +142,11 @@ class SimulatorNode(Node):
         """Run-time checks beyond the spec and the core (start-up: ``_start`` checks)."""
         if startup or not changed - _WALKER_NAMES:
             return None
+        if "disturbances" in changed:
+            try:
+                schedule_from_json(str(values["disturbances"]))
+            except DisturbanceError as exc:
+                return f"disturbances: {exc}"
         if values["start"] == "xc" or "start_xc" in changed:
             try:
                 Walker.from_xc(self.walker_params, values["start_xc"])
@@ -201,8 +214,11 @@ class SimulatorNode(Node):
                 self.walker_params, str(cfg["start"]), cfg["start_xc"],
                 math.radians(float(cfg["start_heading_deg"])), t, self.periodic)
             hook = noise_hook(self.noise_cfg)
+            schedule = schedule_from_json(str(cfg["disturbances"]))
         except StartError as exc:
             raise StartupError(str(exc)) from exc
+        except DisturbanceError as exc:
+            raise StartupError(f"disturbances: {exc}") from exc
         if solution is not None:
             self.periodic = solution
             self.get_logger().info(
@@ -212,10 +228,11 @@ class SimulatorNode(Node):
         if self.walk is None:
             self.walk = PacedWalk(WalkSession(walker, policy=policy, fallback=fallback,
                                               max_strides=int(cfg["max_strides"]),
-                                              swing_hook=hook), cfg)
+                                              swing_hook=hook, disturbances=schedule), cfg)
         else:
             session = self.walk.session
             session.policy, session.fallback, session.swing_hook = policy, fallback, hook
+            session.disturbances = schedule
             self.walk.restart(session.reset(walker))
         if int(cfg["wait_for_subscribers"]) > 0 or bool(cfg["wait_for_all_topics"]):
             self.walk.hold_for_subscribers(self._missing_subscribers(), time.monotonic())
@@ -246,6 +263,36 @@ class SimulatorNode(Node):
     def _on_placement(self, leg: int, msg: Vector3Stamped) -> None:
         u = tuple(float(c) for c in m.xyz(msg.vector))
         self.walk.put(leg, Answer(m.ns_of(msg.header.stamp), u, msg.header.frame_id))
+
+    def _on_push(self, msg: Vector3Stamped) -> None:
+        """A push (Δv in ``frame_id``) at the stamp's model time, or at once if that is not
+        ahead of the walk; refused (log, diagnostics, counted) if it cannot be applied."""
+        session = self.walk.session
+        try:
+            t = m.seconds_of(msg.header.stamp) - self.walk.time_offset
+            dv = tuple(float(c) for c in m.xyz(msg.vector))
+            push = Push(dv, msg.header.frame_id, t=max(t, session.t))
+        except DisturbanceError as exc:
+            self._refuse_disturbance(f"push refused: {exc}")
+            return
+        session.add_push(push)
+        self.get_logger().info(f"push dv = {list(push.dv)} m/s ({push.frame.value}) at model "
+                               f"time {push.t:.4f} s")
+
+    def _on_ground_step(self, msg: PointStamped) -> None:
+        """The ground changes by ``point.z`` (m) for every touchdown from the next on."""
+        x, y, dh = (float(c) for c in m.xyz(msg.point))
+        if x != 0.0 or y != 0.0 or not math.isfinite(dh):
+            self._refuse_disturbance(f"ground step refused: point = ({x:g}, {y:g}, {dh:g}) "
+                                     "must be (0, 0, dh) with dh a finite height change (m)")
+            return
+        step = self.walk.session.add_ground_step(dh)
+        self.get_logger().info(f"ground step dh = {dh:g} m from touchdown {step} on")
+
+    def _refuse_disturbance(self, text: str) -> None:
+        self.disturbance_refusals += 1
+        self.get_logger().warning(f"{text} ({self.disturbance_refusals} refused so far)")
+        self._diag(DiagnosticStatus.WARN, text)
 
     def _tick(self) -> None:
         if self.updates.pending:
@@ -280,6 +327,8 @@ class SimulatorNode(Node):
                 self._ended("done", DiagnosticStatus.OK)
         elif isinstance(item, SwingRequest):
             self.out.swing(item, walk.request_ns)
+        elif isinstance(item, DisturbanceRecord):
+            self.out.publish(*m.disturbance(item, walk.time_offset, self.frame))
         elif isinstance(item, Refusal):
             self.get_logger().warning(str(item))
             self._diag(DiagnosticStatus.WARN, str(item))
@@ -319,7 +368,11 @@ class SimulatorNode(Node):
     def _diag(self, level: bytes, message: str) -> None:
         self.out.walk_status(f"{self.get_fully_qualified_name()}: walker", level, message,
                              self.walk, {"leg_placement": str(self.cfg["leg_placement"]),
-                                         "walker_updates_refused": str(self.updates.refused)})
+                                         "walker_updates_refused": str(self.updates.refused),
+                                         "disturbances_refused":
+                                             str(getattr(self, "disturbance_refusals", 0)),
+                                         "pushes_applied": str(self.walk.session.pushes_applied
+                                                               if self.walk else 0)})
 
     def _publish_diagnostics(self) -> None:
         self._diag(*self.out.walk_summary(self.walk, self._missing_subscribers))

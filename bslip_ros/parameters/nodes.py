@@ -52,6 +52,9 @@ SIMULATOR_PARAMS: tuple[Param, ...] = (
           "turn", low=1, high=100000),
     Param("diagnostics_period", 1.0, "wall time between periodic diagnostics",
           low=0.05, high=3600.0, unit="s"),
+    Param("disturbances", "", "pushes and ground steps of the walk as JSON (schema "
+          "bslip_disturbances/1: pushes, ground; docs/robustness.md); '' = none. Applied "
+          "from the start; a change takes effect at the next ~/reset"),
 )
 
 #: the simulator's motor noise (bslip_ros.analysis.noise, docs/veer.md): per-step leg parameter
