@@ -243,7 +243,8 @@ def format_table(doc: dict[str, Any]) -> str:
         lines.append(label.ljust(32) + "".join(v.rjust(width + 2) for v in values))
 
     eig = [doc["gaits"][p]["max_abs_eigenvalue"] for p in policies]
-    line("max |λ|", ["n/a" if e is None else f"{e:.4f}" for e in eig])
+    line("max |λ|", ["n/a" if e is None or not math.isfinite(e) else f"{e:.4f}"
+                     for e in eig])
     for d in (doc.get("push_summary") or {}).get(policies[0], {}):
         line(f"push {d} (min over phase)",
              [f"{doc['push_summary'][p][d]:.3f} m/s" for p in policies])
