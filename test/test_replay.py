@@ -87,7 +87,7 @@ def test_replay_into_fresh_analyzer_gives_the_live_radius(launch, ros_node, tmp_
     assert replayed_radius["n_strides"] == live_radius["n_strides"]
     assert replayed_radius["radius_per_stride"] == live_radius["radius_per_stride"]
     assert replayed_radius["radius_mean"] == live_radius["radius_mean"]
-    assert replayed_radius["model"]["radius"] == pytest.approx(live_radius["radius_mean"],
+    assert replayed_radius["model_radius"] == pytest.approx(live_radius["radius_mean"],
                                                                rel=1e-3)
     assert stop(fresh, signal.SIGINT) == 0, node_output(fresh)
 

@@ -22,6 +22,7 @@ from bslip_ros.bags.recorder import TYPESTORE, WALKER_INFO_TOPIC
 from bslip_ros.bags.topics import check_topics
 from bslip_ros.bounded_io import BoundedReadError, load_yaml, read_limited
 from bslip_ros.interfaces import GROUND_STEP_APPLIED, PUSH_APPLIED
+from bslip_ros.results import yaw_from_quaternion
 
 
 class BagReadError(RuntimeError):
@@ -67,11 +68,6 @@ class WalkerBag:
     pushes: Series | None = None
     #: each touchdown on other ground: point (n,3) [m, world] (``disturbance/ground_step``)
     ground_steps: Series | None = None
-
-
-def yaw_of(qx: np.ndarray, qy: np.ndarray, qz: np.ndarray, qw: np.ndarray) -> np.ndarray:
-    """Rotation about world z [rad] of quaternions (x, y, z, w)."""
-    return np.arctan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
 
 
 def _find(topics: dict[str, str], suffix: str) -> str | None:
@@ -386,8 +382,8 @@ def read_walker_bag(path: str | Path, allow_corrupt: bool = False,
                  m.pose.orientation.w]})
     if stride is not None:
         q = stride.values.get("quat", np.zeros((0, 4)))
-        stride.values["yaw"] = yaw_of(q[:, 0], q[:, 1], q[:, 2], q[:, 3]) if len(q) \
-            else np.zeros(0)
+        stride.values["yaw"] = (yaw_from_quaternion(q[:, 0], q[:, 1], q[:, 2], q[:, 3])
+                                if len(q) else np.zeros(0))
         stride.values.setdefault("pos", np.zeros((0, 3)))
     walker = None
     if wanted.get("walker"):

@@ -21,7 +21,7 @@ from numba import njit, prange
 
 from . import kernel as kn
 from .policies import Frame
-from .results import StrideFailure
+from .results import failure_from_code
 
 #: the phase a half stride failed in (``phase`` output)
 PHASE_SINGLE = 0
@@ -103,7 +103,7 @@ class HalfStride:
     legs ``w`` (swing) and ``s`` (stance), ``ev_t`` (2,), ``ev_y`` (2, 6), ``ev_f`` (2, 2, 3)
     the time, CoM state and leg forces at the touchdown of w and the takeoff of s (NaN if
     not reached), ``foot_w`` the touchdown point (None if none), ``foot_s`` the stance foot,
-    ``failure`` (a :class:`~.results.StrideFailure`, None on success), ``phase`` where it
+    ``failure`` (a :class:`~bslip_ros.results.Failure`, None on success), ``phase`` where it
     failed."""
 
     __slots__ = ("w", "s", "ev_t", "ev_y", "ev_f", "foot_w", "foot_s", "failure", "phase",
@@ -175,7 +175,7 @@ def run_half_stride(walker) -> HalfStride:
         walker._active = {w: True}
         walker.leading = None
     else:
-        failure = walker.failure = StrideFailure.from_code(out, t, s, w)
+        failure = walker.failure = failure_from_code(out, t, s, w)
         if phase == PHASE_DOUBLE:
             walker.feet = {s: foot_s, w: foot_w}
             walker._active = {s: bool(active[s - 1]), w: bool(active[w - 1])}

@@ -23,7 +23,7 @@ from .coords import xc_to_state
 from .disturbance import GroundProfile
 from .params import WalkerParams
 from .policies import Frame, Placement, Policy, validate_placement
-from .results import Event, Phase, StrideFailure, StrideResult
+from .results import Event, Failure, Phase, StrideResult, failure_from_code
 
 _NO_SEEDS = (np.zeros((3, 0)), np.zeros((2, 3, 0)), np.zeros((kn.N_PAR, 0)))
 #: sampling interval of the one dense sample at a cut (``run_phase(until=...)``): longer
@@ -72,7 +72,7 @@ class Walker:
     #: the leg that touched down last (the leading leg in double support)
     leading: int | None = None
     #: set once the motion failed; the walker then refuses to continue
-    failure: StrideFailure | None = None
+    failure: Failure | None = None
     placements: dict[int, Placement] = field(default_factory=dict)
     #: the ground height (m) under each touchdown, numbered from 0 at the start
     ground: GroundProfile = field(default_factory=GroundProfile)
@@ -214,7 +214,7 @@ class Walker:
         if out != kn.OK:
             legs = (stance[0], 3 - stance[0]) if swing is not None else \
                 (3 - self.leading, self.leading)
-            self.failure = StrideFailure.from_code(out, t, *legs)
+            self.failure = failure_from_code(out, t, *legs)
         elif swing is not None:  # touchdown
             self.feet[swing] = feet[swing - 1].copy()
             self._active[swing] = bool(active[swing - 1])

@@ -15,6 +15,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from bslip_ros.results import FAILURE_REASONS, Event, Failure, heading
+
+#: the session's events and failures are the results layer's records (the model's too);
+#: the old names stay until every front end says Event / Failure
+EventRecord = Event
+FailureRecord = Failure
+#: the stable termination codes of a failed walk (:attr:`Failure.termination`): the
+#: results layer's failure reasons (docs/results.md)
+TERMINATIONS = tuple(FAILURE_REASONS)
+
 
 class SessionState(enum.Enum):
     """Where a :class:`~bslip_ros.session.WalkSession` stands."""
@@ -30,11 +40,6 @@ class SessionState(enum.Enum):
 
     def __str__(self) -> str:
         return self.value
-
-
-class EventKind(enum.Enum):
-    TOUCHDOWN = "touchdown"
-    TAKEOFF = "takeoff"
 
 
 class PlacementSource(enum.Enum):
@@ -65,17 +70,6 @@ class Sample:
 
 
 @dataclass(frozen=True)
-class EventRecord:
-    """A touchdown or takeoff of ``leg`` at ``t``: its foot ``point`` and the CoM state."""
-
-    kind: EventKind
-    leg: int
-    t: float
-    point: np.ndarray
-    y: np.ndarray
-
-
-@dataclass(frozen=True)
 class SwingRequest:
     """Leg ``leg`` took off (or swings at the start section) at ``t``: where should it land?
 
@@ -102,7 +96,7 @@ class SwingRequest:
     def heading(self) -> float:
         """Heading of the horizontal CoM velocity, atan2(v_y, v_x) (rad, counter-clockwise
         from world x)."""
-        return math.atan2(float(self.y[4]), float(self.y[3]))
+        return heading(self.y[3:])
 
 
 @dataclass(frozen=True)
@@ -179,38 +173,6 @@ class StrideRecord:
     heading: float
 
 
-#: the stable termination codes of a failed walk (:attr:`FailureRecord.termination`)
-TERMINATIONS = ("fall", "flight", "no_touchdown", "no_takeoff", "leading_leg_unloaded",
-                "numerical", "no_valid_placement", "invalid_parameter")
-
-
-@dataclass(frozen=True)
-class FailureRecord:
-    """The motion stopped being a walk at ``t``: ``reason`` (a short label: "fall",
-    "flight", "no touchdown", "no valid placement", ...) and a human-readable ``detail``.
-
-    ``placement``: the placement the failing motion followed (the last one applied; None
-    if none or the failure is the placement itself); ``touchdown_t`` (s) when it touched
-    down (None: it had not)."""
-
-    reason: str
-    t: float
-    detail: str = ""
-    code: int | None = None
-    placement: PlacementRecord | None = None
-    touchdown_t: float | None = None
-
-    @property
-    def termination(self) -> str:
-        """The stable, machine-readable code (one of :data:`TERMINATIONS`), e.g.
-        ``"no_valid_placement"``."""
-        return self.reason.strip().replace(" ", "_").replace("-", "_").lower()
-
-    def __str__(self) -> str:
-        text = f"{self.reason} at t = {self.t:.4f} s"
-        return f"{text}: {self.detail}" if self.detail else text
-
-
 class DisturbanceKind(enum.Enum):
     #: a velocity change of the CoM (:class:`bslip_ros.model.disturbance.Push`)
     PUSH = "push"
@@ -248,6 +210,6 @@ class DisturbanceRecord:
                 "point": None if self.point is None else [float(c) for c in self.point]}
 
 
-Record = Sample | EventRecord | SwingRequest | PlacementRecord | Refusal | StrideRecord \
-    | FailureRecord | DisturbanceRecord
+Record = Sample | Event | SwingRequest | PlacementRecord | Refusal | StrideRecord | Failure \
+    | DisturbanceRecord
 
