@@ -98,6 +98,10 @@ class BagReport(Record):
                                           kind="mapping", default=None)
     integrity: Mapping | None = value("--allow-corrupt: what the analysis is missing (null: "
                                       "an intact bag)", kind="mapping", default=None)
+    loss: Mapping | None = value("messages lost between the simulator and the recorder: "
+                                 "{lost: {topic: n}, total, checkpoints} (null: no simulator "
+                                 "diagnostics in the bag; bslip_ros/bags/loss.py)",
+                                 kind="mapping", default=None)
     disturbances: tuple[Mapping, ...] = value(
         "the disturbances applied, in time order: {kind: push, t, dv (m/s, world)} and "
         "{kind: ground_step, t, leg, point (m, world), height (m), dh (m, against the stance "
