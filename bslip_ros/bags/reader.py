@@ -22,6 +22,7 @@ from bslip_ros.bags.loss import LossCounter, published_counts
 from bslip_ros.bags.recorder import TYPESTORE, WALKER_INFO_TOPIC
 from bslip_ros.bags.topics import check_topics, contract_type
 from bslip_ros.bounded_io import BoundedReadError, load_yaml, read_limited
+from bslip_ros.interfaces import GROUND_STEP_APPLIED, PUSH_APPLIED
 from bslip_ros.results import yaw_from_quaternion
 
 
@@ -66,6 +67,10 @@ class WalkerBag:
     runs: int = 1
     #: messages lost between the simulator and the recorder (:mod:`bslip_ros.bags.loss`)
     loss: dict | None = None
+    #: each push applied: dv (n,3) [m/s, world] (``disturbance/push``)
+    pushes: Series | None = None
+    #: each touchdown on other ground: point (n,3) [m, world] (``disturbance/ground_step``)
+    ground_steps: Series | None = None
 
 
 def _find(topics: dict[str, str], suffix: str) -> str | None:
@@ -271,7 +276,7 @@ def _one_line(exc: BaseException) -> str:
 
 #: relative walker topic names read by :func:`read_walker_bag`
 _WANTED = ("odom", "leg1/wrench", "leg2/wrench", "leg1/touchdown", "leg2/touchdown",
-           "leg1/takeoff", "leg2/takeoff", "stride")
+           "leg1/takeoff", "leg2/takeoff", "stride", PUSH_APPLIED, GROUND_STEP_APPLIED)
 
 
 def _wanted_topics(topics: dict[str, str]) -> dict[str, str]:
@@ -405,6 +410,8 @@ def read_walker_bag(path: str | Path, allow_corrupt: bool = False,
                  is not None},
         stride=stride, walker=walker, integrity=integrity,
         run=run if n_runs > 1 else None, runs=n_runs, loss=loss,
+        pushes=series(PUSH_APPLIED, lambda m: {"dv": point(m.vector)}),
+        ground_steps=series(GROUND_STEP_APPLIED, lambda m: {"point": point(m.point)}),
     )
 
 
