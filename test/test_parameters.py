@@ -154,7 +154,8 @@ def test_strict_json_helper_writes_null_for_missing_numbers():
 
     out = _strict(dumps({"r": math.inf, "a": [math.nan, 1.0], "n": np.float64("nan"),
                          "v": np.array([1.0, np.inf])}))
-    assert out == {"r": None, "a": [None, 1.0], "n": None, "v": [1.0, None]}
+    assert out == {"schema_version": 1, "r": None, "a": [None, 1.0], "n": None,
+                   "v": [1.0, None]}
 
 
 @pytest.mark.parametrize("argv", [
