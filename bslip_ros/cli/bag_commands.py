@@ -102,6 +102,14 @@ def cmd_analyze(args: argparse.Namespace) -> int:
         text = " ".join(str(exc).split())
         raise UsageError(f"{args.bag}: cannot analyse the recorded data: "
                          f"{type(exc).__name__}: {text}") from exc
+    from bslip_ros.bags.walk_log import read_walk_log
+
+    try:  # who walked, the failure, refusals and holds: printed before the gait summary
+        walk = read_walk_log(args.bag, bag.walker)
+    except Exception as exc:  # noqa: BLE001 - the gait report stands without it
+        walk = None
+        report["walk_log_error"] = f"{type(exc).__name__}: {exc}"
+    report["walk"] = None if walk is None else walk.to_json()
     if args.plot:
         try:
             report["plots"] = plot(bag, args.plot)
@@ -111,7 +119,10 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     if args.json:
         print(dumps(report, indent=2))
     else:
-        print(format_report(report))
+        from bslip_ros.bags.walk_log import format_walk_log
+
+        lines = format_walk_log(walk) if walk is not None else []
+        print("\n".join([*lines, format_report(report)]))
     return 0
 
 
@@ -150,6 +161,18 @@ def format_report(r: dict) -> str:
                      f"drift {_fmt(e['drift'], ' J', 3)}"
                      f", max |E - E0| {_fmt(e['max_abs_deviation'], ' J', 3)} "
                      f"({_fmt(e['relative_max_abs_deviation'], '', 3)} relative)")
+    events = r.get("disturbances") or []
+    lines.append(f"disturbances: {len(events) or 'none'}"
+                 + (" (a push changes the energy)" if any(d["kind"] == "push" for d in events)
+                    else ""))
+    for d in events:
+        if d["kind"] == "push":
+            lines.append(f"  push at {d['t']:.4f} s: dv = "
+                         f"({', '.join(f'{c:.4g}' for c in d['dv'])}) m/s (world)")
+        else:
+            dh = "" if d["dh"] is None else f", dh = {d['dh'] * 1000:+.1f} mm"
+            lines.append(f"  ground step at {d['t']:.4f} s: leg {d['leg']} on ground at "
+                         f"{d['height']:.4f} m{dh}")
     for p in r.get("plots", []):
         lines.append(f"plot: {p}")
     lines.append(_loss_line(r.get("loss")))

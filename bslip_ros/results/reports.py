@@ -102,6 +102,10 @@ class BagReport(Record):
                                  "{lost: {topic: n}, total, checkpoints} (null: no simulator "
                                  "diagnostics in the bag; bslip_ros/bags/loss.py)",
                                  kind="mapping", default=None)
+    disturbances: tuple[Mapping, ...] = value(
+        "the disturbances applied, in time order: {kind: push, t, dv (m/s, world)} and "
+        "{kind: ground_step, t, leg, point (m, world), height (m), dh (m, against the stance "
+        "foot; null if unknown)} (docs/robustness.md)", kind="list")
     plots: tuple[str, ...] = value("PNG files written (--plot)", kind="list")
     lateral_deviation_world_y: tuple[float, ...] = value(
         "CoM distance from the world x axis (its world y; left positive) at each stride "
