@@ -219,3 +219,18 @@ def test_node_prefixed_p_rules_reach_namespaced_nodes_through_a_params_file():
         "/**/bslip_analyzer": {"ros__parameters": {"bag_name": "run1"}}}
     root = ["x", "--ros-args", "-p", "bslip_simulator:publish_rate:=50.0"]
     assert namespaced_node_params(root, ALL) == (root, "")  # rcl matches it in /
+
+
+def test_managed_is_read_before_the_node_exists(tmp_path):
+    from bslip_ros.parameters.ros_args import param_value
+
+    path = tmp_path / "m.yaml"
+    path.write_text("/**:\n  ros__parameters:\n    managed: false\n"
+                    "/**/bslip_simulator:\n  ros__parameters:\n    managed: true\n")
+    argv = ["x", "--ros-args", "-r", "__ns:=/robot1", "--params-file", str(path)]
+    assert param_value(argv, "bslip_simulator", "managed") is True
+    assert param_value(argv, "bslip_analyzer", "managed") is False
+    assert param_value([*argv, "-p", "managed:=false"], "bslip_simulator", "managed") is False
+    assert param_value(["x", "--ros-args", "-p", "bslip_analyzer:managed:=true"],
+                       "bslip_analyzer", "managed") is True
+    assert param_value(["x"], "bslip_simulator", "managed", False) is False

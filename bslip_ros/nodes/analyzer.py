@@ -21,13 +21,15 @@ from bslip_ros.nodes.recorder_node import PROG, RecorderNode, close_bags, execut
 from bslip_ros.nodes.runner import run_nodes
 
 
-def analyzer_factories(**kwargs: object) -> list[Callable[[], Node]]:
+def analyzer_factories(recorder_class: type[RecorderNode] = RecorderNode,
+                       **kwargs: object) -> list[Callable[[], Node]]:
     """The analyzer's node factories for :func:`~bslip_ros.nodes.runner.run_nodes`: the
-    recorder (``kwargs`` go to it), then its gait service (spinning in its own thread)."""
+    recorder (``recorder_class``, e.g. the managed one; ``kwargs`` go to it), then its gait
+    service (spinning in its own thread)."""
     built: list[RecorderNode] = []
 
     def recorder() -> RecorderNode:
-        built.append(RecorderNode(**kwargs))
+        built.append(recorder_class(**kwargs))
         return built[-1]
 
     def gait_service() -> GaitServiceNode:
@@ -39,8 +41,12 @@ def analyzer_factories(**kwargs: object) -> list[Callable[[], Node]]:
 
 
 def main(args: list[str] | None = None) -> int:
-    """Run the analyzer until SIGINT / SIGTERM; the bag is always closed. Returns exit status."""
-    return run_nodes(analyzer_factories(), PROG, args, on_exit=close_bags, executor=executor_of,
+    """Run the analyzer until SIGINT / SIGTERM; the bag is always closed. Returns exit status.
+    With ``managed: true`` the recorder is a lifecycle node (:mod:`bslip_ros.nodes.managed`)."""
+    from bslip_ros.nodes.managed import recorder_class
+
+    factories = analyzer_factories(recorder_class(sys.argv if args is None else args))
+    return run_nodes(factories, PROG, args, on_exit=close_bags, executor=executor_of,
                      description=__doc__.split("\n\n")[0])
 
 

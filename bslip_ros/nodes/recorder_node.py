@@ -53,7 +53,7 @@ from bslip_ros.bags.recorder import (
 )
 from bslip_ros.interfaces import DIAGNOSTICS
 from bslip_ros.nodes.diagnostic_names import own_statuses
-from bslip_ros.nodes.parameters import NodeParameterError, declare_node_parameters
+from bslip_ros.nodes.parameters import NodeParameterError, current, declare_node_parameters
 from bslip_ros.nodes.recorder_report import FailureReport, bag_info
 from bslip_ros.nodes.recorder_topics import (
     RecentMessages,
@@ -81,18 +81,28 @@ class RecorderNode(Node):
 
     def __init__(self, node_name: str = "bslip_analyzer", **kwargs: object) -> None:
         super().__init__(node_name, **kwargs)
+        self._declare()
+        self._setup(record=bool(self.values["record"]))
+
+    def _declare(self) -> None:
+        """Declare the parameters (and their checks); nothing else."""
         values = declare_node_parameters(self, "bslip_analyzer", self._check_node_values)
         self.values = {p.name: values[p.name] for p in ANALYZER_PARAMS}
-        self.topic_specs = [parse_topic_entry(str(e)) for e in self.values["topics"]]
+        self.recorder: BagRecorder | None = None
+        #: drain subscription queues in callbacks; only safe (and only set by the runner)
+        #: when the node spins in a SingleThreadedExecutor
+        self.drain = False
         self.add_post_set_parameters_callback(self._after_set)
 
+    def _setup(self, record: bool) -> None:
+        """Subscribe to the topics, create the services and the timer; ``record``: open a bag
+        now (NodeParameterError when it cannot be opened)."""
+        self.values = current(self, ANALYZER_PARAMS)
+        self.topic_specs = [parse_topic_entry(str(e)) for e in self.values["topics"]]
         self.recorder: BagRecorder | None = None
         self.last_bag: Path | None = None
         self.received: dict[str, int] = {}
         self.write_errors = 0
-        #: drain subscription queues in callbacks; only safe (and only set by the runner)
-        #: when the node spins in a SingleThreadedExecutor
-        self.drain = False
         self._takers: list[tuple[list, type, object]] = []  # (subscription holder, cls, record)
         self.last_stamp_ns: int | None = None
         self._walker_pending = True  # write /bslip/walker at the next recorded stamp
@@ -121,7 +131,7 @@ class RecorderNode(Node):
         self.create_service(Trigger, "~/start_recording", self._srv_start, qos_profile=qos)
         self.create_service(Trigger, "~/stop_recording", self._srv_stop, qos_profile=qos)
         self.create_timer(0.05, self._tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
-        if self.values["record"]:
+        if record:
             ok, msg = self.start_recording()
             if not ok:
                 self.destroy_node()

@@ -88,17 +88,32 @@ class SimulatorNode(Node):
 
     def __init__(self, node_name: str = "bslip_simulator", **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
-        values = declare_node_parameters(self, "bslip_simulator", self._check_update)
-        self._walker_values = {p.name: values[p.name] for p in WALKER_PARAMS}
-        self.walker_params = walker_from_values(self._walker_values)
-        self.cfg: dict[str, Value] = {p.name: values[p.name] for p in SIMULATOR_PARAMS}
-        self.noise_cfg: dict[str, Value] = {p.name: values[p.name] for p in NOISE_PARAMS}
+        self._declare()
+        self._setup()
+
+    #: walking (a managed node: between activate and deactivate; bslip_ros.nodes.managed)
+    active = True
+
+    def _declare(self) -> None:
+        """Declare the parameters (and their checks); nothing else."""
+        declare_node_parameters(self, "bslip_simulator", self._check_update)
         #: the process should end (shutdown_on_done after max_strides or a failure)
         self.finished = False
         #: every reliable subscriber acknowledged everything (set by the runner's linger)
         self.all_acked: bool | None = None
-        self.periodic = None  # PeriodicSolution of the start, when start = periodic
         self.walk: PacedWalk | None = None
+        self.out: WalkPublisher | None = None
+
+    def _setup(self) -> None:
+        """Build the walker from the current parameters, solve and check its start, create the
+        publishers, subscriptions, services and timers (StartupError if the start state
+        cannot be made)."""
+        self._walker_values = current(self, WALKER_PARAMS)
+        self.walker_params = walker_from_values(self._walker_values)
+        self.cfg: dict[str, Value] = current(self, SIMULATOR_PARAMS)
+        self.noise_cfg: dict[str, Value] = current(self, NOISE_PARAMS)
+        self.periodic = None  # PeriodicSolution of the start, when start = periodic
+        self.walk = None
         #: gait checks of walker updates (start = periodic), in a worker thread
         self.updates = WalkerUpdates(self._walker_values)
         self.frame = str(self.cfg["frame_id"])
@@ -133,7 +148,7 @@ class SimulatorNode(Node):
     def _check_update(self, values: Mapping[str, Value], changed: frozenset,
                       startup: bool) -> str | None:
         """Run-time checks beyond the spec and the core (start-up: ``_start`` checks)."""
-        if startup or not changed - _WALKER_NAMES:
+        if startup or not changed - _WALKER_NAMES or self.walk is None:
             return None
         if values["start"] == "xc" or "start_xc" in changed:
             try:
@@ -251,7 +266,7 @@ class SimulatorNode(Node):
     def _tick(self) -> None:
         if self.updates.pending:
             self._finish_updates()
-        if self.finished:
+        if self.finished or not self.active:
             return
         walk, now = self.walk, time.monotonic()
         if walk.hold is Hold.SUBSCRIBERS:
@@ -323,25 +338,34 @@ class SimulatorNode(Node):
                                          "walker_updates_refused": str(self.updates.refused)})
 
     def _publish_diagnostics(self) -> None:
+        if not self.active:
+            self._diag(DiagnosticStatus.OK, "inactive (lifecycle): activate to walk")
+            return
         self._diag(*self.out.walk_summary(self.walk, self._missing_subscribers))
 
     def destroy_node(self) -> None:
         """Print the publication counts (one JSON line on stderr) and whether every reliable
         subscriber acknowledged them (``all_acked``, set by the runner's linger; ``None`` if
         it did not run), then destroy the node."""
-        print(f"[{self.get_name()}] published per topic: "
-              f"{json.dumps(self.out.published, sort_keys=True)}", file=sys.stderr, flush=True)
-        print(f"[{self.get_name()}] all acknowledged: "
-              f"{json.dumps(self.all_acked)}", file=sys.stderr, flush=True)
-        self.updates.shutdown()
+        if self.out is not None:
+            print(f"[{self.get_name()}] published per topic: "
+                  f"{json.dumps(self.out.published, sort_keys=True)}", file=sys.stderr,
+                  flush=True)
+            print(f"[{self.get_name()}] all acknowledged: "
+                  f"{json.dumps(self.all_acked)}", file=sys.stderr, flush=True)
+            self.updates.shutdown()
         super().destroy_node()
 
 
 def main(args: list[str] | None = None) -> int:
     """``bslip-simulator`` / ``ros2 run bslip_ros simulator``; the exit status is
     EXIT_WALK_FAILED (:mod:`bslip_ros.exit_codes`) with the reason on stderr when the walk
-    failed under ``shutdown_on_done``."""
-    return run_nodes([SimulatorNode], PROG, args, description=__doc__.split("\n\n")[0])
+    failed under ``shutdown_on_done``. With ``managed: true`` the node is a lifecycle node
+    (:mod:`bslip_ros.nodes.managed`)."""
+    from bslip_ros.nodes.managed import simulator_factory
+
+    node_class = simulator_factory(sys.argv if args is None else args)
+    return run_nodes([node_class], PROG, args, description=__doc__.split("\n\n")[0])
 
 
 if __name__ == "__main__":

@@ -52,6 +52,9 @@ SIMULATOR_PARAMS: tuple[Param, ...] = (
           "turn", low=1, high=100000),
     Param("diagnostics_period", 1.0, "wall time between periodic diagnostics",
           low=0.05, high=3600.0, unit="s"),
+    Param("managed", False, "start as a lifecycle node (unconfigured): configure builds, "
+          "checks and solves the walker, activate walks, deactivate pauses, cleanup resets "
+          "(docs/nodes.md 'Managed nodes')", read_only=True),
 )
 
 #: the simulator's motor noise (bslip_ros.analysis.noise, docs/veer.md): per-step leg parameter
@@ -109,6 +112,9 @@ ANALYZER_PARAMS: tuple[Param, ...] = (
           choices=("single", "events"), read_only=True),
     Param("topics", DEFAULT_TOPICS, "recorded topics: walker topic names (relative to the "
           "namespace) or 'name:pkg/msg/Type'", read_only=True),
+    Param("managed", False, "start the recorder as a lifecycle node (unconfigured): "
+          "configure subscribes, activate records (a new bag), deactivate closes the bag, "
+          "cleanup resets (docs/nodes.md 'Managed nodes')", read_only=True),
 )
 
 HEARTBEAT_PARAMS: tuple[Param, ...] = (

@@ -361,21 +361,37 @@ def _namespace_hint(block: str, name: str) -> str:
 WALKER_CLOCK_REMAP = ("-r", "/clock:=clock")
 
 
-def with_walker_clock(argv: Sequence[str]) -> list[str]:
-    """``argv`` plus ``--ros-args -r /clock:=clock`` unless it remaps ``/clock`` itself (the
-    user's choice wins: ``-r /clock:=/sim/clock``, ``-r bslip_simulator:/clock:=...``)."""
-    args = list(argv)
+def _rules(argv: Sequence[str], options: tuple[str, ...]) -> list[tuple[int, str, str, str]]:
+    """(index of the option, node prefix or "", name, value) of every ``options`` rule
+    ``[node:]name:=value`` inside ``--ros-args`` sections of ``argv``."""
+    out = []
     inside = False
-    for i, arg in enumerate(args):
+    for i, arg in enumerate(argv):
         if arg == "--ros-args":
             inside = True
         elif arg == "--":
             inside = False
-        elif inside and arg in ("-r", "--remap") and i + 1 < len(args):
-            left = args[i + 1].split(":=", 1)[0]
-            if left.rpartition(":")[2] in ("/clock", "clock"):
-                return args
-    return [*args, "--ros-args", *WALKER_CLOCK_REMAP]
+        elif inside and arg in options and i + 1 < len(argv) and ":=" in argv[i + 1]:
+            left, value = argv[i + 1].split(":=", 1)
+            node, _, name = left.rpartition(":")
+            out.append((i, node, name, value))
+    return out
+
+
+def _yaml_value(text: str) -> object:
+    """A ``-p`` value as rcl reads it (YAML), the text itself if it is no YAML."""
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError:
+        return text
+
+
+def with_walker_clock(argv: Sequence[str]) -> list[str]:
+    """``argv`` plus ``--ros-args -r /clock:=clock`` unless it remaps ``/clock`` itself (the
+    user's choice wins: ``-r /clock:=/sim/clock``, ``-r bslip_simulator:/clock:=...``)."""
+    if any(name in ("/clock", "clock") for _, _, name, _ in _rules(argv, ("-r", "--remap"))):
+        return list(argv)
+    return [*argv, "--ros-args", *WALKER_CLOCK_REMAP]
 
 
 def namespaced_node_params(argv: Sequence[str], nodes: Sequence[str]) -> tuple[list[str], str]:
@@ -388,31 +404,33 @@ def namespaced_node_params(argv: Sequence[str], nodes: Sequence[str]) -> tuple[l
     ros = parse_ros_args(argv)
     fqns = {node: node_fqn(node, ros.remaps) for node in nodes}
     moved: dict[str, dict[str, object]] = {}
-    out: list[str] = []
-    args = list(argv)
-    inside = False
-    i = 0
-    while i < len(args):
-        arg = args[i]
-        if arg == "--ros-args":
-            inside = True
-        elif arg == "--":
-            inside = False
-        elif inside and arg in ("-p", "--param") and i + 1 < len(args) and ":=" in args[i + 1]:
-            left, value = args[i + 1].split(":=", 1)
-            node, _, name = left.rpartition(":")
-            if node in fqns and fqns[node] != f"/{node}":
-                try:
-                    parsed = yaml.safe_load(value)
-                except yaml.YAMLError:
-                    parsed = value
-                moved.setdefault(f"/**/{node}", {})[name] = parsed
-                i += 2
-                continue
-        out.append(arg)
-        i += 1
+    dropped: set[int] = set()
+    for i, node, name, value in _rules(argv, ("-p", "--param")):
+        if node in fqns and fqns[node] != f"/{node}":
+            moved.setdefault(f"/**/{node}", {})[name] = _yaml_value(value)
+            dropped |= {i, i + 1}
+    out = [arg for i, arg in enumerate(argv) if i not in dropped]
     if not moved:
         return out, ""
     text = yaml.safe_dump({block: {"ros__parameters": values} for block, values in moved.items()},
                           default_flow_style=False)
     return out, text
+
+
+def param_value(argv: Sequence[str], node: str, name: str, default: object = None) -> object:
+    """The value ``argv`` gives parameter ``name`` of our node ``node`` (as rcl will: the
+    params files in order, a later matching block winning, then ``-p name:=v`` and
+    ``-p node:name:=v``), or ``default``; read before the node exists (e.g. ``managed``,
+    which decides the node's class). Files are assumed checked (:func:`check_ros_args`)."""
+    ros = parse_ros_args(argv)
+    fqn = node_fqn(node, ros.remaps)
+    value = default
+    for path in ros.params_files:
+        for block, params in load_params_file(path):
+            values = _values(params)
+            if name in values and _pattern(block).match(fqn):
+                value = values[name]
+    for _, target, key, text in _rules(argv, ("-p", "--param")):
+        if key == name and target in ("", node):
+            value = _yaml_value(text)
+    return value
