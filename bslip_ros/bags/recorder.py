@@ -35,6 +35,7 @@ import shutil
 import struct
 import time
 import zlib
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -562,17 +563,27 @@ class BagRecorder:
         """A string stored in metadata.yaml's ``custom_data`` (lost on a hard kill)."""
         self._writer.set_custom_data(key, value)
 
-    def add_topic(self, topic: str, msgtype: str, typestore=None) -> None:  # noqa: ANN001
+    def add_topic(self, topic: str, msgtype: str, typestore=None,  # noqa: ANN001
+                  offered_qos: Sequence = ()) -> None:
         """Register ``topic`` (absolute name) with ``msgtype`` (e.g. ``nav_msgs/msg/Odometry``),
-        a type of ``typestore`` (default: :data:`TYPESTORE`)."""
+        a type of ``typestore`` (default: :data:`TYPESTORE`); ``offered_qos``: the QoS its
+        publishers offer (rosbags ``Qos``: metadata.yaml ``offered_qos_profiles``)."""
         if topic in self._connections:
             if self._types[topic] != msgtype:
                 raise ValueError(f"topic {topic} already recorded as {self._types[topic]}")
             return
         self._connections[topic] = self._writer.add_connection(
-            topic, msgtype, typestore=TYPESTORE if typestore is None else typestore)
+            topic, msgtype, typestore=TYPESTORE if typestore is None else typestore,
+            offered_qos_profiles=tuple(offered_qos))
         self._types[topic] = msgtype
         self.counts[topic] = 0
+
+    def offer(self, topic: str, offered_qos: Sequence) -> None:
+        """The QoS of ``topic``'s publishers, if none was known when it was added (a publisher
+        that appeared later); written into metadata.yaml at :meth:`close`."""
+        profiles = self._connections[topic].ext.offered_qos_profiles
+        if not profiles:
+            profiles.extend(offered_qos)
 
     def topic_type(self, topic: str) -> str:
         return self._types[topic]

@@ -10,7 +10,10 @@
   the replayed walker topics only (``/clock`` too with ``--wait-clock-subscribers M``), and
   ``--delay``), but
   TRANSIENT_LOCAL for ``leg{N}/swing`` and ``leg{N}/placement`` as live
-  (:mod:`bslip_ros.nodes.topic_qos`); before exiting it waits (<= 30 s) until every
+  (:mod:`bslip_ros.nodes.topic_qos`) - or, when the bag holds them, with the QoS the
+  recorded publishers offered (``offered_qos_profiles``: their reliability and durability,
+  :func:`bslip_ros.nodes.bag_qos.replay_qos`); a namespaced walker's ``<ns>/clock`` is
+  regenerated under its own name; before exiting it waits (<= 30 s) until every
   subscriber has acknowledged every message.
 - ``analyze-bag BAG [--json] [--plot DIR] [--allow-corrupt] [--run N]``: offline gait report,
   no ROS graph (:func:`bslip_ros.bags.analysis.analyze`); PNGs of the top-view path and the
@@ -39,6 +42,7 @@ from pathlib import Path
 
 from bslip_ros.cli.errors import UsageError
 from bslip_ros.cli.jsonout import dumps
+from bslip_ros.interfaces import CLOCK_TYPE
 
 #: KEEP_LAST depth of the replay's publishers: its reliable writers' repair window (5 s of a
 #: 1 kHz topic at --rate 1), as the simulator's ``qos_depth``
@@ -257,7 +261,7 @@ def _replayed_topics(path: Path, scan, reader, args: argparse.Namespace):  # noq
                                        "time order)")
     if problem is not None:
         raise UsageError(problem)
-    topics = sorted({c.topic for c in reader.connections if c.topic != "/clock"})
+    topics = sorted({c.topic for c in reader.connections if c.msgtype != CLOCK_TYPE})
     if args.topics is None:  # the recorder's own metadata topic is replayed only on request
         from bslip_ros.bags.recorder import WALKER_INFO_TOPIC
 
@@ -295,27 +299,34 @@ def _replay(reader, args: argparse.Namespace, chosen: set[str],  # noqa: ANN001
     from rclpy.executors import ExternalShutdownException
     from rosgraph_msgs.msg import Clock
 
+    from bslip_ros.nodes.bag_qos import replay_qos
     from bslip_ros.nodes.topic_qos import stream_qos, topic_qos
 
     conns = [c for c in reader.connections if c.topic in chosen]
+    # a namespaced walker's bag has its own <ns>/clock: regenerated under that name
+    clocks = sorted({c.topic for c in reader.connections if c.msgtype == CLOCK_TYPE})
+    clock_topic = clocks[0] if len(clocks) == 1 else "/clock"
 
     rclpy.init(args=[sys.argv[0]])
     node = rclpy.create_node("bslip_replay")
     # KEEP_LAST REPLAY_DEPTH: a reliable writer can resend only what its history still holds;
-    # each topic with its live durability (the recorder reads swing/placement TRANSIENT_LOCAL)
+    # each topic with the QoS its publishers offered when it was recorded (the bag's
+    # offered_qos_profiles, as ros2 bag play), else its live QoS (topic_qos)
     pubs = {}
     for c in conns:
         if c.topic not in pubs:
-            pubs[c.topic] = node.create_publisher(classes[c.topic], c.topic,
-                                                  topic_qos(c.topic, REPLAY_DEPTH))
-    clock_pub = None if args.no_clock else node.create_publisher(Clock, "/clock",
+            recorded = list(getattr(c.ext, "offered_qos_profiles", None) or ())
+            pubs[c.topic] = node.create_publisher(
+                classes[c.topic], c.topic,
+                replay_qos(recorded, REPLAY_DEPTH, topic_qos(c.topic, REPLAY_DEPTH)))
+    clock_pub = None if args.no_clock else node.create_publisher(Clock, clock_topic,
                                                                 stream_qos(REPLAY_DEPTH))
-    waited = dict(pubs) if clock_pub is None else {**pubs, "/clock": clock_pub}
+    waited = dict(pubs) if clock_pub is None else {**pubs, clock_topic: clock_pub}
     count = 0
     try:
         wanted = {t: args.wait_subscribers for t in pubs}
         if clock_pub is not None and args.wait_clock_subscribers:
-            wanted["/clock"] = args.wait_clock_subscribers
+            wanted[clock_topic] = args.wait_clock_subscribers
         wanted = {t: n for t, n in wanted.items() if n > 0}
         if wanted:
             deadline = time.monotonic() + 30.0

@@ -63,7 +63,7 @@ from bslip_ros.model import WalkerParams
 from bslip_ros.nodes import messages as m
 from bslip_ros.nodes.parameters import Value, declare_node_parameters
 from bslip_ros.nodes.runner import run_nodes
-from bslip_ros.nodes.topic_qos import contract_qos
+from bslip_ros.nodes.topic_qos import contract_qos, overridable
 from bslip_ros.nodes.walker_params import policy_from_values, walker_from_values, walker_values
 from bslip_ros.session import SwingRequest, frame_name
 
@@ -166,9 +166,10 @@ class ControllerNode(Node):
 
         # requests and answers alike: reliable, KEEP_LAST qos_depth, TRANSIENT_LOCAL
         qos = contract_qos(int(self.cfg["qos_depth"]))
-        self.pub_placement = {leg: self.create_publisher(Vector3Stamped,
-                                                         io.placement_topic(leg), qos)
-                              for leg in io.LEGS}
+        # (a fresh profile per publisher: an override changes the profile it is given)
+        self.pub_placement = {leg: self.create_publisher(
+            Vector3Stamped, io.placement_topic(leg), contract_qos(int(self.cfg["qos_depth"])),
+            qos_overriding_options=overridable()) for leg in io.LEGS}
         for leg in io.LEGS:
             self.create_subscription(Odometry, io.swing_topic(leg),
                                      lambda msg, leg=leg: self._on_request(leg, msg), qos)

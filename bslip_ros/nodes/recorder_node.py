@@ -52,6 +52,7 @@ from bslip_ros.bags.recorder import (
     header_stamp_ns,
 )
 from bslip_ros.interfaces import DIAGNOSTICS
+from bslip_ros.nodes.bag_qos import offered_profiles
 from bslip_ros.nodes.diagnostic_names import own_statuses
 from bslip_ros.nodes.parameters import NodeParameterError, current, declare_node_parameters
 from bslip_ros.nodes.recorder_report import FailureReport, bag_info
@@ -63,6 +64,7 @@ from bslip_ros.nodes.recorder_topics import (
 )
 from bslip_ros.nodes.runner import run_nodes
 from bslip_ros.nodes.service_qos import service_qos
+from bslip_ros.nodes.topic_qos import overridable
 from bslip_ros.nodes.walker_params import walker_from_values, walker_values
 from bslip_ros.parameters.nodes import ANALYZER_PARAMS
 
@@ -116,10 +118,13 @@ class RecorderNode(Node):
             recent = RecentMessages() if len(readers) > 1 else None
             for qos, events in readers:
                 holder: list = []
+                # qos_overrides.<topic>.subscription[_transient_local|_volatile].<policy>
+                entity = qos.durability.name.lower() if len(readers) > 1 else None
                 sub = self.create_subscription(
                     msg_class(msgtype), name,
                     self._make_callback(topic, msgtype, holder, recent), qos,
-                    raw=True, event_callbacks=events)
+                    raw=True, event_callbacks=events,
+                    qos_overriding_options=overridable(entity))
                 holder.append(sub)
                 self.subs.append(sub)
             self.topic_types[topic] = msgtype
@@ -236,7 +241,7 @@ class RecorderNode(Node):
                                  chunk_bytes=chunk_bytes,
                                  chunk_seconds=float(self.values["chunk_seconds"]))
                 for topic, msgtype in self.topic_types.items():
-                    rec.add_topic(topic, msgtype)
+                    rec.add_topic(topic, msgtype, offered_qos=offered_profiles(self, topic))
                 rec.add_topic(WALKER_INFO_TOPIC, WALKER_INFO_TYPE)
             except Exception as exc:  # noqa: BLE001 - any reason is an answer, never a crash
                 kind = "" if isinstance(exc, (BagNameError, StorageError, OSError)) \
@@ -286,6 +291,8 @@ class RecorderNode(Node):
                 return False, "not recording"
             failed = None
             try:
+                for topic in self.topic_types:  # publishers that appeared after the start
+                    rec.offer(topic, offered_profiles(self, topic))
                 if self._walker_pending and self.last_stamp_ns is not None:
                     self.recorder = rec
                     self._write_walker(self.last_stamp_ns)

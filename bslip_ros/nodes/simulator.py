@@ -56,7 +56,7 @@ from bslip_ros.nodes.parameters import Value, checked_walker, current, declare_n
 from bslip_ros.nodes.runner import StartupError, run_nodes
 from bslip_ros.nodes.service_qos import service_qos
 from bslip_ros.nodes.simulator_publish import WalkPublisher
-from bslip_ros.nodes.topic_qos import stream_qos
+from bslip_ros.nodes.topic_qos import overridable, stream_qos
 from bslip_ros.nodes.walker_params import WALKER_PARAMS, walker_from_values
 from bslip_ros.parameters.nodes import NOISE_PARAMS, SIMULATOR_PARAMS
 from bslip_ros.session import (
@@ -121,11 +121,11 @@ class SimulatorNode(Node):
                                  int(self.cfg["trail_length"]))
         # VOLATILE on purpose (the controller writes TRANSIENT_LOCAL): a (re)started simulator
         # must not be handed old answers, only those sent after it matched (to its requests)
-        place_qos = stream_qos(int(self.cfg["qos_depth"]))
         for leg in io.LEGS:
             self.create_subscription(Vector3Stamped, io.placement_topic(leg),
                                      lambda msg, leg=leg: self._on_placement(leg, msg),
-                                     place_qos)
+                                     stream_qos(int(self.cfg["qos_depth"])),
+                                     qos_overriding_options=overridable())
         self.create_service(Trigger, "~/reset", self._on_reset, qos_profile=service_qos())
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._timer = None

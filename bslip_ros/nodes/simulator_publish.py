@@ -33,7 +33,7 @@ from visualization_msgs.msg import MarkerArray
 from bslip_ros import interfaces as io
 from bslip_ros.nodes import messages as m
 from bslip_ros.nodes.diagnostic_names import hardware_id
-from bslip_ros.nodes.topic_qos import stream_qos, topic_qos
+from bslip_ros.nodes.topic_qos import overridable, stream_qos, topic_qos
 from bslip_ros.session import (
     EventKind,
     EventRecord,
@@ -68,13 +68,14 @@ class WalkPublisher:
         # diagnostics and /clock keep ``depth`` too (the writer's history is its repair
         # window); /clock stays compatible with rclpy's best-effort depth-1 time-source
         # subscriber
-        markers = stream_qos(min(depth, MARKERS_DEPTH))
         self.pubs: dict[str, Publisher] = {}
         #: messages published per topic (absolute name)
         self.published: dict[str, int] = {}
         for topic, kind in io.SIMULATOR_TOPICS.items():
-            qos = markers if topic == io.MARKERS else topic_qos(topic, depth)
-            pub = node.create_publisher(MESSAGE_CLASSES[kind], topic, qos)
+            qos = stream_qos(min(depth, MARKERS_DEPTH)) if topic == io.MARKERS \
+                else topic_qos(topic, depth)  # (fresh: an override changes the profile)
+            pub = node.create_publisher(MESSAGE_CLASSES[kind], topic, qos,
+                                        qos_overriding_options=overridable())
             self.pubs[topic] = pub
             self.published[pub.topic_name] = 0
         self.stride_poses: deque[PoseStamped] = deque(maxlen=100_000)

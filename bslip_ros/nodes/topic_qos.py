@@ -12,11 +12,27 @@ Every writer and recorder of the walker's topics is RELIABLE with a KEEP_LAST hi
   must be at least the requested one), so every writer of these topics uses
   :func:`contract_qos`;
 - every other topic is VOLATILE (:func:`stream_qos`).
+
+Every one of these is overridable per topic and entity (rclpy's ``QoSOverridingOptions``,
+:func:`overridable`): ``qos_overrides.<topic>.<publisher|subscription>[_<id>].<policy>``
+with policy ``history``, ``depth``, ``reliability``, ``durability`` (topic = the fully
+qualified name, e.g. ``qos_overrides./robot1/odom.publisher.reliability: best_effort``: the
+500 Hz streams may be offered best-effort; then the recorder's subscription must ask for
+best-effort too, ``...odom.subscription.reliability: best_effort``, or it does not match).
+A bad override is refused at start-up (:mod:`bslip_ros.parameters.ros_args`, exit 2).
 """
 
 from __future__ import annotations
 
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    QoSPolicyKind,
+    QoSProfile,
+    ReliabilityPolicy,
+)
+from rclpy.qos_overriding_options import QoSOverridingOptions
 
 from bslip_ros.interfaces import is_transient_local
 
@@ -39,3 +55,22 @@ def topic_qos(name: str, depth: int) -> QoSProfile:
     """The QoS of the walker topic ``name`` (any namespace): :func:`contract_qos` for the
     placement contract's topics, else :func:`stream_qos`."""
     return contract_qos(depth) if is_transient_local(name) else stream_qos(depth)
+
+
+#: the QoS policies a user may override on every walker topic
+OVERRIDABLE = (QoSPolicyKind.HISTORY, QoSPolicyKind.DEPTH, QoSPolicyKind.RELIABILITY,
+               QoSPolicyKind.DURABILITY)
+
+
+def _valid(qos: QoSProfile) -> SetParametersResult:
+    if qos.history == HistoryPolicy.KEEP_LAST and qos.depth < 1:
+        return SetParametersResult(successful=False,
+                                   reason=f"depth = {qos.depth}: KEEP_LAST needs depth >= 1")
+    return SetParametersResult(successful=True)
+
+
+def overridable(entity_id: str | None = None) -> QoSOverridingOptions:
+    """``qos_overriding_options`` of a walker publisher or subscription: history, depth,
+    reliability and durability from ``qos_overrides.<topic>...`` (module docstring);
+    ``entity_id`` tells two readers of one topic apart (``subscription_<id>``)."""
+    return QoSOverridingOptions(OVERRIDABLE, callback=_valid, entity_id=entity_id)
