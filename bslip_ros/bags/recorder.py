@@ -578,13 +578,6 @@ class BagRecorder:
         self._types[topic] = msgtype
         self.counts[topic] = 0
 
-    def offer(self, topic: str, offered_qos: Sequence) -> None:
-        """The QoS of ``topic``'s publishers, if none was known when it was added (a publisher
-        that appeared later); written into metadata.yaml at :meth:`close`."""
-        profiles = self._connections[topic].ext.offered_qos_profiles
-        if not profiles:
-            profiles.extend(offered_qos)
-
     def topic_type(self, topic: str) -> str:
         return self._types[topic]
 

@@ -11,8 +11,8 @@ Levels as diagnostic_aggregator reads them: OK (walking, waiting for subscribers
 WARN (a refused placement or parameter update: the walk goes on), ERROR (a failed walk, an
 overdue placement, a storage failure); STALE is left to the aggregator (no update).
 
-A recorder keeps only its own walker's statuses (:func:`own_statuses`): a bag of
-``/robot1`` holds no ``/robot2`` diagnostics although both are on one topic.
+A recorder keeps no other walker's statuses (:func:`own_statuses`): a bag of ``/robot1``
+holds no ``/robot2`` diagnostics although both are on one topic.
 """
 
 from __future__ import annotations
@@ -35,8 +35,9 @@ def hardware_id(node: Node) -> str:
 
 
 def own_statuses(node: Node) -> Callable[[bytes], bool]:
-    """A filter of serialized DiagnosticArray messages: True when one of its statuses is of
-    ``node``'s walker (``hardware_id`` = its namespace)."""
+    """A filter of serialized DiagnosticArray messages: False only when every status is of
+    another walker (a ``hardware_id`` that is a namespace, ``/...``, not ``node``'s); a
+    status of this walker or of no walker (another package's, a test's) is kept."""
     mine = hardware_id(node)
 
     def keep(data: bytes) -> bool:
@@ -44,6 +45,7 @@ def own_statuses(node: Node) -> Callable[[bytes], bool]:
             msg = deserialize_message(data, DiagnosticArray)
         except Exception:  # noqa: BLE001 - not ours to judge: record it
             return True
-        return any(s.hardware_id == mine for s in msg.status)
+        return not msg.status or any(
+            s.hardware_id == mine or not s.hardware_id.startswith("/") for s in msg.status)
 
     return keep

@@ -3,7 +3,10 @@
 Subscribes (``raw=True``: serialized CDR bytes, no deserialization) to the configured
 topics with their known types (no graph polling; readers and QoS:
 :mod:`bslip_ros.nodes.recorder_topics`) and writes every message into a rosbag2 v9 directory
-``output_dir/<bag_name or UTC start time>/`` (metadata.yaml + .mcap) with the message's
+``output_dir/<bag_name or UTC start time>/`` (metadata.yaml + .mcap; each topic registered
+at its first message, when its publishers' offered QoS is known, the silent ones 2 s after
+the start)
+with the message's
 header stamp (sim time) as bag timestamp (:mod:`bslip_ros.bags.recorder`). KEEP_LAST
 ``qos_depth`` (default 5000 = 5 s of slack per topic at 1 kHz).
 Messages are written in the subscription callback (a pre-serialized write costs ~10 us);
@@ -31,6 +34,7 @@ from __future__ import annotations
 import json
 import sys
 import threading
+import time
 from pathlib import Path
 
 from rclpy.clock import Clock, ClockType
@@ -74,6 +78,9 @@ PROG = "bslip-analyzer"
 #: space": a bag that would fail at once is not worth opening)
 MIN_FREE_CHUNKS = 4
 
+#: s (wall) after a bag's start when the topics without a message yet are registered in it
+SILENT_TOPICS_S = 2.0
+
 #: Extra messages a callback takes from its subscription's queue (SingleThreadedExecutor).
 DRAIN_BATCH = 16
 
@@ -91,6 +98,7 @@ class RecorderNode(Node):
         values = declare_node_parameters(self, "bslip_analyzer", self._check_node_values)
         self.values = {p.name: values[p.name] for p in ANALYZER_PARAMS}
         self.recorder: BagRecorder | None = None
+        self._silent_due: float | None = None
         #: drain subscription queues in callbacks; only safe (and only set by the runner)
         #: when the node spins in a SingleThreadedExecutor
         self.drain = False
@@ -188,6 +196,8 @@ class RecorderNode(Node):
                 if rec is not None:
                     with self._lock:
                         if self.recorder is not None:
+                            if topic not in rec.counts:  # its first message in this bag
+                                self._add_topic(rec, topic)
                             if self._walker_pending:
                                 self._write_walker(stamp)
                             rec.write(topic, stamp, data)
@@ -213,6 +223,12 @@ class RecorderNode(Node):
                     record(taken[0])
 
         return callback
+
+    def _add_topic(self, rec: BagRecorder, topic: str) -> None:
+        """Register ``topic`` in the bag at its first message (or at close), when its
+        publishers are known: their QoS goes into the bag (``offered_qos_profiles``, as
+        rosbag2 writes it; ``bslip replay`` offers it again)."""
+        rec.add_topic(topic, self.topic_types[topic], offered_qos=offered_profiles(self, topic))
 
     def _walker_json(self) -> str:
         values = walker_values(self)
@@ -240,8 +256,6 @@ class RecorderNode(Node):
                                  min_free_bytes=MIN_FREE_CHUNKS * chunk_bytes,
                                  chunk_bytes=chunk_bytes,
                                  chunk_seconds=float(self.values["chunk_seconds"]))
-                for topic, msgtype in self.topic_types.items():
-                    rec.add_topic(topic, msgtype, offered_qos=offered_profiles(self, topic))
                 rec.add_topic(WALKER_INFO_TOPIC, WALKER_INFO_TYPE)
             except Exception as exc:  # noqa: BLE001 - any reason is an answer, never a crash
                 kind = "" if isinstance(exc, (BagNameError, StorageError, OSError)) \
@@ -253,6 +267,9 @@ class RecorderNode(Node):
             self.failure.clear()
             self._walker_pending = True
             self.last_bag = path
+            # topics still without a message then are registered (with the QoS of whatever
+            # publishers they have by then) SILENT_TOPICS_S after the start
+            self._silent_due = time.monotonic() + SILENT_TOPICS_S
         self.get_logger().info(f"recording {len(self.topic_types)} topics into {path}")
         return True, json.dumps({"bag": str(path), "topics": sorted(self.topic_types)})
 
@@ -291,8 +308,9 @@ class RecorderNode(Node):
                 return False, "not recording"
             failed = None
             try:
-                for topic in self.topic_types:  # publishers that appeared after the start
-                    rec.offer(topic, offered_profiles(self, topic))
+                for topic in self.topic_types:  # the topics that had no message
+                    if topic not in rec.counts:
+                        self._add_topic(rec, topic)
                 if self._walker_pending and self.last_stamp_ns is not None:
                     self.recorder = rec
                     self._write_walker(self.last_stamp_ns)
@@ -317,6 +335,11 @@ class RecorderNode(Node):
             try:
                 with self._lock:
                     if self.recorder is not None:
+                        if self._silent_due is not None and time.monotonic() >= self._silent_due:
+                            self._silent_due = None  # (a bag torn by kill -9 lists them too)
+                            for topic in self.topic_types:
+                                if topic not in rec.counts:
+                                    self._add_topic(rec, topic)
                         rec.tick()
             except StorageError as exc:
                 self._storage_failed(rec, exc)
