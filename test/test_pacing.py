@@ -17,6 +17,7 @@ import pytest
 
 from bslip_ros.model import BO, find_periodic, reference_walker
 from bslip_ros.parameters.walker import WALKER_PARAMS, walker_from_values
+from bslip_ros.results import GaitMonitor
 from bslip_ros.session import (
     FailureRecord,
     PlacementRecord,
@@ -38,7 +39,6 @@ from bslip_ros.session.pacing import (
     PacedWalk,
     stamp_ns,
 )
-from bslip_ros.session.radius import RadiusMonitor
 from bslip_ros.session.start import StartError, check_gait, start_walker
 from bslip_ros.session.updates import WalkerUpdates
 
@@ -102,7 +102,21 @@ def test_time_offset_only_grows_once_stamps_are_out(straight):
     assert walk.last_ns == stamp_ns(walk.last_t, 100.0)
 
 
-def test_a_missing_placement_is_held_reported_once_and_precisely(straight):
+def test_time_offset_cannot_move_status_stamps_back_during_a_hold(straight):
+    """Issue 24: a status published during the subscriber hold (nothing released yet) is
+    stamped too; a lower time_offset afterwards would send /diagnostics back in time."""
+    walk = _walk(straight, time_offset=100.0)
+    walk.hold_for_subscribers("odom has 0 of 1 subscribers", 0.0)
+    first = walk.status_stamp()
+    assert first == stamp_ns(0.0, 100.0) and walk.last_ns < 0
+    reason = walk.offset_refusal(50.0)
+    assert reason is not None and "backwards" in reason and "100" in reason, reason
+    assert walk.offset_refusal(150.0) is None
+    walk.configure({"time_offset": 150.0})
+    assert walk.status_stamp() > first  # and every later status stamp only grows
+
+
+def test_a_missing_placement_is_held_and_reported_precisely_while_it_lasts(straight):
     walk = _walk(straight, policy=None, command_timeout=1.0, lockstep=True)
     items = list(walk.release(0.0))
     request = next(i for i in items if isinstance(i, SwingRequest))
@@ -111,8 +125,16 @@ def test_a_missing_placement_is_held_reported_once_and_precisely(straight):
     assert not [i for i in walk.release(0.5) if isinstance(i, HoldOverdue)]
     overdue = [i for i in walk.release(1.5) if isinstance(i, HoldOverdue)]
     assert len(overdue) == 1 and "has arrived yet" in overdue[0].why
-    assert "leg 2" in walk.reason and "within 1 s" in walk.reason
-    assert not list(walk.release(3.0))  # reported once per hold
+    # the leg, the request's own stamp, how long it has waited, the last answer
+    assert str(overdue[0]) == (f"no placement for the leg-2 swing request stamped 0.000 s "
+                               f"(model time t = {request.t:.4f} s) after 1.5 s; last "
+                               "answer: no placement for leg 2 has arrived yet")
+    assert walk.reason == str(overdue[0])
+    assert not list(walk.release(2.0))  # every command_timeout s while it lasts
+    again = [i for i in walk.release(3.0) if isinstance(i, HoldOverdue)]
+    assert len(again) == 1 and again[0].waited == pytest.approx(3.0)
+    assert walk.holding_text(3.2).endswith("after 3.2 s; last answer: no placement for leg 2 "
+                                           "has arrived yet")
     # an answer with another stamp: diagnosed with both stamps
     walk.put(2, Answer(walk.request_ns + 1_000_000, (0.0, 0.0, -1.0), "heading"))
     list(walk.release(3.5))
@@ -125,6 +147,42 @@ def test_a_missing_placement_is_held_reported_once_and_precisely(straight):
     ended = [i for i in items if isinstance(i, HoldChange) and not i.started]
     assert ended and ended[0].waited == pytest.approx(4.0)
     assert walk.hold is Hold.NONE and walk.reason == ""
+
+
+def test_a_hold_past_the_placement_deadline_ends_the_walk_naming_the_request(straight):
+    walk = _walk(straight, policy=None, command_timeout=1.0, placement_deadline=10.0)
+    list(walk.release(0.0))
+    assert not [i for i in walk.release(9.9) if isinstance(i, FailureRecord)]
+    failures = [i for i in walk.release(10.0) if isinstance(i, FailureRecord)]
+    assert len(failures) == 1 and failures[0].termination == "no_placement"
+    assert walk.state is SessionState.FAILED
+    assert str(failures[0]) == walk.reason == (
+        "no_placement at t = 0.0000 s: no placement for the leg-2 swing request stamped "
+        "0.000 s (model time t = 0.0000 s) after 10.0 s; last answer: no placement for leg 2 "
+        "has arrived yet (placement_deadline 10 s)")
+    assert not list(walk.release(11.0))  # ended: nothing more
+    assert walk.held == pytest.approx(10.0)
+
+
+def test_achieved_rate_shows_a_slow_lockstep_controller(straight):
+    """Answers that take 0.5 wall s each: the model time released per wall second (the
+    real-time factor achieved) drops below the factor asked for."""
+    walk = _walk(straight, policy=None, real_time_factor=1.0, command_timeout=5.0)
+    now = 0.0
+    for _ in range(6):
+        list(walk.release(now))
+        request = walk.session.request
+        now += 0.5  # the controller thinks
+        u = BO()(request.leg, request.t, request.y, straight.params)
+        walk.put(request.leg, Answer(walk.request_ns, tuple(u.direction), u.frame.value))
+        for _ in range(100):  # release what is due as wall time passes
+            list(walk.release(now))
+            if walk.session.request is not None and walk.hold is Hold.PLACEMENT:
+                break
+            now += 0.01
+    rate = walk.achieved_rate()
+    assert rate is not None and rate < 0.8, rate
+    assert walk.held > 2.5
 
 
 def test_a_refused_answer_comes_back_from_answer_and_is_not_applied_again(straight):
@@ -180,7 +238,7 @@ def test_done_and_failed_are_one_state_as_released(straight):
     items = list(walk.release(0.001))
     failures = [i for i in items if isinstance(i, FailureRecord)]
     assert len(failures) == 1 and walk.state is SessionState.FAILED
-    assert walk.reason == str(failures[0]) and "no valid placement" in walk.reason
+    assert walk.reason == str(failures[0]) and "no_valid_placement" in walk.reason
 
 
 def test_a_walker_update_without_a_gait_leaves_the_walker_as_it_was(straight):
@@ -220,14 +278,14 @@ def test_the_gait_check_never_raises_and_the_start_names_its_reason(straight):
 
 def test_the_stride_pose_radius_of_a_circle_is_its_radius():
     radius, n = 7.5, 12
-    monitor = RadiusMonitor()
+    monitor = GaitMonitor()
     for i in range(n):  # poses on a CCW circle, heading tangent
         phi = 0.3 * i
-        monitor.add(i * 10**9, radius * math.sin(phi), radius * (1 - math.cos(phi)), phi)
-    out = monitor.measured(window=5)
-    assert out["n_strides"] == 5 and out["window"] == 5
-    assert out["radius_of_mean_curvature"] == pytest.approx(radius, rel=1e-12)
-    assert out["stride_stamps"] == pytest.approx([6.0, 7.0, 8.0, 9.0, 10.0, 11.0])
-    monitor.add(0, 0.0, 0.0, 0.0)  # sim time went backwards: a new run
+        monitor.add(float(i), radius * math.sin(phi), radius * (1 - math.cos(phi)), phi)
+    out = monitor.walking_radius(window=5)
+    assert out.n_strides == 5 and out.window == 5
+    assert out.radius_of_mean_curvature == pytest.approx(radius, rel=1e-12)
+    assert out.stride_stamps == pytest.approx([6.0, 7.0, 8.0, 9.0, 10.0, 11.0])
+    monitor.add(0.0, 0.0, 0.0, 0.0)  # sim time went backwards: a new run
     with pytest.raises(ValueError, match="at least 2 stride poses"):
-        monitor.measured(window=5)
+        monitor.walking_radius(window=5)

@@ -18,9 +18,12 @@ from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import Reader
 
 from bslip_ros.bags.integrity import BagFileError, McapScan, find_mcap, scan_mcap
+from bslip_ros.bags.loss import LossCounter, published_counts
 from bslip_ros.bags.recorder import TYPESTORE, WALKER_INFO_TOPIC
-from bslip_ros.bags.topics import check_topics
+from bslip_ros.bags.topics import check_topics, contract_type
 from bslip_ros.bounded_io import BoundedReadError, load_yaml, read_limited
+from bslip_ros.interfaces import GROUND_STEP_APPLIED, PUSH_APPLIED
+from bslip_ros.results import yaw_from_quaternion
 
 
 class BagReadError(RuntimeError):
@@ -62,11 +65,12 @@ class WalkerBag:
     #: the run analysed (1 = first) of a bag holding ``runs`` > 1 runs, else None
     run: int | None = None
     runs: int = 1
-
-
-def yaw_of(qx: np.ndarray, qy: np.ndarray, qz: np.ndarray, qw: np.ndarray) -> np.ndarray:
-    """Rotation about world z [rad] of quaternions (x, y, z, w)."""
-    return np.arctan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+    #: messages lost between the simulator and the recorder (:mod:`bslip_ros.bags.loss`)
+    loss: dict | None = None
+    #: each push applied: dv (n,3) [m/s, world] (``disturbance/push``)
+    pushes: Series | None = None
+    #: each touchdown on other ground: point (n,3) [m, world] (``disturbance/ground_step``)
+    ground_steps: Series | None = None
 
 
 def _find(topics: dict[str, str], suffix: str) -> str | None:
@@ -216,10 +220,13 @@ def refuse_inconsistent(path: Path, scan: McapScan) -> None:
 
 
 def run_topics(scan: McapScan) -> dict[int, int]:
-    """channel id -> time resets of the walker's stream topics (the recorder's walker
-    parameters topic is written once per bag and at every change: not a run marker)."""
+    """channel id -> time resets of the walker's own topics (:func:`~bslip_ros.bags.topics.
+    contract_type`: one publisher each, the simulator or the controller). Not run markers:
+    ``diagnostics`` (several nodes, each with its own clock), the recorder's walker
+    parameters, a user's extra topics."""
     return {cid: n for cid, n in scan.time_resets.items()
-            if scan.channels[cid][0] != WALKER_INFO_TOPIC}
+            if contract_type(scan.channels[cid][0]) is not None
+            and not scan.channels[cid][0].endswith("/diagnostics")}
 
 
 def runs_problem(path: Path, scan: McapScan, what: str) -> str | None:
@@ -269,7 +276,7 @@ def _one_line(exc: BaseException) -> str:
 
 #: relative walker topic names read by :func:`read_walker_bag`
 _WANTED = ("odom", "leg1/wrench", "leg2/wrench", "leg1/touchdown", "leg2/touchdown",
-           "leg1/takeoff", "leg2/takeoff", "stride")
+           "leg1/takeoff", "leg2/takeoff", "stride", PUSH_APPLIED, GROUND_STEP_APPLIED)
 
 
 def _wanted_topics(topics: dict[str, str]) -> dict[str, str]:
@@ -335,6 +342,7 @@ def read_walker_bag(path: str | Path, allow_corrupt: bool = False,
     if run is not None and not 1 <= run <= n_runs:
         raise BagReadError(f"--run = {run} is out of range: the bag holds {n_runs} run(s)")
     rows = _rows(scan, keys, run)
+    loss = _loss(scan, run)
     counts = scan.topic_counts()
     integrity = None
     if not scan.intact:
@@ -381,8 +389,8 @@ def read_walker_bag(path: str | Path, allow_corrupt: bool = False,
                  m.pose.orientation.w]})
     if stride is not None:
         q = stride.values.get("quat", np.zeros((0, 4)))
-        stride.values["yaw"] = yaw_of(q[:, 0], q[:, 1], q[:, 2], q[:, 3]) if len(q) \
-            else np.zeros(0)
+        stride.values["yaw"] = (yaw_from_quaternion(q[:, 0], q[:, 1], q[:, 2], q[:, 3])
+                                if len(q) else np.zeros(0))
         stride.values.setdefault("pos", np.zeros((0, 3)))
     walker = None
     if wanted.get("walker"):
@@ -401,8 +409,29 @@ def read_walker_bag(path: str | Path, allow_corrupt: bool = False,
                  if (s := series(f"leg{leg}/takeoff", lambda m: {"point": point(m.point)}))
                  is not None},
         stride=stride, walker=walker, integrity=integrity,
-        run=run if n_runs > 1 else None, runs=n_runs,
+        run=run if n_runs > 1 else None, runs=n_runs, loss=loss,
+        pushes=series(PUSH_APPLIED, lambda m: {"dv": point(m.vector)}),
+        ground_steps=series(GROUND_STEP_APPLIED, lambda m: {"point": point(m.point)}),
     )
+
+
+def _loss(scan: McapScan, run: int | None) -> dict | None:
+    """Messages lost between the simulator and the recorder, from the simulator's counts in
+    its recorded diagnostics (:mod:`bslip_ros.bags.loss`); None without such diagnostics."""
+    topics = scan.topic_types()
+    diag = _find(topics, "diagnostics")
+    counter = LossCounter()
+    for topic, msgtype, t_ns, raw in _rows(scan, {t: t for t in topics}, run):
+        counter.message(topic, t_ns)
+        if topic == diag:
+            try:
+                published = published_counts(TYPESTORE.deserialize_cdr(raw, msgtype))
+            except Exception:  # noqa: BLE001 - a foreign message on diagnostics: no counts
+                published = None
+            if published:
+                counter.checkpoint(published, t_ns)
+    counter.finish()
+    return counter.report() if counter.checkpoints else None
 
 
 def bag_summary(path: str | Path) -> dict:

@@ -106,6 +106,14 @@ def cmd_analyze(args: argparse.Namespace) -> int:
         text = " ".join(str(exc).split())
         raise UsageError(f"{args.bag}: cannot analyse the recorded data: "
                          f"{type(exc).__name__}: {text}") from exc
+    from bslip_ros.bags.walk_log import read_walk_log
+
+    try:  # who walked, the failure, refusals and holds: printed before the gait summary
+        walk = read_walk_log(args.bag, bag.walker)
+    except Exception as exc:  # noqa: BLE001 - the gait report stands without it
+        walk = None
+        report["walk_log_error"] = f"{type(exc).__name__}: {exc}"
+    report["walk"] = None if walk is None else walk.to_json()
     if args.plot:
         try:
             report["plots"] = plot(bag, args.plot)
@@ -115,7 +123,10 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     if args.json:
         print(dumps(report, indent=2))
     else:
-        print(format_report(report))
+        from bslip_ros.bags.walk_log import format_walk_log
+
+        lines = format_walk_log(walk) if walk is not None else []
+        print("\n".join([*lines, format_report(report)]))
     return 0
 
 
@@ -134,8 +145,13 @@ def format_report(r: dict) -> str:
         lat = r["lateral_deviation"]
         lines.append(f"heading change over {len(r['heading_deg']) - 1} strides: "
                      f"{_fmt(r['heading_deg'][-1], ' deg', 3)}; lateral deviation from the "
-                     f"start line: final {_fmt(lat[-1], ' m', 3)}, largest "
-                     f"{_fmt(max(abs(x) for x in lat), ' m', 3)}")
+                     f"walking line (first stride's chord): final {_fmt(lat[-1], ' m', 3)}, "
+                     f"largest {_fmt(max(abs(x) for x in lat), ' m', 3)}")
+        wy = r.get("lateral_deviation_world_y") or []
+        if wy:
+            lines.append(f"lateral deviation from the world x axis (world y): first "
+                         f"{_fmt(wy[0], ' m', 3)}, final {_fmt(wy[-1], ' m', 3)}, largest "
+                         f"{_fmt(max(abs(x) for x in wy), ' m', 3)}")
     w = r["step_width"]
     lines.append(f"step width: mean {_fmt(w['mean'], ' m')} (std {_fmt(w['std'], ' m', 3)}, "
                  f"n = {w['n']})")
@@ -149,8 +165,21 @@ def format_report(r: dict) -> str:
                      f"drift {_fmt(e['drift'], ' J', 3)}"
                      f", max |E - E0| {_fmt(e['max_abs_deviation'], ' J', 3)} "
                      f"({_fmt(e['relative_max_abs_deviation'], '', 3)} relative)")
+    events = r.get("disturbances") or []
+    lines.append(f"disturbances: {len(events) or 'none'}"
+                 + (" (a push changes the energy)" if any(d["kind"] == "push" for d in events)
+                    else ""))
+    for d in events:
+        if d["kind"] == "push":
+            lines.append(f"  push at {d['t']:.4f} s: dv = "
+                         f"({', '.join(f'{c:.4g}' for c in d['dv'])}) m/s (world)")
+        else:
+            dh = "" if d["dh"] is None else f", dh = {d['dh'] * 1000:+.1f} mm"
+            lines.append(f"  ground step at {d['t']:.4f} s: leg {d['leg']} on ground at "
+                         f"{d['height']:.4f} m{dh}")
     for p in r.get("plots", []):
         lines.append(f"plot: {p}")
+    lines.append(_loss_line(r.get("loss")))
     if r.get("run"):
         lines.append(f"run: {r['run']['n']} of {r['run']['of']} in the bag")
     if r.get("integrity"):
@@ -160,6 +189,20 @@ def format_report(r: dict) -> str:
         lines.append(f"integrity: damaged bag, {i['corrupt_chunks']} of {i['chunks']} chunks "
                      f"corrupt, {lost} messages lost ({i['problem']})")
     return "\n".join(lines)
+
+
+def _loss_line(loss: dict | None) -> str:
+    """Messages lost between the simulator and the recorder, in words."""
+    if loss is None:
+        return "loss: not checked (no simulator diagnostics in the bag)"
+    checked = f"{len(loss['lost'])} topics checked against {loss['checkpoints']} simulator " \
+              "diagnostics"
+    if not loss["total"]:
+        return f"loss: none ({checked})"
+    worst = ", ".join(f"{t} {n}" for t, n in sorted(loss["lost"].items(), key=lambda x: -x[1])
+                      if n)
+    return f"loss: {loss['total']} messages LOST between simulator and recorder: {worst} " \
+           f"({checked})"
 
 
 def _radius_line(rad: dict | None) -> str:

@@ -37,13 +37,13 @@ from rclpy.parameter import Parameter
 from rclpy.utilities import remove_ros_args
 
 from bslip_ros.exit_codes import EXIT_USAGE
-from bslip_ros.model import curvature_from_sections, radius_from_curvature
 from bslip_ros.nodes import messages as m
-from bslip_ros.nodes.controller import ControllerNode
+from bslip_ros.nodes.controller import ControllerNode, PolicyController
 from bslip_ros.nodes.controller_loader import ControllerLoadError, controller_factory
 from bslip_ros.nodes.runner import preflight, run_nodes
 from bslip_ros.nodes.simulator import SimulatorNode
 from bslip_ros.parameters.entry import bringup_parser, options_text
+from bslip_ros.results import GaitMonitor, RadiusSummary
 
 PROG = "bslip-bringup"
 
@@ -60,21 +60,16 @@ def _analyzer_factories() -> list[Callable[[], Node]]:
     return module.analyzer_factories()
 
 
-def measured_radius(poses: list) -> tuple[float, int]:
-    """Walking radius (m, ROS sign: CCW positive; inf when straight) from stride poses
-    (geometry_msgs/PoseStamped at successive sections): r = 1 / mean curvature over the
-    strides, curvature 2 sin(gamma/2) / d per stride. Returns (radius, strides used)."""
-    kappas = []
-    for a, b in zip(poses[:-1], poses[1:], strict=True):
-        pa, pb = m.xyz(a.pose.position), m.xyz(b.pose.position)
-        ya, yb = m.quaternion_yaw(a.pose.orientation), m.quaternion_yaw(b.pose.orientation)
-        _gamma, _d, kappa = curvature_from_sections(
-            pa, np.array([math.cos(ya), math.sin(ya), 0.0]),
-            pb, np.array([math.cos(yb), math.sin(yb), 0.0]))
-        kappas.append(kappa)
-    if not kappas:
-        return math.nan, 0
-    return radius_from_curvature(float(np.mean(kappas))), len(kappas)
+def measured_radius(poses: list) -> RadiusSummary:
+    """The walking radius of every stride between the stride poses (geometry_msgs/PoseStamped
+    at successive sections): the gait service's estimator (the same
+    :func:`~bslip_ros.nodes.messages.add_stride_pose` into a
+    :class:`~bslip_ros.results.GaitMonitor`, ``~/walking_radius``'s summary over all strides;
+    ``radius_of_mean_curvature`` is the walk's radius, m, CCW positive, inf when straight)."""
+    monitor = GaitMonitor()
+    for msg in poses:
+        m.add_stride_pose(monitor, msg)
+    return monitor.summary()
 
 
 def recorded_vs_published(sim: SimulatorNode, counts: dict[str, int]) -> str:
@@ -102,6 +97,12 @@ def result_lines(nodes: list[Node], closed: dict[str, dict]) -> list[str]:
         lines.append(f"bag: {path} ({info.get('messages', 0)} messages; "
                      f"{recorded_vs_published(sim, info.get('counts', {}))})")
     lines.append(f"simulator: {sim.walk.state}{': ' + sim.reason if sim.reason else ''}")
+    lines.append(f"pace: {sim.pace_summary()}")
+    builtin = any(isinstance(getattr(n, "controller", None), PolicyController)
+                  for n in nodes if isinstance(n, ControllerNode))
+    if sim.cfg["leg_placement"] == "external" and not builtin:  # a user's controller
+        lines += _own_strides(sim, nodes)
+        return lines
     if sim.out.section_xc:
         xc = sim.out.section_xc[-1]
         line = f"x_c after stride {len(sim.out.section_xc)} (from odom + touchdown points): " \
@@ -115,8 +116,36 @@ def result_lines(nodes: list[Node], closed: dict[str, dict]) -> list[str]:
                      f"{np.array2string(sol.xc, precision=10)}, max |eigenvalue| "
                      f"{sol.max_abs_eigenvalue:.4f} ({'stable' if sol.stable else 'unstable'})")
         lines.append(f"walking radius (core): {sol.metrics.radius:.6g} m")
-    r, n = measured_radius(list(sim.out.stride_poses))
+    measured = measured_radius(list(sim.out.stride_poses))
+    lines.append(f"walking radius measured over {measured.n_strides} strides (the estimator of "
+                 f"~/walking_radius): {measured.radius_of_mean_curvature:.6g} m "
+                 f"({'straight' if measured.straight else '1 / mean curvature'})")
+    return lines
+
+
+def _own_strides(sim: SimulatorNode, nodes: list[Node]) -> list[str]:
+    """An external controller's walk against itself: who placed, its strides' radius, the
+    heading change and the drift of x_c over the last strides (not the built-in gait's
+    periodic solution: the controller walks its own gait)."""
+    who = [f"{getattr(n, 'source', type(n).__name__)} (node {n.get_fully_qualified_name()})"
+           for n in nodes if isinstance(n, ControllerNode)]
+    lines = [f"placements by: {', '.join(who) or 'an external controller (another process)'}"]
+    poses = list(sim.out.stride_poses)
+    r, n = measured_radius(poses)
     lines.append(f"walking radius measured from {n} stride poses: {r:.6g} m")
+    if len(poses) >= 2:
+        yaw = np.unwrap([2.0 * math.atan2(p.pose.orientation.z, p.pose.orientation.w)
+                         for p in poses])
+        last = min(5, len(yaw) - 1)
+        recent = math.degrees((yaw[-1] - yaw[-1 - last]) / last)
+        lines.append(f"heading change: {math.degrees(yaw[-1] - yaw[0]):+.4f} deg over "
+                     f"{len(yaw) - 1} strides, {recent:+.4f} deg per stride over the last "
+                     f"{last}")
+    xcs = list(sim.out.section_xc)
+    if len(xcs) >= 2:
+        drift = np.max(np.abs(np.asarray(xcs[-1]) - np.asarray(xcs[-2])))
+        lines.append(f"x_c drift over the last stride: max |x_c[n] - x_c[n-1]| = {drift:.2e} "
+                     f"(x_c after stride {len(xcs)}: {np.array2string(xcs[-1], precision=6)})")
     return lines
 
 

@@ -34,6 +34,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from bslip_ros.interfaces import COM, WORLD  # also the frames other modules take from here
 from bslip_ros.live.view import FORCE_SCALE
+from bslip_ros.results import GaitMonitor, heading, yaw_from_quaternion
 
 
 # --- time ----------------------------------------------------------------------------------
@@ -73,13 +74,16 @@ def yaw_quaternion(yaw: float) -> Quaternion:
 
 
 def quaternion_yaw(q: Quaternion) -> float:
-    """Yaw (rad) of a rotation about z (x = y = 0)."""
-    return 2.0 * math.atan2(q.z, q.w)
+    """Yaw (rad) of a geometry_msgs/Quaternion (the results layer's one helper)."""
+    return yaw_from_quaternion(q.x, q.y, q.z, q.w)
 
 
-def velocity_heading(v: Sequence[float]) -> float:
-    """Heading of the horizontal velocity, atan2(v_y, v_x) (rad, counter-clockwise)."""
-    return math.atan2(float(v[1]), float(v[0]))
+def add_stride_pose(monitor: GaitMonitor, msg: PoseStamped) -> None:
+    """A ``stride`` pose into a :class:`~bslip_ros.results.GaitMonitor` (stamp in s, CoM x,
+    y, velocity heading): the one way, for the gait service's ``walking_radius`` and the
+    bringup summary alike."""
+    p = msg.pose.position
+    monitor.add(ns_of(msg.header.stamp) * 1e-9, p.x, p.y, quaternion_yaw(msg.pose.orientation))
 
 
 def point(p: Sequence[float]) -> Point:
@@ -118,7 +122,7 @@ def com_pose(ns: int, y: Sequence[float], frame_id: str = WORLD) -> PoseStamped:
     """CoM pose; orientation = heading of the horizontal velocity (yaw only)."""
     msg = PoseStamped(header=header(ns, frame_id))
     msg.pose.position = point(y[:3])
-    msg.pose.orientation = yaw_quaternion(velocity_heading(y[3:6]))
+    msg.pose.orientation = yaw_quaternion(heading(y[3:6]))
     return msg
 
 
@@ -137,6 +141,21 @@ def placement(ns: int, u: Sequence[float], frame_id: str) -> Vector3Stamped:
     """Answer to a swing request: unit direction CoM -> foot in ``frame_id`` ("world" or
     "heading"), stamped ``ns`` = the request's stamp."""
     return Vector3Stamped(header=header(ns, frame_id), vector=vector3(u))
+
+
+def disturbance(record, offset: float = 0.0, frame_id: str = WORLD
+                ) -> tuple[str, Vector3Stamped | PointStamped]:
+    """(topic, message) of an applied disturbance (a
+    :class:`bslip_ros.session.DisturbanceRecord`), stamped at its model time + ``offset``:
+    a push as Δv (m/s, world) on ``disturbance/push``, a ground step as the foot point on
+    ``disturbance/ground_step`` (bslip_ros.interfaces)."""
+    from bslip_ros.interfaces import GROUND_STEP_APPLIED, PUSH_APPLIED
+
+    ns = stamp_ns(record.t, offset)
+    if record.kind.value == "push":
+        return PUSH_APPLIED, Vector3Stamped(header=header(ns, frame_id),
+                                            vector=vector3(record.dv))
+    return GROUND_STEP_APPLIED, point_stamped(ns, record.point, frame_id)
 
 
 # --- markers -------------------------------------------------------------------------------
@@ -253,7 +272,7 @@ class StateMessages:
         v.x, v.y, v.z = vx, vy, vz
         q = self.pose.pose.position
         q.x, q.y, q.z = x, yy, z
-        half = 0.5 * math.atan2(vy, vx)
+        half = 0.5 * heading((vx, vy))
         o = self.pose.pose.orientation
         o.z, o.w = math.sin(half), math.cos(half)
         for leg in (1, 2):

@@ -21,6 +21,11 @@ SIMULATOR_PARAMS: tuple[Param, ...] = (
           "placement of that leg"),
     Param("command_timeout", 1.0, "wall time to wait for a placement before reporting it "
           "(the simulator then holds and keeps waiting)", low=0.001, high=3600.0, unit="s"),
+    Param("placement_deadline", 0.0, "wall time a placement hold may last before the walk "
+          "ends as failed (exit status 3 with shutdown_on_done, the reason names the request);"
+          " 0 = automatic: 10 s when the run is bounded (max_strides > 0 with "
+          "shutdown_on_done, e.g. bslip-bringup --strides N), never otherwise",
+          low=0.0, high=1e6, unit="s"),
     Param("publish_rate", 500.0, "state publishing rate (of model time)",
           low=1.0, high=10000.0, unit="Hz"),
     Param("real_time_factor", 1.0, "model seconds per wall second; 0 = as fast as "
@@ -38,7 +43,7 @@ SIMULATOR_PARAMS: tuple[Param, ...] = (
           low=-360.0, high=360.0, unit="deg"),
     Param("time_offset", 0.0, "added to model time in every header.stamp; at run time it "
           "may only grow (stamps never move backwards)", low=0.0, high=1.0e9, unit="s"),
-    Param("frame_id", "world", "fixed frame of every message"),
+    Param("frame_id", "world", "fixed frame of every message", frame=True),
     Param("markers_rate", 30.0, "marker rate (of model time); 0 = no markers",
           low=0.0, high=1000.0, unit="Hz"),
     Param("trail_length", 400, "CoM trail points in the markers", low=0, high=100000),
@@ -52,6 +57,9 @@ SIMULATOR_PARAMS: tuple[Param, ...] = (
           "turn", low=1, high=100000),
     Param("diagnostics_period", 1.0, "wall time between periodic diagnostics",
           low=0.05, high=3600.0, unit="s"),
+    Param("disturbances", "", "pushes and ground steps of the walk as JSON (schema "
+          "bslip_disturbances/1: pushes, ground; docs/robustness.md); '' = none. Applied "
+          "from the start; a change takes effect at the next ~/reset"),
     Param("managed", False, "start as a lifecycle node (unconfigured): configure builds, "
           "checks and solves the walker, activate walks, deactivate pauses, cleanup resets "
           "(docs/nodes.md 'Managed nodes')", read_only=True),
@@ -112,6 +120,9 @@ ANALYZER_PARAMS: tuple[Param, ...] = (
           choices=("single", "events"), read_only=True),
     Param("topics", DEFAULT_TOPICS, "recorded topics: walker topic names (relative to the "
           "namespace) or 'name:pkg/msg/Type'", read_only=True),
+    Param("extra_topics", ("",), "more topics recorded besides 'topics' (e.g. a "
+          "controller's debug topic 'ctrl/error:std_msgs/msg/Float64'); '' entries are "
+          "ignored, a topic already in 'topics' is recorded once", read_only=True),
     Param("managed", False, "start the recorder as a lifecycle node (unconfigured): "
           "configure subscribes, activate records (a new bag), deactivate closes the bag, "
           "cleanup resets (docs/nodes.md 'Managed nodes')", read_only=True),
@@ -120,7 +131,7 @@ ANALYZER_PARAMS: tuple[Param, ...] = (
 HEARTBEAT_PARAMS: tuple[Param, ...] = (
     Param("rate", 10.0, "publishing rate; changeable at run time", low=0.1, high=1000.0,
           unit="Hz"),
-    Param("frame_id", "world", "header.frame_id of every message"),
+    Param("frame_id", "world", "header.frame_id of every message", frame=True),
 )
 
 #: parameters every rclpy node has (declared by rclpy itself, never unknown)

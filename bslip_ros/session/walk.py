@@ -14,7 +14,7 @@ when its foot point r + l0 u reaches the ground. An answer that cannot touch dow
 NaN, not a unit vector, CoM already below the touchdown height, an unknown frame) is refused
 with the kernel's reason, recorded as a :class:`Refusal`, and the leg's previous valid
 placement is applied instead, else the ``fallback`` policy, else the walk fails with reason
-"no valid placement" - never silently.
+``no_valid_placement`` - never silently (failure reasons: docs/results.md).
 
 Disturbances (:mod:`bslip_ros.model.disturbance`, docs/robustness.md): a
 :class:`~bslip_ros.model.disturbance.Schedule` given at the start (``disturbances``) or
@@ -28,7 +28,6 @@ Time is model time (s) throughout; nothing here sleeps or looks at a wall clock.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Sequence
 from dataclasses import replace
 
@@ -36,6 +35,8 @@ import numpy as np
 
 from bslip_ros.model import (
     Frame,
+    GroundProfile,
+    GroundStep,
     ParameterError,
     Placement,
     PlacementError,
@@ -46,13 +47,11 @@ from bslip_ros.model import (
     state_to_xc,
 )
 from bslip_ros.model.half_stride import run_half_stride
+from bslip_ros.results import Event, EventKind, Failure, heading
 
 from .records import (
     DisturbanceKind,
     DisturbanceRecord,
-    EventKind,
-    EventRecord,
-    FailureRecord,
     PlacementRecord,
     PlacementSource,
     Record,
@@ -154,7 +153,7 @@ class WalkSession:
         self.state = SessionState.WALKING
         #: the open swing request (None when none is open)
         self.request: SwingRequest | None = None
-        self.failure: FailureRecord | None = None
+        self.failure: Failure | None = None
         #: completed strides since the start (or the last reset)
         self.strides = 0
         #: swing requests opened and refusals recorded since the start
@@ -221,6 +220,16 @@ class WalkSession:
         if not isinstance(push, Push):
             raise TypeError(f"push = {push!r} is not a Push")
         self._pushes.append((push.t, push))
+
+    def add_ground_step(self, dh: float) -> int:
+        """The ground changes by ``dh`` (m; < 0 a step down) for every touchdown from the
+        next one on (a swing leg in the air lands on the new ground). Returns the number of
+        that touchdown. Raises DisturbanceError for a non-finite ``dh``."""
+        walker = self.walker
+        ground = walker.ground
+        step = GroundStep(dh, walker.touchdowns)
+        walker.ground = GroundProfile(steps=(*ground.steps, step), heights=ground.heights)
+        return step.from_step
 
     @property
     def pending_pushes(self) -> int:
@@ -328,7 +337,7 @@ class WalkSession:
         if height != before:
             self._out.append(DisturbanceRecord(
                 DisturbanceKind.GROUND_STEP, t, np.zeros(3), step=step, leg=leg,
-                dh=height - before, height=height))
+                dh=height - before, height=height, point=walker.feet[leg].copy()))
 
     def _run_phase(self) -> None:
         walker = self.walker
@@ -355,8 +364,7 @@ class WalkSession:
             return
         ev = phase.event
         self._phase_start = True
-        self._out.append(EventRecord(EventKind(ev.kind), int(ev.leg), float(ev.t),
-                                     np.array(ev.point, dtype=float), np.array(ev.y)))
+        self._out.append(ev)  # the model's Event (its own copies of the arrays)
         self._after_event(ev.kind, int(ev.leg), float(ev.t))
 
     def _after_event(self, kind: str, leg: int, t: float) -> None:
@@ -393,7 +401,7 @@ class WalkSession:
             t_td = float(half.ev_t[0])
             y_td = half.ev_y[0]
             out.append(Sample(t_td, y_td, half.ev_f[0], feet_single, True))
-            out.append(EventRecord(EventKind.TOUCHDOWN, w, t_td, half.foot_w.copy(), y_td))
+            out.append(Event(EventKind.TOUCHDOWN, w, t_td, half.foot_w.copy(), y_td))
             self._touched_down(w, t_td)
         if half.failure is not None:
             out.append(Sample(walker.t, walker.y.copy(), walker.forces(), self._contact_feet(),
@@ -403,7 +411,7 @@ class WalkSession:
         t_to = float(half.ev_t[1])
         y_to = half.ev_y[1]
         out.append(Sample(t_to, y_to, half.ev_f[1], {s: half.foot_s, w: half.foot_w}, True))
-        out.append(EventRecord(EventKind.TAKEOFF, s, t_to, half.foot_s.copy(), y_to))
+        out.append(Event(EventKind.TAKEOFF, s, t_to, half.foot_s.copy(), y_to))
         self._after_event(EventKind.TAKEOFF.value, s, t_to)
 
     def _touched_down(self, leg: int, t: float) -> None:
@@ -415,9 +423,7 @@ class WalkSession:
         """Fail the walk with the kernel's ``failure``, naming the placement it followed:
         in single support the swing leg's (it did not touch down in time), with the stance
         leg's touchdown as context; in double support the one that just touched down."""
-        reason = failure.reason
-        label = getattr(reason, "label", str(reason))
-        code = int(reason) if isinstance(reason, int) else None
+        label, code = failure.reason, failure.code
         walker = self.walker
         t = float(failure.t)
         primary = walker.swing_leg if single else walker.leading
@@ -444,7 +450,7 @@ class WalkSession:
         w = self.walker
         y, foot1 = w.y.copy(), np.array(w.feet[1], dtype=float)
         self._out.append(StrideRecord(self.strides, float(w.t), y, foot1,
-                                      state_to_xc(y, foot1), math.atan2(y[4], y[3])))
+                                      state_to_xc(y, foot1), heading(y[3:])))
 
     def _open_request(self) -> None:
         walker = self.walker
@@ -525,14 +531,14 @@ class WalkSession:
             self._out[-1:] = [refusal, applied]
             return applied
         self._out.append(refusal)
-        self._fail("no valid placement", request.t,
+        self._fail("no_valid_placement", request.t,
                    f"leg {request.leg}: " + "; ".join(reasons))
         return None
 
-    def _fail(self, reason: str, t: float, detail: str, code: int | None = None,
+    def _fail(self, reason: str, t: float, detail: str, code: int = 0,
               placement: PlacementRecord | None = None,
               touchdown_t: float | None = None) -> None:
-        self.failure = FailureRecord(reason, t, detail, code, placement, touchdown_t)
+        self.failure = Failure(reason, t, detail, code, touchdown_t, placement)
         self.state = SessionState.FAILED
         self.request = None
         self._out.append(self.failure)
