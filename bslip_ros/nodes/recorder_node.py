@@ -3,7 +3,10 @@
 Subscribes (``raw=True``: serialized CDR bytes, no deserialization) to the configured
 topics with their known types (no graph polling; readers and QoS:
 :mod:`bslip_ros.nodes.recorder_topics`) and writes every message into a rosbag2 v9 directory
-``output_dir/<bag_name or UTC start time>/`` (metadata.yaml + .mcap) with the message's
+``output_dir/<bag_name or UTC start time>/`` (metadata.yaml + .mcap; each topic registered
+at its first message, when its publishers' offered QoS is known, the silent ones 2 s after
+the start)
+with the message's
 header stamp (sim time) as bag timestamp (:mod:`bslip_ros.bags.recorder`). KEEP_LAST
 ``qos_depth`` (default 5000 = 5 s of slack per topic at 1 kHz).
 Messages are written in the subscription callback (a pre-serialized write costs ~10 us);
@@ -56,8 +59,9 @@ from bslip_ros.bags.recorder import (
 )
 from bslip_ros.bags.walk_log import PROVENANCE_KEY
 from bslip_ros.interfaces import DIAGNOSTICS, DIAGNOSTICS_TYPE
+from bslip_ros.nodes.bag_qos import offered_profiles
 from bslip_ros.nodes.diagnostic_names import own_statuses
-from bslip_ros.nodes.parameters import NodeParameterError, declare_node_parameters
+from bslip_ros.nodes.parameters import NodeParameterError, current, declare_node_parameters
 from bslip_ros.nodes.recorder_report import FailureReport, bag_info
 from bslip_ros.nodes.recorder_topics import (
     RecentMessages,
@@ -67,6 +71,7 @@ from bslip_ros.nodes.recorder_topics import (
 )
 from bslip_ros.nodes.runner import run_nodes
 from bslip_ros.nodes.service_qos import service_qos
+from bslip_ros.nodes.topic_qos import overridable
 from bslip_ros.nodes.walker_params import walker_from_values, walker_values
 from bslip_ros.nodes.who_walked import CONTROLLER_INFO_TOPIC, WALK_INFO_TOPIC, info_qos, merge
 from bslip_ros.parameters.nodes import ANALYZER_PARAMS
@@ -77,6 +82,9 @@ PROG = "bslip-analyzer"
 #: A bag is started only with room for this many chunks (else ~/start_recording says "no
 #: space": a bag that would fail at once is not worth opening)
 MIN_FREE_CHUNKS = 4
+
+#: s (wall) after a bag's start when the topics without a message yet are registered in it
+SILENT_TOPICS_S = 2.0
 
 #: Extra messages a callback takes from its subscription's queue (SingleThreadedExecutor).
 DRAIN_BATCH = 16
@@ -92,8 +100,27 @@ class RecorderNode(Node):
 
     def __init__(self, node_name: str = "bslip_analyzer", **kwargs: object) -> None:
         super().__init__(node_name, **kwargs)
+        self._declare()
+        self._setup(record=bool(self.values["record"]))
+
+    def _declare(self) -> None:
+        """Declare the parameters (and their checks); nothing else."""
         values = declare_node_parameters(self, "bslip_analyzer", self._check_node_values)
         self.values = {p.name: values[p.name] for p in ANALYZER_PARAMS}
+        self.recorder: BagRecorder | None = None
+        self._silent_due: float | None = None
+        #: drain subscription queues in callbacks; only safe (and only set by the runner)
+        #: when the node spins in a SingleThreadedExecutor
+        self.drain = False
+        #: who walked: the simulator's and the controller's latched descriptions
+        self._walk_info: dict | None = None
+        self._controller_info: dict | None = None
+        self.add_post_set_parameters_callback(self._after_set)
+
+    def _setup(self, record: bool) -> None:
+        """Subscribe to the topics, create the services and the timer; ``record``: open a bag
+        now (NodeParameterError when it cannot be opened)."""
+        self.values = current(self, ANALYZER_PARAMS)
         self.topic_specs = parse_topic_entries(list(self.values["topics"]),
                                                self.get_namespace())
         names = {name for name, _ in self.topic_specs}
@@ -103,18 +130,10 @@ class RecorderNode(Node):
                 if spec[0] not in names:
                     names.add(spec[0])
                     self.topic_specs.append(spec)
-        #: who walked: the simulator's and the controller's latched descriptions
-        self._walk_info: dict | None = None
-        self._controller_info: dict | None = None
-        self.add_post_set_parameters_callback(self._after_set)
-
         self.recorder: BagRecorder | None = None
         self.last_bag: Path | None = None
         self.received: dict[str, int] = {}
         self.write_errors = 0
-        #: drain subscription queues in callbacks; only safe (and only set by the runner)
-        #: when the node spins in a SingleThreadedExecutor
-        self.drain = False
         self._takers: list[tuple[list, type, object]] = []  # (subscription holder, cls, record)
         self.last_stamp_ns: int | None = None
         self._walker_pending = True  # write /bslip/walker at the next recorded stamp
@@ -130,10 +149,13 @@ class RecorderNode(Node):
             recent = RecentMessages() if len(readers) > 1 else None
             for qos, events in readers:
                 holder: list = []
+                # qos_overrides.<topic>.subscription[_transient_local|_volatile].<policy>
+                entity = qos.durability.name.lower() if len(readers) > 1 else None
                 sub = self.create_subscription(
                     msg_class(msgtype), name,
                     self._make_callback(topic, msgtype, holder, recent), qos,
-                    raw=True, event_callbacks=events)
+                    raw=True, event_callbacks=events,
+                    qos_overriding_options=overridable(entity))
                 holder.append(sub)
                 self.subs.append(sub)
             self.topic_types[topic] = msgtype
@@ -149,7 +171,7 @@ class RecorderNode(Node):
         self.create_service(Trigger, "~/start_recording", self._srv_start, qos_profile=qos)
         self.create_service(Trigger, "~/stop_recording", self._srv_stop, qos_profile=qos)
         self.create_timer(0.05, self._tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
-        if self.values["record"]:
+        if record:
             ok, msg = self.start_recording()
             if not ok:
                 self.destroy_node()
@@ -201,6 +223,8 @@ class RecorderNode(Node):
                 if rec is not None:
                     with self._lock:
                         if self.recorder is not None:
+                            if topic not in rec.counts:  # its first message in this bag
+                                self._add_topic(rec, topic)
                             if self._walker_pending:
                                 self._write_walker(stamp)
                             rec.write(topic, stamp, data)
@@ -227,6 +251,12 @@ class RecorderNode(Node):
                     record(taken[0])
 
         return callback
+
+    def _add_topic(self, rec: BagRecorder, topic: str) -> None:
+        """Register ``topic`` in the bag at its first message (or at close), when its
+        publishers are known: their QoS goes into the bag (``offered_qos_profiles``, as
+        rosbag2 writes it; ``bslip replay`` offers it again)."""
+        rec.add_topic(topic, self.topic_types[topic], offered_qos=offered_profiles(self, topic))
 
     def _on_info(self, attr: str, msg: String) -> None:
         try:
@@ -286,8 +316,6 @@ class RecorderNode(Node):
                                  min_free_bytes=MIN_FREE_CHUNKS * chunk_bytes,
                                  chunk_bytes=chunk_bytes,
                                  chunk_seconds=float(self.values["chunk_seconds"]))
-                for topic, msgtype in self.topic_types.items():
-                    rec.add_topic(topic, msgtype)
                 rec.add_topic(WALKER_INFO_TOPIC, WALKER_INFO_TYPE)
             except Exception as exc:  # noqa: BLE001 - any reason is an answer, never a crash
                 kind = "" if isinstance(exc, (BagNameError, StorageError, OSError)) \
@@ -300,6 +328,9 @@ class RecorderNode(Node):
             self.failure.clear()
             self._walker_pending = True
             self.last_bag = path
+            # topics still without a message then are registered (with the QoS of whatever
+            # publishers they have by then) SILENT_TOPICS_S after the start
+            self._silent_due = time.monotonic() + SILENT_TOPICS_S
         self.get_logger().info(f"recording {len(self.topic_types)} topics into {path}")
         return True, json.dumps(document({"bag": str(path), "topics": sorted(self.topic_types)}))
 
@@ -358,6 +389,9 @@ class RecorderNode(Node):
                 return False, "not recording"
             failed = None
             try:
+                for topic in self.topic_types:  # the topics that had no message
+                    if topic not in rec.counts:
+                        self._add_topic(rec, topic)
                 if self._walker_pending and self.last_stamp_ns is not None:
                     self.recorder = rec
                     self._write_walker(self.last_stamp_ns)
@@ -389,6 +423,11 @@ class RecorderNode(Node):
             try:
                 with self._lock:
                     if self.recorder is not None:
+                        if self._silent_due is not None and time.monotonic() >= self._silent_due:
+                            self._silent_due = None  # (a bag torn by kill -9 lists them too)
+                            for topic in self.topic_types:
+                                if topic not in rec.counts:
+                                    self._add_topic(rec, topic)
                         rec.tick()
             except StorageError as exc:
                 self._storage_failed(rec, exc)
