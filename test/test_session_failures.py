@@ -91,7 +91,7 @@ def test_unreachable_placement_failure_names_it(gait):
     leg = failure.placement.leg
     request = [r for r in records if isinstance(r, SwingRequest)][5]
     assert leg == request.leg
-    assert failure.placement.t == request.t and failure.touchdown_t is None
+    assert failure.placement.t == request.t and math.isnan(failure.touchdown_t)  # had not
     assert math.degrees(failure.placement.alpha) == pytest.approx(80.0, abs=1e-9)
     beta = math.degrees(gait.params.beta[leg - 1])
     assert math.degrees(failure.placement.beta) == pytest.approx(beta, abs=1e-9)
@@ -111,7 +111,7 @@ def test_a_placement_that_touched_down_is_named_with_its_touchdown(gait):
     walk fails in double support: named with its touchdown time."""
     session, records = _walk(gait, None, {3: 126.0})
     failure = session.failure
-    assert failure is not None and failure.touchdown_t is not None, failure
+    assert failure is not None and not math.isnan(failure.touchdown_t), failure
     touchdowns = [r for r in records if isinstance(r, EventRecord)
                   and r.leg == failure.placement.leg]
     assert touchdowns[-1].t == failure.touchdown_t
