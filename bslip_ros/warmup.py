@@ -6,7 +6,8 @@ __pycache__``, docs/core_api.md). Without a warm cache the first ``bslip map`` o
 and ``make test``) runs this module once after installing, so the first real run is fast.
 It exercises every compiled entry point on the paths users take: the periodic solve and its
 eigenvalues (BO and WO, 4D and 6D), the map's chord start and boundary continuation, the
-stride sensitivities and a simulated trajectory with forces.
+stride sensitivities, a simulated trajectory with forces, and the walk session's and the
+Gymnasium envs' one-call half stride (single and batched).
 """
 
 from __future__ import annotations
@@ -14,6 +15,8 @@ from __future__ import annotations
 import math
 import sys
 import time
+
+import numpy as np
 
 
 def warm_up() -> float:
@@ -38,6 +41,15 @@ def warm_up() -> float:
     y0, foot1 = xc_to_state(sol.xc)
     stride_sensitivity(params, y0, foot1)
     simulate(params, sol.xc, n_strides=1, dt_out=0.01)
+    # the one-call half stride of the session and the env, and the env's batched step
+    from bslip_ros.envs.vector_env import WalkerVectorEnv
+    from bslip_ros.model import BO
+    from bslip_ros.session import WalkSession
+
+    WalkSession.from_xc(params, sol.xc, policy=BO(), max_strides=1).run()
+    envs = WalkerVectorEnv(2, params)
+    envs.reset(seed=0)
+    envs.step(np.array([[0.0, params.beta[1]], [0.0, params.beta[1]]]))
     # rows walked out to their ends: the chord start, mirror seeds and the continuation
     compute_map(MapSpec(dalpha_step_deg=6.0, dk_step=2500.0, dalpha_max_deg=6.0),
                 SerialEngine(), progress=False)

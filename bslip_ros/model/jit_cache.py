@@ -26,8 +26,9 @@ import shutil
 import sys
 from pathlib import Path
 
-#: the modules whose compiled functions depend on each other
-SOURCES = ("kernel.py", "sensitivity.py")
+#: the modules whose compiled functions depend on each other (half_stride compiles in the
+#: kernel's phase: the env's and the session's step)
+SOURCES = ("kernel.py", "sensitivity.py", "half_stride.py")
 STAMP = "bslip_jit_sources.sha256"
 
 
