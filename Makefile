@@ -21,11 +21,12 @@ export PIP_DISABLE_PIP_VERSION_CHECK := 1
 export PIP_ROOT_USER_ACTION := ignore
 export MPLBACKEND ?= Agg
 
-.PHONY: help venv run test workspace lint bench clean distclean
+.PHONY: help venv run test test-loaded workspace lint bench clean distclean
 
 help:
 	@echo "make run    - set up .venv if needed, then run the project's main job"
 	@echo "make test   - set up .venv if needed, then ruff check + the whole pytest suite"
+	@echo "make test-loaded - the same suite with two busy loops taking the idle CPU (CI-like)"
 	@echo "make workspace - only the ROS workspace checks (rosdep keys, colcon build/test, launch files)"
 	@echo "make bench  - set up .venv if needed, then run every bench/*.py"
 	@echo "make clean  - remove build/test caches (keeps .venv); make distclean also removes .venv"
@@ -54,6 +55,15 @@ lint: $(STAMP)
 
 # pytest exits 5 when it collects no tests; make treats that (like any non-zero status) as failure.
 test: lint
+	$(BIN)/pytest
+
+# The suite on a busy machine: two busy loops (one per core here) run beside pytest, as other
+# jobs do on a shared CI runner. Every test must still pass: tests assert model time, or rates
+# relative to the load they measure, never an idle machine's timing. .ci/run stays `make test`.
+test-loaded: lint
+	@$(PYTHON) -c 'while True: pass' & p1=$$!; $(PYTHON) -c 'while True: pass' & p2=$$!; \
+	trap "kill $$p1 $$p2 2>/dev/null" EXIT; \
+	echo "test-loaded: busy loops $$p1 $$p2 running beside the suite"; \
 	$(BIN)/pytest
 
 # Part of `make test` too: rosdep resolves package.xml offline against the rosdistro snapshot,

@@ -24,6 +24,7 @@ ENTRY_POINTS = {
     "bslip_ros.parameters.entry:analyzer": ("bslip-analyzer", "analyzer"),
     "bslip_ros.parameters.entry:bringup": ("bslip-bringup", "bringup"),
     "bslip_ros.parameters.entry:heartbeat": ("bslip-heartbeat", "heartbeat"),
+    "bslip_ros.nodes.fleet:main": ("bslip-fleet", "fleet"),
 }
 #: setup.py commands of a colcon / ament_python build (``setup.py develop`` for
 #: --symlink-install, ``install`` otherwise): their scripts go to lib/bslip_ros (setup.cfg)

@@ -274,7 +274,9 @@ def row_fleet(window: float) -> None:
                 report = Path(tmp, "report.json")
                 proc = subprocess.run(
                     [str(fleet), "--walkers", str(n), "--rate", str(rate), "--duration",
-                     str(window), "--report", str(report)],
+                     str(window), "--report", str(report), "--ros-args", "--params-file",
+                     str(ROOT / "config" / "walker.yaml"), "-p",
+                     "bslip_simulator:leg_placement:=bo"],
                     capture_output=True, text=True, timeout=120 + 3 * window)
                 if proc.returncode != 0:
                     print(f"fleet N={n} {rate:g} Hz: failed ({proc.returncode}): "

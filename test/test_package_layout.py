@@ -202,7 +202,7 @@ def test_colcon_style_install_puts_executables_where_ros2_run_looks(setup_kwargs
         cwd=REPO, capture_output=True, text=True, timeout=120, stdin=subprocess.DEVNULL,
     )
     assert result.returncode == 0, result.stderr
-    ros_names = {"bslip", "simulator", "controller", "analyzer", "bringup", "heartbeat"}
+    ros_names = {"bslip", "simulator", "controller", "analyzer", "bringup", "heartbeat", "fleet"}
     installed = sorted(p.name for p in (prefix / "lib" / "bslip_ros").iterdir())
     assert installed == sorted(ros_names), f"lib/bslip_ros holds {installed}: each exe once"
     assert len(console_scripts(setup_kwargs)) == len(ros_names)
