@@ -275,14 +275,15 @@ def test_root_pairs_inside_one_step_minimum_and_maximum(gap):
 def test_numba_caches_are_dropped_when_the_kernel_sources_change(tmp_path):
     """Numba invalidates a cache entry only when the function's own file changes; the
     sensitivity functions compile in the kernel's, so an edit of kernel.py must drop both."""
-    from bslip_ros.model.jit_cache import drop_stale_caches
+    from bslip_ros.model.jit_cache import SOURCES, drop_stale_caches
 
-    (tmp_path / "kernel.py").write_text("x = 1\n")
-    (tmp_path / "sensitivity.py").write_text("y = 2\n")
+    for i, name in enumerate(SOURCES):
+        (tmp_path / name).write_text(f"x = {i}\n")
     cache = tmp_path / "__pycache__"
     cache.mkdir()
     stale = [cache / "kernel.stride_kernel-665.py311.nbi",
-             cache / "sensitivity.newton_chord-299.py311.1.nbc"]
+             cache / "sensitivity.newton_chord-299.py311.1.nbc",
+             cache / "half_row.walk_first_seeds-47.py311.1.nbc"]
     other = cache / "walker.py311.pyc"
     for path in [*stale, other]:
         path.write_bytes(b"old")
@@ -292,6 +293,6 @@ def test_numba_caches_are_dropped_when_the_kernel_sources_change(tmp_path):
         path.write_bytes(b"compiled from the current sources")
     assert not drop_stale_caches(tmp_path)  # same sources: keep
     assert all(p.exists() for p in stale)
-    (tmp_path / "kernel.py").write_text("x = 3\n")  # the kernel is edited
+    (tmp_path / "kernel.py").write_text("x = 9\n")  # the kernel is edited
     assert drop_stale_caches(tmp_path)
     assert not any(p.exists() for p in stale)

@@ -105,3 +105,21 @@ def test_a_fold_just_past_the_row_end_is_named_on_both_sides(sign):
     assert good["stable"] and good["max_abs_eig"] > 0.95
     bad = _nan_point(spec, sign * 117, -sign * 40, "no_solution", "no_solution")
     assert continued_cause(spec, good, bad, -sign) == "fold"
+
+
+def test_the_compiled_half_row_gives_the_python_loops_numbers(monkeypatch):
+    """The half-row walked in compiled code (model/half_row.py) is the per-point Python
+    solve: the same rows to the bit (x_c, |λ|max, curvature, radius, residual, status,
+    cause), including the unstable ends of the rows."""
+    from bslip_ros.figures import radius_map
+    from bslip_ros.sweep import SerialEngine
+
+    spec = MapSpec(config="A", beta0=0.05, dalpha_step_deg=4.0, dk_step=400.0,
+                   dalpha_max_deg=8.0, dk_max=6000.0)
+    compiled = compute_map(spec, SerialEngine(), progress=False)
+    monkeypatch.setattr(radius_map, "_first_seed_points", lambda *args: [])
+    python = compute_map(spec, SerialEngine(), progress=False)
+    assert len(compiled) == len(python) > 20
+    for a, b in zip(compiled, python, strict=True):
+        assert repr(sorted(a.items())) == repr(sorted(b.items())), (a, b)
+    assert {p["cause"] for p in python} & {"fold", "flip", "neimark_sacker"}  # rows that end

@@ -321,6 +321,16 @@ def half_row_task(spec: MapSpec, ia: int, direction: int, start: dict[str, Any] 
     ik = start["ik"] + direction
     seeds: list[np.ndarray] = []
     while prev["stable"] and _inside(spec, ik):
+        # as far as the first seeds go, compiled (the same numbers as the loop below)
+        for point, jac in _first_seed_points(spec, ia, ik - direction, direction, history,
+                                             jacs):
+            out.append(point)
+            prev = point
+            history = [point, *history[:5]]
+            jacs = [jac, *jacs[:1]]
+            ik += direction
+        if not (prev["stable"] and _inside(spec, ik)):
+            break
         seeds = predictor_seeds([row_xc(r) for r in history])
         point, jac = _solve_point(spec, ia, ik, seeds, mirror_seeds_of(spec, history),
                                   jacobian_guess(jacs), explain=False)
@@ -338,6 +348,90 @@ def half_row_task(spec: MapSpec, ia: int, direction: int, start: dict[str, Any] 
             spec.params(ia, prev["ik"]), seeds)
         out[-1] = dict(prev, cause=cause)
     return out
+
+
+def _last_valid_ik(spec: MapSpec, ia: int, ik: int, direction: int) -> int | None:
+    """The last grid index from ``ik`` on in ``direction`` inside the cap whose walker is
+    valid (its parameters change linearly with ik, each within an interval: the valid ones
+    are a run), or None when ``ik`` itself is not."""
+    from bslip_ros.model import ParameterError
+
+    def valid(i: int) -> bool:
+        try:
+            spec.params(ia, i)
+        except ParameterError:
+            return False
+        return _inside(spec, i)
+
+    if not valid(ik):
+        return None
+    last = direction * int(spec.dk_max / spec.dk_step) + direction
+    while not _inside(spec, last):
+        last -= direction
+    if valid(last):
+        return last
+    good, bad = ik, last  # bisection for the end of the valid run
+    while abs(bad - good) > 1:
+        mid = (good + bad) // 2
+        good, bad = (mid, bad) if valid(mid) else (good, mid)
+    return good
+
+
+def _first_seed_points(spec: MapSpec, ia: int, ik_prev: int, direction: int,
+                       history: list[dict[str, Any]], jacs: list[np.ndarray | None]
+                       ) -> list[tuple[dict[str, Any], np.ndarray]]:
+    """The points after ``ik_prev`` in ``direction`` solved from their first predictor
+    seed with the extrapolated Jacobian's chord start, in compiled code
+    (:func:`~bslip_ros.model.half_row.walk_first_seeds`): what :func:`_solve_point` gives
+    from the first seed, up to the first point that is not stable (included) or whose first
+    seed fails (not included: the caller tries all its seeds). (point, dS/dR) each."""
+    from bslip_ros.analysis.continuation import classify_crossing
+    from bslip_ros.model import curvature_from_sections, radius_from_curvature
+    from bslip_ros.model.half_row import walk_first_seeds
+    from bslip_ros.model.params import CONFIGS
+    from bslip_ros.model.periodic import ACCEPT_TOL, MAX_STEP
+
+    ik_last = _last_valid_ik(spec, ia, ik_prev + direction, direction)
+    if ik_last is None:
+        return []
+    params = spec.params(ia, ik_prev)
+    hist = np.zeros((6, 5))
+    for i, row in enumerate(history[:6]):
+        hist[i] = row_xc(row)
+    known = [j for j in jacs[:2]]
+    n_jacs = 0 if not known or known[0] is None else (2 if len(known) > 1 and
+                                                       known[1] is not None else 1)
+    jac_in = np.zeros((2, 4, 4))
+    for i in range(n_jacs):
+        jac_in[i] = known[i]
+    _reason, n, xcs, res, jac, y0, y1, _t = walk_first_seeds(
+        hist, min(len(history), 6), jac_in, n_jacs, ik_prev, direction, ik_last,
+        float(spec.dk_step), float(CONFIGS[spec.config.upper()][0]), np.array(params.l0),
+        np.array(params.alpha), np.array(params.beta), params.energy, params.m, params.g,
+        spec.rtol, 0.1 * spec.rtol, spec.newton_tol, MAP_NEWTON_MAX_ITER, MAX_STEP,
+        MAP_MIN_LAMBDA, ACCEPT_TOL)
+    points: list[tuple[dict[str, Any], np.ndarray]] = []
+    eigs = np.linalg.eigvals(jac) if n else []  # NumPy's, as the Python solve records
+    for i in range(n):
+        ik = ik_prev + (i + 1) * direction
+        eig = eigs[i][np.argsort(-np.abs(eigs[i]), kind="stable")]
+        max_abs = float(np.max(np.abs(eig)))
+        stable = bool(max_abs < 1.0)
+        _gamma, _d, kappa = curvature_from_sections(y0[i, :3], y0[i, 3:], y1[i, :3],
+                                                    y1[i, 3:])
+        xc = [float(v) for v in xcs[i]]
+        points.append(({
+            "ia": ia, "ik": ik, "dalpha_deg": ia * spec.dalpha_step_deg,
+            "dk": ik * spec.dk_step,
+            "z": xc[0], "zdot": xc[1], "v": xc[2], "l1": xc[3], "zeta": xc[4],
+            "max_abs_eig": max_abs, "stable": stable, "curvature": float(kappa),
+            "radius": float(radius_from_curvature(kappa)), "residual": float(res[i]),
+            "status": "stable" if stable else "unstable",
+            "cause": "" if stable else classify_crossing(eig),
+        }, jac[i].copy()))
+        if not stable:
+            break
+    return points
 
 
 def _inside(spec: MapSpec, ik: int) -> bool:

@@ -27,7 +27,7 @@ import sys
 from pathlib import Path
 
 #: the modules whose compiled functions depend on each other
-SOURCES = ("kernel.py", "sensitivity.py")
+SOURCES = ("kernel.py", "sensitivity.py", "half_row.py", "half_stride.py")
 STAMP = "bslip_jit_sources.sha256"
 
 

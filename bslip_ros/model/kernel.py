@@ -252,9 +252,10 @@ def _dense_eval(y_old, F, x, out, n):
         out[j] += y_old[j]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _stage(s, y, h, K, tmp, feet, active, k, l0, m, g, nc, pf, dpar):
-    """Stage ``s`` for the state and the first ``nc`` seed columns."""
+    """Stage ``s`` for the state and the first ``nc`` seed columns. (Inlined: a plain stride
+    61 -> 52 us, the same numbers to the bit; bench/bench_table.py.)"""
     for j in range(6 + 6 * nc):
         acc = 0.0
         for q in range(s):
