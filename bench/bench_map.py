@@ -62,8 +62,9 @@ def scheme_speedup(spec: MapSpec, points: list[dict]) -> tuple[float, float]:
     the solve: the speed-up the scheme allows with 2 processes, whatever else loads the
     machine. Returns (t_1, t_2) in s."""
     _REPLAY.update({(p["ia"], p["ik"]): p for p in points})
-    real = radius_map._solve_point
+    real, compiled = radius_map._solve_point, radius_map._first_seed_points
     radius_map._solve_point = _replay_point  # inherited by the forked workers
+    radius_map._first_seed_points = lambda *args: []  # every point through _solve_point
     try:
         out = []
         for workers in (1, 2):
@@ -74,7 +75,7 @@ def scheme_speedup(spec: MapSpec, points: list[dict]) -> tuple[float, float]:
             if len(replayed) != len(points):
                 print(f"(replay visited {len(replayed)} points, the map {len(points)})")
     finally:
-        radius_map._solve_point = real
+        radius_map._solve_point, radius_map._first_seed_points = real, compiled
     return out[0], out[1]
 
 
