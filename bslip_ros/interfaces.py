@@ -26,6 +26,28 @@ PLACEMENT_FRAMES = (WORLD, HEADING)
 #: odometry's child frame (world-aligned: identity orientation)
 COM = "com"
 
+#: longest accepted ``frame_id`` parameter (every message carries it)
+MAX_FRAME_ID = 255
+#: what :func:`frame_id_problem` accepts, in words
+FRAME_ID_RULE = (f"a frame id: 1 to {MAX_FRAME_ID} printable ASCII characters, no whitespace, "
+                 "not starting with '/'")
+
+
+def frame_id_problem(frame: object) -> str | None:
+    """Why ``frame`` cannot be a ``header.frame_id`` (:data:`FRAME_ID_RULE`; tf2 refuses a
+    leading '/'), or None."""
+    if not isinstance(frame, str) or not frame:
+        return "is empty"
+    if len(frame) > MAX_FRAME_ID:
+        return f"has {len(frame)} characters"
+    bad = next((c for c in frame if not (c.isascii() and c.isprintable()) or c.isspace()),
+               None)
+    if bad is not None:
+        return f"contains {bad!r}"
+    if frame.startswith("/"):
+        return "starts with '/'"
+    return None
+
 ODOMETRY = "nav_msgs/msg/Odometry"
 POSE = "geometry_msgs/msg/PoseStamped"
 WRENCH = "geometry_msgs/msg/WrenchStamped"
@@ -72,6 +94,21 @@ def placement_topic(leg: int) -> str:
     return f"leg{leg}/placement"
 
 
+#: Disturbances (docs/robustness.md, "In the simulator"). Input: a push to apply, Δv (m/s)
+#: in the frame ``header.frame_id`` names (:data:`WORLD` or :data:`HEADING`), at the model
+#: time of ``header.stamp`` (minus time_offset; a stamp not ahead of the walk: at once)
+PUSH = "push"
+#: input: the ground changes by ``point.z`` = Δh (m; < 0 a step down) for every touchdown
+#: from the next one on (``point.x``, ``point.y`` must be 0)
+GROUND_STEP = "ground_step"
+#: output: each push applied, Δv (m/s) in the world frame, stamped at the instant
+PUSH_APPLIED = "disturbance/push"
+#: output: each touchdown on ground of another height than the stance foot's: the foot
+#: point (m, world; z the new ground height), stamped at the touchdown
+GROUND_STEP_APPLIED = "disturbance/ground_step"
+#: the disturbance inputs the simulator subscribes to -> type
+DISTURBANCE_INPUTS: dict[str, str] = {PUSH: VECTOR, GROUND_STEP: POINT}
+
 #: topics the simulator publishes -> type
 SIMULATOR_TOPICS: dict[str, str] = {
     ODOM: ODOMETRY,
@@ -81,6 +118,8 @@ SIMULATOR_TOPICS: dict[str, str] = {
     **{takeoff_topic(leg): POINT for leg in LEGS},
     **{swing_topic(leg): ODOMETRY for leg in LEGS},
     STRIDE: POSE,
+    PUSH_APPLIED: VECTOR,
+    GROUND_STEP_APPLIED: POINT,
     MARKERS: MARKERS_TYPE,
     DIAGNOSTICS: DIAGNOSTICS_TYPE,
     CLOCK: CLOCK_TYPE,

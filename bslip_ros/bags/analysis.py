@@ -178,6 +178,7 @@ def bag_report(bag: WalkerBag) -> BagReport:
         heading, lateral = heading_and_lateral(s.values["pos"], s.values["yaw"])
         fields["heading_deg"] = tuple(np.degrees(heading).tolist())
         fields["lateral_deviation"] = tuple(lateral.tolist())
+        fields["lateral_deviation_world_y"] = tuple(float(y) for y in s.values["pos"][:, 1])
         td_t, legs, pts = footholds(bag)
         fields["step_width"] = Stats.of(stride_step_widths(s.t, s.values["pos"], td_t, legs,
                                                            pts))
@@ -191,12 +192,34 @@ def bag_report(bag: WalkerBag) -> BagReport:
         fields["run"] = {"n": bag.run, "of": bag.runs}
     return BagReport(bag=str(bag.path), topics=topics, peak_force=peak,
                      energy=None if es is None else EnergyCheck.of(es[1]), walker=bag.walker,
-                     integrity=bag.integrity, **fields)
+                     integrity=bag.integrity, loss=bag.loss,
+                     disturbances=tuple(disturbances(bag)), **fields)
 
 
 def analyze(bag: WalkerBag) -> dict:
     """The offline gait report of a bag as its JSON document (:func:`bag_report`)."""
     return bag_report(bag).to_json()
+
+
+def disturbances(bag: WalkerBag) -> list[dict]:
+    """The disturbances applied in the bag, in time order: ``{"kind": "push", "t", "dv"
+    (m/s, world)}`` and ``{"kind": "ground_step", "t", "leg", "point" (m, world), "height",
+    "dh"}`` (dh against the last foothold before it; None if there is none)."""
+    out: list[dict] = []
+    if bag.pushes is not None:
+        out += [{"kind": "push", "t": float(t), "dv": dv.tolist()}
+                for t, dv in zip(bag.pushes.t, bag.pushes.values.get("dv", []), strict=False)]
+    if bag.ground_steps is not None:
+        td = sorted((float(t), leg, p) for leg, s in bag.touchdown.items()
+                    for t, p in zip(s.t, s.values.get("point", []), strict=False))
+        for t, p in zip(bag.ground_steps.t, bag.ground_steps.values.get("point", []),
+                        strict=False):
+            before = [q for (tq, _leg, q) in td if tq < t - 1e-12]
+            leg = next((lg for (tq, lg, _q) in td if abs(tq - t) <= 1e-9), None)
+            out.append({"kind": "ground_step", "t": float(t), "leg": leg,
+                        "point": p.tolist(), "height": float(p[2]),
+                        "dh": float(p[2] - before[-1][2]) if before else None})
+    return sorted(out, key=lambda d: d["t"])
 
 
 #: plot colour and side of each leg (docs/model.md: leg 1 is the right leg)

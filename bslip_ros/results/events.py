@@ -43,6 +43,8 @@ FAILURE_REASONS: dict[str, str] = {
                           "one, the fallback policy) can touch down",
     "invalid_parameter": "a walker parameter left its valid range during the walk (e.g. a "
                          "noise draw)",
+    "no_placement": "no placement arrived for a swing request within the simulator's "
+                    "placement_deadline (a silent controller; nodes only)",
 }
 
 

@@ -83,8 +83,8 @@ class BagReport(Record):
     heading_deg: tuple[float, ...] = value("heading change from the first stride pose "
                                            "(unwrapped, CCW positive)", "deg", kind="floats")
     lateral_deviation: tuple[float, ...] = value(
-        "CoM distance from the start line (left positive) at each stride pose", "m",
-        kind="floats")
+        "CoM distance from the walking line (through the first stride pose along the first "
+        "stride's chord; left positive) at each stride pose", "m", kind="floats")
     step_width: Stats = value("step width of the strides with three known footholds", "m",
                               kind="record", record=Stats)
     peak_force: Mapping[str, float | None] = value("leg1, leg2: largest |leg force| (null: "
@@ -98,7 +98,18 @@ class BagReport(Record):
                                           kind="mapping", default=None)
     integrity: Mapping | None = value("--allow-corrupt: what the analysis is missing (null: "
                                       "an intact bag)", kind="mapping", default=None)
+    loss: Mapping | None = value("messages lost between the simulator and the recorder: "
+                                 "{lost: {topic: n}, total, checkpoints} (null: no simulator "
+                                 "diagnostics in the bag; bslip_ros/bags/loss.py)",
+                                 kind="mapping", default=None)
+    disturbances: tuple[Mapping, ...] = value(
+        "the disturbances applied, in time order: {kind: push, t, dv (m/s, world)} and "
+        "{kind: ground_step, t, leg, point (m, world), height (m), dh (m, against the stance "
+        "foot; null if unknown)} (docs/robustness.md)", kind="list")
     plots: tuple[str, ...] = value("PNG files written (--plot)", kind="list")
+    lateral_deviation_world_y: tuple[float, ...] = value(
+        "CoM distance from the world x axis (its world y; left positive) at each stride "
+        "pose", "m", kind="floats")
 
 
 @dataclass(frozen=True)
