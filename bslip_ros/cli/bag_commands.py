@@ -10,7 +10,10 @@
   the replayed walker topics only (``/clock`` too with ``--wait-clock-subscribers M``), and
   ``--delay``), but
   TRANSIENT_LOCAL for ``leg{N}/swing`` and ``leg{N}/placement`` as live
-  (:mod:`bslip_ros.nodes.topic_qos`); before exiting it waits (<= 30 s) until every
+  (:mod:`bslip_ros.nodes.topic_qos`) - or, when the bag holds them, with the QoS the
+  recorded publishers offered (``offered_qos_profiles``: their reliability and durability,
+  :func:`bslip_ros.nodes.bag_qos.replay_qos`); a namespaced walker's ``<ns>/clock`` is
+  regenerated under its own name; before exiting it waits (<= 30 s) until every
   subscriber has acknowledged every message.
 - ``analyze-bag BAG [--json] [--plot DIR] [--allow-corrupt] [--run N]``: offline gait report,
   no ROS graph (:func:`bslip_ros.bags.analysis.analyze`); PNGs of the top-view path and the
@@ -39,6 +42,7 @@ from pathlib import Path
 
 from bslip_ros.cli.errors import UsageError
 from bslip_ros.cli.jsonout import dumps
+from bslip_ros.interfaces import CLOCK_TYPE
 
 #: KEEP_LAST depth of the replay's publishers: its reliable writers' repair window (5 s of a
 #: 1 kHz topic at --rate 1), as the simulator's ``qos_depth``
@@ -102,6 +106,14 @@ def cmd_analyze(args: argparse.Namespace) -> int:
         text = " ".join(str(exc).split())
         raise UsageError(f"{args.bag}: cannot analyse the recorded data: "
                          f"{type(exc).__name__}: {text}") from exc
+    from bslip_ros.bags.walk_log import read_walk_log
+
+    try:  # who walked, the failure, refusals and holds: printed before the gait summary
+        walk = read_walk_log(args.bag, bag.walker)
+    except Exception as exc:  # noqa: BLE001 - the gait report stands without it
+        walk = None
+        report["walk_log_error"] = f"{type(exc).__name__}: {exc}"
+    report["walk"] = None if walk is None else walk.to_json()
     if args.plot:
         try:
             report["plots"] = plot(bag, args.plot)
@@ -111,7 +123,10 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     if args.json:
         print(dumps(report, indent=2))
     else:
-        print(format_report(report))
+        from bslip_ros.bags.walk_log import format_walk_log
+
+        lines = format_walk_log(walk) if walk is not None else []
+        print("\n".join([*lines, format_report(report)]))
     return 0
 
 
@@ -130,8 +145,13 @@ def format_report(r: dict) -> str:
         lat = r["lateral_deviation"]
         lines.append(f"heading change over {len(r['heading_deg']) - 1} strides: "
                      f"{_fmt(r['heading_deg'][-1], ' deg', 3)}; lateral deviation from the "
-                     f"start line: final {_fmt(lat[-1], ' m', 3)}, largest "
-                     f"{_fmt(max(abs(x) for x in lat), ' m', 3)}")
+                     f"walking line (first stride's chord): final {_fmt(lat[-1], ' m', 3)}, "
+                     f"largest {_fmt(max(abs(x) for x in lat), ' m', 3)}")
+        wy = r.get("lateral_deviation_world_y") or []
+        if wy:
+            lines.append(f"lateral deviation from the world x axis (world y): first "
+                         f"{_fmt(wy[0], ' m', 3)}, final {_fmt(wy[-1], ' m', 3)}, largest "
+                         f"{_fmt(max(abs(x) for x in wy), ' m', 3)}")
     w = r["step_width"]
     lines.append(f"step width: mean {_fmt(w['mean'], ' m')} (std {_fmt(w['std'], ' m', 3)}, "
                  f"n = {w['n']})")
@@ -145,8 +165,21 @@ def format_report(r: dict) -> str:
                      f"drift {_fmt(e['drift'], ' J', 3)}"
                      f", max |E - E0| {_fmt(e['max_abs_deviation'], ' J', 3)} "
                      f"({_fmt(e['relative_max_abs_deviation'], '', 3)} relative)")
+    events = r.get("disturbances") or []
+    lines.append(f"disturbances: {len(events) or 'none'}"
+                 + (" (a push changes the energy)" if any(d["kind"] == "push" for d in events)
+                    else ""))
+    for d in events:
+        if d["kind"] == "push":
+            lines.append(f"  push at {d['t']:.4f} s: dv = "
+                         f"({', '.join(f'{c:.4g}' for c in d['dv'])}) m/s (world)")
+        else:
+            dh = "" if d["dh"] is None else f", dh = {d['dh'] * 1000:+.1f} mm"
+            lines.append(f"  ground step at {d['t']:.4f} s: leg {d['leg']} on ground at "
+                         f"{d['height']:.4f} m{dh}")
     for p in r.get("plots", []):
         lines.append(f"plot: {p}")
+    lines.append(_loss_line(r.get("loss")))
     if r.get("run"):
         lines.append(f"run: {r['run']['n']} of {r['run']['of']} in the bag")
     if r.get("integrity"):
@@ -156,6 +189,20 @@ def format_report(r: dict) -> str:
         lines.append(f"integrity: damaged bag, {i['corrupt_chunks']} of {i['chunks']} chunks "
                      f"corrupt, {lost} messages lost ({i['problem']})")
     return "\n".join(lines)
+
+
+def _loss_line(loss: dict | None) -> str:
+    """Messages lost between the simulator and the recorder, in words."""
+    if loss is None:
+        return "loss: not checked (no simulator diagnostics in the bag)"
+    checked = f"{len(loss['lost'])} topics checked against {loss['checkpoints']} simulator " \
+              "diagnostics"
+    if not loss["total"]:
+        return f"loss: none ({checked})"
+    worst = ", ".join(f"{t} {n}" for t, n in sorted(loss["lost"].items(), key=lambda x: -x[1])
+                      if n)
+    return f"loss: {loss['total']} messages LOST between simulator and recorder: {worst} " \
+           f"({checked})"
 
 
 def _radius_line(rad: dict | None) -> str:
@@ -257,7 +304,7 @@ def _replayed_topics(path: Path, scan, reader, args: argparse.Namespace):  # noq
                                        "time order)")
     if problem is not None:
         raise UsageError(problem)
-    topics = sorted({c.topic for c in reader.connections if c.topic != "/clock"})
+    topics = sorted({c.topic for c in reader.connections if c.msgtype != CLOCK_TYPE})
     if args.topics is None:  # the recorder's own metadata topic is replayed only on request
         from bslip_ros.bags.recorder import WALKER_INFO_TOPIC
 
@@ -295,27 +342,34 @@ def _replay(reader, args: argparse.Namespace, chosen: set[str],  # noqa: ANN001
     from rclpy.executors import ExternalShutdownException
     from rosgraph_msgs.msg import Clock
 
+    from bslip_ros.nodes.bag_qos import replay_qos
     from bslip_ros.nodes.topic_qos import stream_qos, topic_qos
 
     conns = [c for c in reader.connections if c.topic in chosen]
+    # a namespaced walker's bag has its own <ns>/clock: regenerated under that name
+    clocks = sorted({c.topic for c in reader.connections if c.msgtype == CLOCK_TYPE})
+    clock_topic = clocks[0] if len(clocks) == 1 else "/clock"
 
     rclpy.init(args=[sys.argv[0]])
     node = rclpy.create_node("bslip_replay")
     # KEEP_LAST REPLAY_DEPTH: a reliable writer can resend only what its history still holds;
-    # each topic with its live durability (the recorder reads swing/placement TRANSIENT_LOCAL)
+    # each topic with the QoS its publishers offered when it was recorded (the bag's
+    # offered_qos_profiles, as ros2 bag play), else its live QoS (topic_qos)
     pubs = {}
     for c in conns:
         if c.topic not in pubs:
-            pubs[c.topic] = node.create_publisher(classes[c.topic], c.topic,
-                                                  topic_qos(c.topic, REPLAY_DEPTH))
-    clock_pub = None if args.no_clock else node.create_publisher(Clock, "/clock",
+            recorded = list(getattr(c.ext, "offered_qos_profiles", None) or ())
+            pubs[c.topic] = node.create_publisher(
+                classes[c.topic], c.topic,
+                replay_qos(recorded, REPLAY_DEPTH, topic_qos(c.topic, REPLAY_DEPTH)))
+    clock_pub = None if args.no_clock else node.create_publisher(Clock, clock_topic,
                                                                 stream_qos(REPLAY_DEPTH))
-    waited = dict(pubs) if clock_pub is None else {**pubs, "/clock": clock_pub}
+    waited = dict(pubs) if clock_pub is None else {**pubs, clock_topic: clock_pub}
     count = 0
     try:
         wanted = {t: args.wait_subscribers for t in pubs}
         if clock_pub is not None and args.wait_clock_subscribers:
-            wanted["/clock"] = args.wait_clock_subscribers
+            wanted[clock_topic] = args.wait_clock_subscribers
         wanted = {t: n for t, n in wanted.items() if n > 0}
         if wanted:
             deadline = time.monotonic() + 30.0

@@ -57,15 +57,17 @@ from bslip_ros.sweep.store import ResultsFile
 #: curvature (signed, inf when straight); residual = Newton max-norm |S(x) - x|; status =
 #: "stable" | "unstable" | "no_solution" | "invalid" (parameters out of range); cause = why
 #: the walk outward stopped at this point (empty for points inside the stable region): for an
-#: unstable gait how its stability is lost ("fold": a real eigenvalue beyond +1, "flip": beyond
-#: -1, "neimark_sacker": a complex pair beyond |λ| = 1), for a point without a gait the
-#: constraint that ends the strides tried from its seeds ("flight", "fall",
-#: "leading_leg_unloaded", "no_touchdown", "no_takeoff", "numerical"; "no_solution" when every
-#: stride walks but Newton does not converge; at a half-row's end this is refined by a
-#: continuation from the stable neighbour, :func:`continued_cause`, which names the fold,
-#: loss of stability or existence boundary in between, or "no_convergence" when the gait does
-#: exist there), "invalid_parameter", and "limit" on the last
-#: stable point of a half-row stopped by |Δk| > dk_max. Points without a solution have NaN in
+#: unstable gait how its stability is lost ("fold": a real eigenvalue through +1, "flip":
+#: through -1, "neimark_sacker": a complex pair through |λ| = 1), classified where max|λ|
+#: crosses 1 on the branch from the stable neighbour (bisection to MAP_CAUSE_TOL of the Δk
+#: step, :func:`continued_cause`); for a point without a gait how the branch's existence
+#: ends before it ("fold": it turns back; a stride constraint: "flight", "fall",
+#: "leading_leg_unloaded", "no_touchdown", "no_takeoff", "numerical", "grazing_touchdown";
+#: "no_solution" when every stride walks but Newton does not converge; "no_convergence" when
+#: the branch reaches the point: a gait exists there, Newton from the seeds missed it; never
+#: "flip" or "neimark_sacker", which do not end a gait), "invalid_parameter", and "limit" on
+#: the last stable point of a half-row stopped by |Δk| > dk_max. Points without a solution
+#: have NaN in
 #: every numeric column after dk.
 #: The Solution columns are the results layer's (docs/results.md, "Sweep rows").
 COLUMNS: list[tuple[str, type]] = [
@@ -311,6 +313,9 @@ def half_row_task(spec: MapSpec, ia: int, direction: int, start: dict[str, Any] 
                 start, start_jac = point, jac
                 break
         if start is None:
+            if first is not None and first["status"] == "no_solution" and candidates:
+                first = dict(first, cause=_symmetric_start_cause(spec, ia, first,
+                                                                 candidates[0]))
             return [first] if direction > 0 and first is not None else []
     out = [start] if direction > 0 else []
     done = _known_half_row(spec, start, direction, known)
@@ -322,6 +327,16 @@ def half_row_task(spec: MapSpec, ia: int, direction: int, start: dict[str, Any] 
     ik = start["ik"] + direction
     seeds: list[np.ndarray] = []
     while prev["stable"] and _inside(spec, ik):
+        # as far as the first seeds go, compiled (the same numbers as the loop below)
+        for point, jac in _first_seed_points(spec, ia, ik - direction, direction, history,
+                                             jacs):
+            out.append(point)
+            prev = point
+            history = [point, *history[:5]]
+            jacs = [jac, *jacs[:1]]
+            ik += direction
+        if not (prev["stable"] and _inside(spec, ik)):
+            break
         seeds = predictor_seeds([row_xc(r) for r in history])
         point, jac = _solve_point(spec, ia, ik, seeds, mirror_seeds_of(spec, history),
                                   jacobian_guess(jacs), explain=False)
@@ -338,7 +353,110 @@ def half_row_task(spec: MapSpec, ia: int, direction: int, start: dict[str, Any] 
         cause = continued_cause(spec, history[1], prev, direction) or no_solution_cause(
             spec.params(ia, prev["ik"]), seeds)
         out[-1] = dict(prev, cause=cause)
+    elif prev["status"] == "unstable" and len(history) > 1:
+        out[-1] = dict(prev, cause=continued_cause(spec, history[1], prev, direction))
     return out
+
+
+def _last_valid_ik(spec: MapSpec, ia: int, ik: int, direction: int) -> int | None:
+    """The last grid index from ``ik`` on in ``direction`` inside the cap whose walker is
+    valid (its parameters change linearly with ik, each within an interval: the valid ones
+    are a run), or None when ``ik`` itself is not."""
+    from bslip_ros.model import ParameterError
+
+    def valid(i: int) -> bool:
+        try:
+            spec.params(ia, i)
+        except ParameterError:
+            return False
+        return _inside(spec, i)
+
+    if not valid(ik):
+        return None
+    last = direction * int(spec.dk_max / spec.dk_step) + direction
+    while not _inside(spec, last):
+        last -= direction
+    if valid(last):
+        return last
+    good, bad = ik, last  # bisection for the end of the valid run
+    while abs(bad - good) > 1:
+        mid = (good + bad) // 2
+        good, bad = (mid, bad) if valid(mid) else (good, mid)
+    return good
+
+
+def _first_seed_points(spec: MapSpec, ia: int, ik_prev: int, direction: int,
+                       history: list[dict[str, Any]], jacs: list[np.ndarray | None]
+                       ) -> list[tuple[dict[str, Any], np.ndarray]]:
+    """The points after ``ik_prev`` in ``direction`` solved from their first predictor
+    seed with the extrapolated Jacobian's chord start, in compiled code
+    (:func:`~bslip_ros.model.half_row.walk_first_seeds`): what :func:`_solve_point` gives
+    from the first seed, up to the first point that is not stable (included) or whose first
+    seed fails (not included: the caller tries all its seeds). (point, dS/dR) each."""
+    from bslip_ros.analysis.continuation import classify_crossing
+    from bslip_ros.model import curvature_from_sections, radius_from_curvature
+    from bslip_ros.model.half_row import walk_first_seeds
+    from bslip_ros.model.params import CONFIGS
+    from bslip_ros.model.periodic import ACCEPT_TOL, MAX_STEP
+
+    ik_last = _last_valid_ik(spec, ia, ik_prev + direction, direction)
+    if ik_last is None:
+        return []
+    params = spec.params(ia, ik_prev)
+    hist = np.zeros((6, 5))
+    for i, row in enumerate(history[:6]):
+        hist[i] = row_xc(row)
+    known = [j for j in jacs[:2]]
+    n_jacs = 0 if not known or known[0] is None else (2 if len(known) > 1 and
+                                                       known[1] is not None else 1)
+    jac_in = np.zeros((2, 4, 4))
+    for i in range(n_jacs):
+        jac_in[i] = known[i]
+    _reason, n, xcs, res, jac, y0, y1, _t = walk_first_seeds(
+        hist, min(len(history), 6), jac_in, n_jacs, ik_prev, direction, ik_last,
+        float(spec.dk_step), float(CONFIGS[spec.config.upper()][0]), np.array(params.l0),
+        np.array(params.alpha), np.array(params.beta), params.energy, params.m, params.g,
+        spec.rtol, 0.1 * spec.rtol, spec.newton_tol, MAP_NEWTON_MAX_ITER, MAX_STEP,
+        MAP_MIN_LAMBDA, ACCEPT_TOL)
+    points: list[tuple[dict[str, Any], np.ndarray]] = []
+    eigs = np.linalg.eigvals(jac) if n else []  # NumPy's, as the Python solve records
+    for i in range(n):
+        ik = ik_prev + (i + 1) * direction
+        eig = eigs[i][np.argsort(-np.abs(eigs[i]), kind="stable")]
+        max_abs = float(np.max(np.abs(eig)))
+        stable = bool(max_abs < 1.0)
+        _gamma, _d, kappa = curvature_from_sections(y0[i, :3], y0[i, 3:], y1[i, :3],
+                                                    y1[i, 3:])
+        xc = [float(v) for v in xcs[i]]
+        points.append(({
+            "ia": ia, "ik": ik, "dalpha_deg": ia * spec.dalpha_step_deg,
+            "dk": ik * spec.dk_step,
+            "z": xc[0], "zdot": xc[1], "v": xc[2], "l1": xc[3], "zeta": xc[4],
+            "max_abs_eig": max_abs, "stable": stable, "curvature": float(kappa),
+            "radius": float(radius_from_curvature(kappa)), "residual": float(res[i]),
+            "status": "stable" if stable else "unstable",
+            "cause": "" if stable else classify_crossing(eig),
+        }, jac[i].copy()))
+        if not stable:
+            break
+    return points
+
+
+def _symmetric_start_cause(spec: MapSpec, ia: int, first: dict[str, Any],
+                           candidate: tuple) -> str:
+    """The cause of a row's only point (no candidate start was stable, the first has no
+    gait): the first (alphabetical) of its strides' failure from its seeds and the mirror
+    walker's from the reflected seeds, so that a point and its leg-swapped mirror, whose
+    seeds are each other's reflections, get the same name."""
+    from bslip_ros.model import ParameterError
+
+    _ik, _seeds, rows = candidate
+    try:
+        mirror = spec.params(-ia, -first["ik"])
+    except ParameterError:
+        return first["cause"]
+    other = no_solution_cause(mirror, mirror_seeds_of(spec, rows)()) if rows else ""
+    return min(first["cause"], other) if other else first["cause"]
 
 
 def _inside(spec: MapSpec, ik: int) -> bool:
@@ -373,33 +491,75 @@ def jacobian_guess(jacs: list[np.ndarray | None]) -> np.ndarray | None:
     return jacs[0]
 
 
+#: a row end's loss of stability is located by bisection in arclength to this fraction of
+#: the map's Δk step (in N/m: 0.5 N/m on the default 50 N/m grid) and classified there
+MAP_CAUSE_TOL = 0.01
+
+
 def continued_cause(spec: MapSpec, good: dict[str, Any], bad: dict[str, Any],
-                    direction: int) -> str:
-    """Why the gait at ``good`` (stable) has no neighbour at ``bad`` (no solution): the end
-    of the pseudo-arclength continuation in Δk from ``good`` towards ``bad``
-    (:mod:`bslip_ros.analysis.continuation`): the loss of stability or the existence
-    boundary met in between, or "no_convergence" when the branch reaches ``bad`` (a gait
-    exists there; Newton from the neighbours' seeds missed it). Keeps ``bad``'s own cause
-    (empty if not named yet) if the continuation cannot start."""
-    from bslip_ros.analysis.continuation import BranchSpec, continue_branch
+                    direction: int, mirror: bool | None = None) -> str:
+    """Why the walk from ``good`` (stable) stops at its neighbour ``bad`` (unstable, or
+    without a solution), from the pseudo-arclength continuation in Δk from ``good``
+    towards ``bad`` (:mod:`bslip_ros.analysis.continuation`). ``bad`` unstable: where
+    max|λ| crosses 1 on the branch, located by bisection to :data:`MAP_CAUSE_TOL` of the Δk
+    step and classified by the eigenvalue that crosses there ("fold", "flip",
+    "neimark_sacker"; the cell's own classification if the branch stays stable up to
+    ``bad``, whose gait is then another one). ``bad`` without a solution: how the branch's
+    existence ends before ``bad`` ("fold" when it turns back, else the stride constraint or
+    "grazing_touchdown" of its existence boundary; never a loss of stability, which does not
+    end a gait), or "no_convergence" when the branch reaches ``bad`` (a gait exists there;
+    Newton from the neighbours' seeds missed it). Keeps ``bad``'s own cause (empty if not
+    named yet) if the continuation cannot start."""
+    from bslip_ros.analysis.continuation import STABILITY_CAUSES, BranchSpec, continue_branch
     from bslip_ros.model import NoSolutionError
 
+    unstable = bad["status"] == "unstable"
     lo, hi = sorted((good["dk"], bad["dk"]))
     branch_spec = BranchSpec(
         config=spec.config, beta0=spec.beta0, energy=spec.energy, dk=good["dk"],
         dalpha=math.radians(good["dalpha_deg"]), dbeta=math.radians(spec.dbeta_deg),
-        dl0=spec.dl0, param="dk", lo=lo, hi=hi, stop_at_instability=True, max_points=60,
-        # the map needs the cause, not where the stability ends: a loss of stability is
-        # classified where it is found (not bisected), at the map's own tolerances (the
-        # default arclength steps: steps sized to the 50 N/m interval took more strides)
-        tol=0.1 * spec.dk_step, rtol=spec.rtol, corrector_tol=spec.newton_tol,
-        corrector_max_iter=MAP_CORRECTOR_MAX_ITER, locate=False)
+        dl0=spec.dl0, param="dk", lo=lo, hi=hi, stop_at_instability=unstable, max_points=60,
+        # at the map's own tolerances (the default arclength steps: steps sized to the
+        # 50 N/m interval took more strides)
+        tol=MAP_CAUSE_TOL * spec.dk_step, rtol=spec.rtol, corrector_tol=spec.newton_tol,
+        corrector_max_iter=MAP_CORRECTOR_MAX_ITER, locate=unstable)
     try:
         branch = continue_branch(branch_spec, directions=(direction,), start_xc=row_xc(good))
     except (NoSolutionError, ValueError):
         return bad["cause"]
-    end = branch.ends[0] if branch.ends else branch.branch_ends[0]
-    return "no_convergence" if end.cause == "limit" else end.cause
+    if unstable:
+        end = branch.ends[0] if branch.ends else branch.branch_ends[0]
+        return end.cause if end.cause in STABILITY_CAUSES else bad["cause"]
+    end = branch.branch_ends[0]
+    if end.cause == "limit":
+        return ("no_convergence" if abs(end.value - bad["dk"]) < abs(end.value - good["dk"])
+                else "fold")  # it came back to good's Δk: the branch turned
+    if mirror is None and end.cause != "grazing_touchdown":
+        # which stride constraint a failing corrector meets first at an existence boundary
+        # depends on its last iterate: the same continuation on the leg-swapped mirror
+        # (reflected start) can name another one; both sides take the first of the two
+        # names, so the map's causes are point-symmetric
+        other = _mirror_cause(spec, good, bad, direction)
+        if other:
+            return min(end.cause, other)
+    return end.cause
+
+
+def _mirror_cause(spec: MapSpec, good: dict[str, Any], bad: dict[str, Any],
+                  direction: int) -> str:
+    """:func:`continued_cause` of the leg-swapped mirror of (good, bad), from the mirror
+    section of ``good``'s gait ("" when it cannot be formed)."""
+    from bslip_ros.model import mirror_section
+
+    xc = mirror_section(spec.params(good["ia"], good["ik"]), row_xc(good))
+    if xc is None:
+        return ""
+    mgood = dict(good, ia=-good["ia"], ik=-good["ik"], dk=-good["dk"],
+                 dalpha_deg=-good["dalpha_deg"], z=xc[0], zdot=xc[1], v=xc[2], l1=xc[3],
+                 zeta=xc[4])
+    mbad = dict(bad, ia=-bad["ia"], ik=-bad["ik"], dk=-bad["dk"],
+                dalpha_deg=-bad["dalpha_deg"])
+    return continued_cause(spec, mgood, mbad, -direction, mirror=True)
 
 
 def compute_map(spec: MapSpec, engine, store: ResultsFile | None = None,

@@ -24,6 +24,7 @@ from geometry_msgs.msg import (
     PoseStamped,
     Quaternion,
     Vector3,
+    Vector3Stamped,
     WrenchStamped,
 )
 from nav_msgs.msg import Odometry
@@ -134,6 +135,21 @@ def wrench(ns: int, force: Sequence[float], frame_id: str = WORLD) -> WrenchStam
 
 def point_stamped(ns: int, p: Sequence[float], frame_id: str = WORLD) -> PointStamped:
     return PointStamped(header=header(ns, frame_id), point=point(p))
+
+
+def disturbance(record, offset: float = 0.0, frame_id: str = WORLD
+                ) -> tuple[str, Vector3Stamped | PointStamped]:
+    """(topic, message) of an applied disturbance (a
+    :class:`bslip_ros.session.DisturbanceRecord`), stamped at its model time + ``offset``:
+    a push as Δv (m/s, world) on ``disturbance/push``, a ground step as the foot point on
+    ``disturbance/ground_step`` (bslip_ros.interfaces)."""
+    from bslip_ros.interfaces import GROUND_STEP_APPLIED, PUSH_APPLIED
+
+    ns = stamp_ns(record.t, offset)
+    if record.kind.value == "push":
+        return PUSH_APPLIED, Vector3Stamped(header=header(ns, frame_id),
+                                            vector=vector3(record.dv))
+    return GROUND_STEP_APPLIED, point_stamped(ns, record.point, frame_id)
 
 
 # --- markers -------------------------------------------------------------------------------

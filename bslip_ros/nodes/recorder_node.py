@@ -3,7 +3,10 @@
 Subscribes (``raw=True``: serialized CDR bytes, no deserialization) to the configured
 topics with their known types (no graph polling; readers and QoS:
 :mod:`bslip_ros.nodes.recorder_topics`) and writes every message into a rosbag2 v9 directory
-``output_dir/<bag_name or UTC start time>/`` (metadata.yaml + .mcap) with the message's
+``output_dir/<bag_name or UTC start time>/`` (metadata.yaml + .mcap; each topic registered
+at its first message, when its publishers' offered QoS is known, the silent ones 2 s after
+the start)
+with the message's
 header stamp (sim time) as bag timestamp (:mod:`bslip_ros.bags.recorder`). KEEP_LAST
 ``qos_depth`` (default 5000 = 5 s of slack per topic at 1 kHz).
 Messages are written in the subscription callback (~10 us each), which also drains its
@@ -29,15 +32,18 @@ from __future__ import annotations
 import json
 import sys
 import threading
+import time
 from pathlib import Path
 
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.serialization import serialize_message
+from rclpy.serialization import deserialize_message, serialize_message
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
+from bslip_ros.bags.loss import LossCounter, published_counts
 from bslip_ros.bags.recorder import (
     WALKER_INFO_TOPIC,
     WALKER_INFO_TYPE,
@@ -49,19 +55,23 @@ from bslip_ros.bags.recorder import (
     default_bag_name,
     header_stamp_ns,
 )
-from bslip_ros.interfaces import DIAGNOSTICS
+from bslip_ros.bags.walk_log import PROVENANCE_KEY
+from bslip_ros.interfaces import DIAGNOSTICS, DIAGNOSTICS_TYPE
+from bslip_ros.nodes.bag_qos import offered_profiles
 from bslip_ros.nodes.diagnostic_names import own_statuses
-from bslip_ros.nodes.parameters import NodeParameterError, declare_node_parameters
+from bslip_ros.nodes.parameters import NodeParameterError, current, declare_node_parameters
 from bslip_ros.nodes.recorder_report import FailureReport, bag_info
 from bslip_ros.nodes.recorder_topics import (
     RecentMessages,
     msg_class,
-    parse_topic_entry,
+    parse_topic_entries,
     topic_readers,
 )
 from bslip_ros.nodes.runner import run_nodes
 from bslip_ros.nodes.service_qos import service_qos
+from bslip_ros.nodes.topic_qos import overridable
 from bslip_ros.nodes.walker_params import walker_from_values, walker_values
+from bslip_ros.nodes.who_walked import CONTROLLER_INFO_TOPIC, WALK_INFO_TOPIC, info_qos, merge
 from bslip_ros.parameters.nodes import ANALYZER_PARAMS
 from bslip_ros.results import document
 
@@ -71,8 +81,16 @@ PROG = "bslip-analyzer"
 #: space": a bag that would fail at once is not worth opening)
 MIN_FREE_CHUNKS = 4
 
+#: s (wall) after a bag's start when the topics without a message yet are registered in it
+SILENT_TOPICS_S = 2.0
+
 #: Extra messages a callback takes from its subscription's queue (SingleThreadedExecutor).
 DRAIN_BATCH = 16
+
+#: At stop, queues are drained until nothing arrived for this long (s, wall) ...
+DRAIN_QUIET_S = 0.3
+#: ... or at most this long (s, wall)
+DRAIN_LONGEST_S = 5.0
 
 
 class RecorderNode(Node):
@@ -80,20 +98,45 @@ class RecorderNode(Node):
 
     def __init__(self, node_name: str = "bslip_analyzer", **kwargs: object) -> None:
         super().__init__(node_name, **kwargs)
+        self._declare()
+        self._setup(record=bool(self.values["record"]))
+
+    def _declare(self) -> None:
+        """Declare the parameters (and their checks); nothing else."""
         values = declare_node_parameters(self, "bslip_analyzer", self._check_node_values)
         self.values = {p.name: values[p.name] for p in ANALYZER_PARAMS}
-        self.topic_specs = [parse_topic_entry(str(e)) for e in self.values["topics"]]
+        self.recorder: BagRecorder | None = None
+        self._silent_due: float | None = None
+        #: drain subscription queues in callbacks; only safe (and only set by the runner)
+        #: when the node spins in a SingleThreadedExecutor
+        self.drain = False
+        #: who walked: the simulator's and the controller's latched descriptions
+        self._walk_info: dict | None = None
+        self._controller_info: dict | None = None
         self.add_post_set_parameters_callback(self._after_set)
+
+    def _setup(self, record: bool) -> None:
+        """Subscribe to the topics, create the services and the timer; ``record``: open a bag
+        now (NodeParameterError when it cannot be opened)."""
+        self.values = current(self, ANALYZER_PARAMS)
+        self.topic_specs = parse_topic_entries(list(self.values["topics"]),
+                                               self.get_namespace())
+        names = {name for name, _ in self.topic_specs}
+        extra = [str(e).strip() for e in self.values["extra_topics"] if str(e).strip()]
+        if extra:  # adds to the defaults (a topic already recorded is recorded once)
+            for spec in parse_topic_entries(extra, self.get_namespace()):
+                if spec[0] not in names:
+                    names.add(spec[0])
+                    self.topic_specs.append(spec)
         self.recorder: BagRecorder | None = None
         self.last_bag: Path | None = None
         self.received: dict[str, int] = {}
         self.write_errors = 0
-        #: drain subscription queues in callbacks; only safe (and only set by the runner)
-        #: when the node spins in a SingleThreadedExecutor
-        self.drain = False
         self._takers: list[tuple[list, type, object]] = []  # (subscription holder, cls, record)
         self.last_stamp_ns: int | None = None
         self._walker_pending = True  # write /bslip/walker at the next recorded stamp
+        #: messages lost between the simulator and this bag (bslip_ros.bags.loss)
+        self.loss = LossCounter()
         self._lock = threading.Lock()  # recorder access (executor thread vs. shutdown)
         self.subs = []
         self.topic_types: dict[str, str] = {}
@@ -104,21 +147,29 @@ class RecorderNode(Node):
             recent = RecentMessages() if len(readers) > 1 else None
             for qos, events in readers:
                 holder: list = []
+                # qos_overrides.<topic>.subscription[_transient_local|_volatile].<policy>
+                entity = qos.durability.name.lower() if len(readers) > 1 else None
                 sub = self.create_subscription(
                     msg_class(msgtype), name,
                     self._make_callback(topic, msgtype, holder, recent), qos,
-                    raw=True, event_callbacks=events)
+                    raw=True, event_callbacks=events,
+                    qos_overriding_options=overridable(entity))
                 holder.append(sub)
                 self.subs.append(sub)
             self.topic_types[topic] = msgtype
             self.received[topic] = 0
+
+        for topic, attr in ((WALK_INFO_TOPIC, "_walk_info"),
+                            (CONTROLLER_INFO_TOPIC, "_controller_info")):
+            self.create_subscription(String, topic,
+                                     lambda msg, attr=attr: self._on_info(attr, msg), info_qos())
         #: storage failures (ERROR) on ``diagnostics``, next to the simulator's
         self.failure = FailureReport(self)
         qos = service_qos()
         self.create_service(Trigger, "~/start_recording", self._srv_start, qos_profile=qos)
         self.create_service(Trigger, "~/stop_recording", self._srv_stop, qos_profile=qos)
         self.create_timer(0.05, self._tick, clock=Clock(clock_type=ClockType.STEADY_TIME))
-        if self.values["record"]:
+        if record:
             ok, msg = self.start_recording()
             if not ok:
                 self.destroy_node()
@@ -170,10 +221,13 @@ class RecorderNode(Node):
                 if rec is not None:
                     with self._lock:
                         if self.recorder is not None:
+                            if topic not in rec.counts:  # its first message in this bag
+                                self._add_topic(rec, topic)
                             if self._walker_pending:
                                 self._write_walker(stamp)
                             rec.write(topic, stamp, data)
                             self.last_stamp_ns = stamp
+                            self._count_loss(topic, msgtype, stamp, data)
             except StorageError as exc:  # disk full, I/O error, bag removed: stop this bag
                 self._storage_failed(rec, exc)
             except Exception as exc:  # noqa: BLE001 - never crash on one message
@@ -196,18 +250,56 @@ class RecorderNode(Node):
 
         return callback
 
+    def _add_topic(self, rec: BagRecorder, topic: str) -> None:
+        """Register ``topic`` in the bag at its first message (or at close), when its
+        publishers are known: their QoS goes into the bag (``offered_qos_profiles``, as
+        rosbag2 writes it; ``bslip replay`` offers it again)."""
+        rec.add_topic(topic, self.topic_types[topic], offered_qos=offered_profiles(self, topic))
+
+    def _on_info(self, attr: str, msg: String) -> None:
+        try:
+            info = json.loads(msg.data)
+        except ValueError:
+            self.get_logger().warning(f"{attr[1:]}: not JSON, ignored", throttle_duration_sec=5.0)
+            return
+        if info != getattr(self, attr):
+            setattr(self, attr, info)
+            self._walker_pending = True  # re-announced in the bag at the next stamp
+
+    @property
+    def who_walked(self) -> dict | None:
+        """The bag's provenance (:mod:`bslip_ros.bags.walk_log`), None before any arrived."""
+        return merge(self._walk_info, self._controller_info)
+
+    def _count_loss(self, topic: str, msgtype: str, stamp: int, data: bytes) -> None:
+        """Feed the loss counter (a simulator diagnostics message is a checkpoint)."""
+        self.loss.message(topic, stamp)
+        if msgtype == DIAGNOSTICS_TYPE:
+            try:
+                published = published_counts(deserialize_message(data, DiagnosticArray))
+            except Exception:  # noqa: BLE001 - a malformed message: no checkpoint
+                published = None
+            if published:
+                self.loss.checkpoint(published, stamp)
+                self.failure.loss(self.recorder, self.loss)
+
     def _walker_json(self) -> str:
         values = walker_values(self)
         try:
             params = walker_from_values(values).as_dict()
         except ValueError as exc:
             params = {"error": str(exc)}
-        return json.dumps(document({"parameters": values, "walker": params}), default=str)
+        return json.dumps(document({"parameters": values, "walker": params,
+                                    "who_walked": self.who_walked}), default=str)
 
     def _write_walker(self, stamp: int) -> None:
         text = self._walker_json()
         self.recorder.write(WALKER_INFO_TOPIC, stamp, serialize_message(String(data=text)))
         self.recorder.set_custom_data("bslip.walker", text)
+        who = self.who_walked
+        if who is not None:
+            self.recorder.set_custom_data(PROVENANCE_KEY,
+                                          json.dumps(who, sort_keys=True, default=str))
         self._walker_pending = False
 
     def start_recording(self) -> tuple[bool, str]:
@@ -222,8 +314,6 @@ class RecorderNode(Node):
                                  min_free_bytes=MIN_FREE_CHUNKS * chunk_bytes,
                                  chunk_bytes=chunk_bytes,
                                  chunk_seconds=float(self.values["chunk_seconds"]))
-                for topic, msgtype in self.topic_types.items():
-                    rec.add_topic(topic, msgtype)
                 rec.add_topic(WALKER_INFO_TOPIC, WALKER_INFO_TYPE)
             except Exception as exc:  # noqa: BLE001 - any reason is an answer, never a crash
                 kind = "" if isinstance(exc, (BagNameError, StorageError, OSError)) \
@@ -232,15 +322,39 @@ class RecorderNode(Node):
                                f"{str(self.values['output_dir'])!r}): {kind}{exc}")
             path = rec.path
             self.recorder = rec
+            self.loss = LossCounter()
             self.failure.clear()
             self._walker_pending = True
             self.last_bag = path
+            # topics still without a message then are registered (with the QoS of whatever
+            # publishers they have by then) SILENT_TOPICS_S after the start
+            self._silent_due = time.monotonic() + SILENT_TOPICS_S
         self.get_logger().info(f"recording {len(self.topic_types)} topics into {path}")
         return True, json.dumps(document({"bag": str(path), "topics": sorted(self.topic_types)}))
 
-    def drain_queues(self, limit: int = 1_000_000) -> int:
+    def drain_queues(self, limit: int = 1_000_000, quiet: float = DRAIN_QUIET_S,
+                     longest: float = DRAIN_LONGEST_S) -> int:
         """Record every message still queued in the subscriptions (at shutdown: the executor
-        no longer runs); returns how many were taken."""
+        no longer runs), and what DDS still delivers, until nothing arrived for ``quiet``
+        seconds (at most ``longest``; a recorder resumed after a stop gets the writers'
+        backlog only now); returns how many were taken."""
+        taken_total = 0
+        deadline = time.monotonic() + longest
+        idle_since = time.monotonic()
+        while taken_total < limit and time.monotonic() < deadline:
+            n = self._drain_once(limit - taken_total)
+            taken_total += n
+            now = time.monotonic()
+            if n:
+                idle_since = now
+            elif now - idle_since >= quiet:
+                break
+            else:
+                time.sleep(0.01)
+        return taken_total
+
+    def _drain_once(self, limit: int) -> int:
+        """One pass over every subscription's queue; returns the messages taken."""
         taken_total = 0
         for holder, cls, record in self._takers:
             if not holder:
@@ -273,9 +387,14 @@ class RecorderNode(Node):
                 return False, "not recording"
             failed = None
             try:
+                for topic in self.topic_types:  # the topics that had no message
+                    if topic not in rec.counts:
+                        self._add_topic(rec, topic)
                 if self._walker_pending and self.last_stamp_ns is not None:
                     self.recorder = rec
                     self._write_walker(self.last_stamp_ns)
+                self.loss.finish()
+                rec.set_custom_data("bslip.loss", json.dumps(self.loss.report()))
                 rec.close()
             except StorageError as exc:
                 failed = exc
@@ -285,9 +404,14 @@ class RecorderNode(Node):
             self._report_failure(rec, failed)
             return False, (f"bag {rec.path} stopped with an error: {failed}; its complete "
                            f"chunks are on disk: run 'bslip bag-reindex {rec.path}'")
-        info = bag_info(rec, drained)
+        info = bag_info(rec, drained, self.loss)
+        lost = info["loss"]["total"]
+        if lost:
+            self.get_logger().error(f"bag {rec.path}: {lost} messages LOST between the "
+                                    f"simulator and the recorder: {info['loss']['lost']}")
         if log:
-            self.get_logger().info(f"bag closed: {rec.path} ({info['messages']} messages)")
+            self.get_logger().info(f"bag closed: {rec.path} ({info['messages']} messages, "
+                                   f"{lost} lost)")
         return True, json.dumps(document(info))
 
     def _tick(self) -> None:
@@ -297,6 +421,11 @@ class RecorderNode(Node):
             try:
                 with self._lock:
                     if self.recorder is not None:
+                        if self._silent_due is not None and time.monotonic() >= self._silent_due:
+                            self._silent_due = None  # (a bag torn by kill -9 lists them too)
+                            for topic in self.topic_types:
+                                if topic not in rec.counts:
+                                    self._add_topic(rec, topic)
                         rec.tick()
             except StorageError as exc:
                 self._storage_failed(rec, exc)
