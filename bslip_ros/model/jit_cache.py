@@ -27,8 +27,8 @@ import sys
 from pathlib import Path
 
 #: the modules whose compiled functions depend on each other (half_stride compiles in the
-#: kernel's phase: the env's and the session's step)
-SOURCES = ("kernel.py", "sensitivity.py", "half_stride.py")
+#: kernel's phase: the env's and the session's step; half_row the map's half-rows)
+SOURCES = ("kernel.py", "sensitivity.py", "half_row.py", "half_stride.py")
 STAMP = "bslip_jit_sources.sha256"
 
 

@@ -36,7 +36,7 @@ from typing import Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
-from geometry_msgs.msg import Vector3Stamped
+from geometry_msgs.msg import PointStamped, Vector3Stamped
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -44,12 +44,15 @@ from std_srvs.srv import Trigger
 
 from bslip_ros import interfaces as io
 from bslip_ros.model import (
+    DisturbanceError,
     ParameterError,
     PeriodicSolution,
+    Push,
     Walker,
     WalkerParams,
     policy_from_name,
 )
+from bslip_ros.model.disturbance import schedule_from_json
 from bslip_ros.nodes import messages as m
 from bslip_ros.nodes.diagnostic_names import status_name
 from bslip_ros.nodes.graph_guard import DISCOVERY_S, SameNameGuard
@@ -58,11 +61,12 @@ from bslip_ros.nodes.parameters import Value, checked_walker, current, declare_n
 from bslip_ros.nodes.runner import StartupError, run_nodes
 from bslip_ros.nodes.service_qos import service_qos
 from bslip_ros.nodes.simulator_publish import WalkPublisher
-from bslip_ros.nodes.topic_qos import stream_qos
+from bslip_ros.nodes.topic_qos import overridable, stream_qos
 from bslip_ros.nodes.walker_params import WALKER_PARAMS, walker_from_values
 from bslip_ros.nodes.who_walked import WALK_INFO_TOPIC, InfoPublisher, walk_info
 from bslip_ros.parameters.nodes import NOISE_PARAMS, SIMULATOR_PARAMS
 from bslip_ros.session import (
+    DisturbanceRecord,
     EventRecord,
     FailureRecord,
     Refusal,
@@ -91,17 +95,32 @@ class SimulatorNode(Node):
 
     def __init__(self, node_name: str = "bslip_simulator", **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
-        values = declare_node_parameters(self, "bslip_simulator", self._check_update)
-        self._walker_values = {p.name: values[p.name] for p in WALKER_PARAMS}
-        self.walker_params = walker_from_values(self._walker_values)
-        self.cfg: dict[str, Value] = {p.name: values[p.name] for p in SIMULATOR_PARAMS}
-        self.noise_cfg: dict[str, Value] = {p.name: values[p.name] for p in NOISE_PARAMS}
+        self._declare()
+        self._setup()
+
+    #: walking (a managed node: between activate and deactivate; bslip_ros.nodes.managed)
+    active = True
+
+    def _declare(self) -> None:
+        """Declare the parameters (and their checks); nothing else."""
+        declare_node_parameters(self, "bslip_simulator", self._check_update)
         #: the process should end (shutdown_on_done after max_strides or a failure)
         self.finished = False
         #: every reliable subscriber acknowledged everything (set by the runner's linger)
         self.all_acked: bool | None = None
-        self.periodic = None  # PeriodicSolution of the start, when start = periodic
         self.walk: PacedWalk | None = None
+        self.out: WalkPublisher | None = None
+
+    def _setup(self) -> None:
+        """Build the walker from the current parameters, solve and check its start, create the
+        publishers, subscriptions, services and timers (StartupError if the start state
+        cannot be made)."""
+        self._walker_values = current(self, WALKER_PARAMS)
+        self.walker_params = walker_from_values(self._walker_values)
+        self.cfg: dict[str, Value] = current(self, SIMULATOR_PARAMS)
+        self.noise_cfg: dict[str, Value] = current(self, NOISE_PARAMS)
+        self.periodic = None  # PeriodicSolution of the start, when start = periodic
+        self.walk = None
         #: gait checks of walker updates (start = periodic), in a worker thread
         self.updates = WalkerUpdates(self._walker_values)
         self.frame = str(self.cfg["frame_id"])
@@ -109,11 +128,16 @@ class SimulatorNode(Node):
                                  int(self.cfg["trail_length"]))
         # VOLATILE on purpose (the controller writes TRANSIENT_LOCAL): a (re)started simulator
         # must not be handed old answers, only those sent after it matched (to its requests)
-        place_qos = stream_qos(int(self.cfg["qos_depth"]))
         for leg in io.LEGS:
             self.create_subscription(Vector3Stamped, io.placement_topic(leg),
                                      lambda msg, leg=leg: self._on_placement(leg, msg),
-                                     place_qos)
+                                     stream_qos(int(self.cfg["qos_depth"])),
+                                     qos_overriding_options=overridable())
+        # disturbances at run time (docs/robustness.md): refused ones are counted
+        self.disturbance_refusals = 0
+        place_qos = stream_qos(int(self.cfg["qos_depth"]))
+        self.create_subscription(Vector3Stamped, io.PUSH, self._on_push, place_qos)
+        self.create_subscription(PointStamped, io.GROUND_STEP, self._on_ground_step, place_qos)
         self.create_service(Trigger, "~/reset", self._on_reset, qos_profile=service_qos())
         #: who walks (bslip/walk_info, latched): for the recorder's provenance
         self._info = InfoPublisher(self, WALK_INFO_TOPIC)
@@ -150,8 +174,13 @@ class SimulatorNode(Node):
     def _check_update(self, values: Mapping[str, Value], changed: frozenset,
                       startup: bool) -> str | None:
         """Run-time checks beyond the spec and the core (start-up: ``_start`` checks)."""
-        if startup or not changed - _WALKER_NAMES:
+        if startup or not changed - _WALKER_NAMES or self.walk is None:
             return None
+        if "disturbances" in changed:
+            try:
+                schedule_from_json(str(values["disturbances"]))
+            except DisturbanceError as exc:
+                return f"disturbances: {exc}"
         if values["start"] == "xc" or "start_xc" in changed:
             try:
                 Walker.from_xc(self.walker_params, values["start_xc"])
@@ -221,8 +250,11 @@ class SimulatorNode(Node):
                 self.walker_params, str(cfg["start"]), cfg["start_xc"],
                 math.radians(float(cfg["start_heading_deg"])), t, self.periodic)
             hook = noise_hook(self.noise_cfg)
+            schedule = schedule_from_json(str(cfg["disturbances"]))
         except StartError as exc:
             raise StartupError(str(exc)) from exc
+        except DisturbanceError as exc:
+            raise StartupError(f"disturbances: {exc}") from exc
         if solution is not None:
             self.periodic = solution
             self.get_logger().info(
@@ -232,10 +264,12 @@ class SimulatorNode(Node):
         if self.walk is None:
             self.walk = PacedWalk(WalkSession(walker, policy=policy, fallback=fallback,
                                               max_strides=int(cfg["max_strides"]),
-                                              swing_hook=hook), self._walk_settings())
+                                              swing_hook=hook, disturbances=schedule),
+                                  self._walk_settings())
         else:
             session = self.walk.session
             session.policy, session.fallback, session.swing_hook = policy, fallback, hook
+            session.disturbances = schedule
             self.walk.restart(session.reset(walker))
         if int(cfg["wait_for_subscribers"]) > 0 or bool(cfg["wait_for_all_topics"]):
             self.walk.hold_for_subscribers(self._missing_subscribers(), time.monotonic())
@@ -277,10 +311,40 @@ class SimulatorNode(Node):
         u = tuple(float(c) for c in m.xyz(msg.vector))
         self.walk.put(leg, Answer(m.ns_of(msg.header.stamp), u, msg.header.frame_id))
 
+    def _on_push(self, msg: Vector3Stamped) -> None:
+        """A push (Δv in ``frame_id``) at the stamp's model time, or at once if that is not
+        ahead of the walk; refused (log, diagnostics, counted) if it cannot be applied."""
+        session = self.walk.session
+        try:
+            t = m.seconds_of(msg.header.stamp) - self.walk.time_offset
+            dv = tuple(float(c) for c in m.xyz(msg.vector))
+            push = Push(dv, msg.header.frame_id, t=max(t, session.t))
+        except DisturbanceError as exc:
+            self._refuse_disturbance(f"push refused: {exc}")
+            return
+        session.add_push(push)
+        self.get_logger().info(f"push dv = {list(push.dv)} m/s ({push.frame.value}) at model "
+                               f"time {push.t:.4f} s")
+
+    def _on_ground_step(self, msg: PointStamped) -> None:
+        """The ground changes by ``point.z`` (m) for every touchdown from the next on."""
+        x, y, dh = (float(c) for c in m.xyz(msg.point))
+        if x != 0.0 or y != 0.0 or not math.isfinite(dh):
+            self._refuse_disturbance(f"ground step refused: point = ({x:g}, {y:g}, {dh:g}) "
+                                     "must be (0, 0, dh) with dh a finite height change (m)")
+            return
+        step = self.walk.session.add_ground_step(dh)
+        self.get_logger().info(f"ground step dh = {dh:g} m from touchdown {step} on")
+
+    def _refuse_disturbance(self, text: str) -> None:
+        self.disturbance_refusals += 1
+        self.get_logger().warning(f"{text} ({self.disturbance_refusals} refused so far)")
+        self._diag(DiagnosticStatus.WARN, text)
+
     def _tick(self) -> None:
         if self.updates.pending:
             self._finish_updates()
-        if self.finished:
+        if self.finished or not self.active:
             return
         walk, now = self.walk, time.monotonic()
         if now >= self._guard_at:
@@ -330,6 +394,8 @@ class SimulatorNode(Node):
                 self._ended("done", DiagnosticStatus.OK)
         elif isinstance(item, SwingRequest):
             self.out.swing(item, walk.request_ns)
+        elif isinstance(item, DisturbanceRecord):
+            self.out.publish(*m.disturbance(item, walk.time_offset, self.frame))
         elif isinstance(item, Refusal):
             self.get_logger().warning(str(item))
             self._diag(DiagnosticStatus.WARN, str(item))
@@ -384,6 +450,9 @@ class SimulatorNode(Node):
         self.out.walk_status(status_name(self, "walker"), level, message,
                              walk, {"leg_placement": str(self.cfg["leg_placement"]),
                                     "walker_updates_refused": str(self.updates.refused),
+                                    "disturbances_refused":
+                                        str(getattr(self, "disturbance_refusals", 0)),
+                                    "pushes_applied": str(walk.session.pushes_applied),
                                     "hold": walk.holding_text(time.monotonic()),
                                     "placement_wait": f"{walk.held:.3f}",
                                     "real_time_factor_achieved":
@@ -395,25 +464,34 @@ class SimulatorNode(Node):
         if getattr(self, "duplicate", None) is not None:
             self._diag(DiagnosticStatus.ERROR, self.duplicate)
             return
+        if not self.active:
+            self._diag(DiagnosticStatus.OK, "inactive (lifecycle): activate to walk")
+            return
         self._diag(*self.out.walk_summary(self.walk, self._missing_subscribers))
 
     def destroy_node(self) -> None:
         """Print the publication counts (one JSON line on stderr) and whether every reliable
         subscriber acknowledged them (``all_acked``, set by the runner's linger; ``None`` if
         it did not run), then destroy the node."""
-        print(f"[{self.get_name()}] published per topic: "
-              f"{json.dumps(self.out.published, sort_keys=True)}", file=sys.stderr, flush=True)
-        print(f"[{self.get_name()}] all acknowledged: "
-              f"{json.dumps(self.all_acked)}", file=sys.stderr, flush=True)
-        self.updates.shutdown()
+        if self.out is not None:
+            print(f"[{self.get_name()}] published per topic: "
+                  f"{json.dumps(self.out.published, sort_keys=True)}", file=sys.stderr,
+                  flush=True)
+            print(f"[{self.get_name()}] all acknowledged: "
+                  f"{json.dumps(self.all_acked)}", file=sys.stderr, flush=True)
+            self.updates.shutdown()
         super().destroy_node()
 
 
 def main(args: list[str] | None = None) -> int:
     """``bslip-simulator`` / ``ros2 run bslip_ros simulator``; the exit status is
     EXIT_WALK_FAILED (:mod:`bslip_ros.exit_codes`) with the reason on stderr when the walk
-    failed under ``shutdown_on_done``."""
-    return run_nodes([SimulatorNode], PROG, args, description=__doc__.split("\n\n")[0])
+    failed under ``shutdown_on_done``. With ``managed: true`` the node is a lifecycle node
+    (:mod:`bslip_ros.nodes.managed`)."""
+    from bslip_ros.nodes.managed import simulator_factory
+
+    node_class = simulator_factory(sys.argv if args is None else args)
+    return run_nodes([node_class], PROG, args, description=__doc__.split("\n\n")[0])
 
 
 if __name__ == "__main__":

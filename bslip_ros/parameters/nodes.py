@@ -57,6 +57,12 @@ SIMULATOR_PARAMS: tuple[Param, ...] = (
           "turn", low=1, high=100000),
     Param("diagnostics_period", 1.0, "wall time between periodic diagnostics",
           low=0.05, high=3600.0, unit="s"),
+    Param("disturbances", "", "pushes and ground steps of the walk as JSON (schema "
+          "bslip_disturbances/1: pushes, ground; docs/robustness.md); '' = none. Applied "
+          "from the start; a change takes effect at the next ~/reset"),
+    Param("managed", False, "start as a lifecycle node (unconfigured): configure builds, "
+          "checks and solves the walker, activate walks, deactivate pauses, cleanup resets "
+          "(docs/nodes.md 'Managed nodes')", read_only=True),
 )
 
 #: the simulator's motor noise (bslip_ros.analysis.noise, docs/veer.md): per-step leg parameter
@@ -117,6 +123,9 @@ ANALYZER_PARAMS: tuple[Param, ...] = (
     Param("extra_topics", ("",), "more topics recorded besides 'topics' (e.g. a "
           "controller's debug topic 'ctrl/error:std_msgs/msg/Float64'); '' entries are "
           "ignored, a topic already in 'topics' is recorded once", read_only=True),
+    Param("managed", False, "start the recorder as a lifecycle node (unconfigured): "
+          "configure subscribes, activate records (a new bag), deactivate closes the bag, "
+          "cleanup resets (docs/nodes.md 'Managed nodes')", read_only=True),
 )
 
 HEARTBEAT_PARAMS: tuple[Param, ...] = (
