@@ -140,6 +140,8 @@ class ControllerNode(Node):
                  controller: PlacementController | Callable | None = None,
                  source: str | None = None, **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
+        #: who places (bslip/controller_info, latched): for the recorder's provenance
+        self._info = InfoPublisher(self, CONTROLLER_INFO_TOPIC)
         if controller is None:
             controller = PolicyController()
         elif not isinstance(controller, PlacementController):
@@ -174,8 +176,6 @@ class ControllerNode(Node):
         for leg in io.LEGS:
             self.create_subscription(Odometry, io.swing_topic(leg),
                                      lambda msg, leg=leg: self._on_request(leg, msg), qos)
-        #: who places (bslip/controller_info, latched): for the recorder's provenance
-        self._info = InfoPublisher(self, CONTROLLER_INFO_TOPIC)
         self._info.publish(controller_info(self, self.source))
         self.get_logger().info(f"controller ready: {self.source}: {self.controller!r}")
 
