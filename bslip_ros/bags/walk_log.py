@@ -55,7 +55,9 @@ class WalkLog:
     refusals: list[WalkEvent] = field(default_factory=list)
     refusal_count: int = 0
 
-    def to_json(self) -> dict:
+    def summary(self) -> dict:
+        """The ``walk`` mapping of :class:`~bslip_ros.results.BagReport`."""
+
         def event(e: WalkEvent | None) -> dict | None:
             return None if e is None else {"t": e.t, "text": e.text}
 

@@ -113,7 +113,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     except Exception as exc:  # noqa: BLE001 - the gait report stands without it
         walk = None
         report["walk_log_error"] = f"{type(exc).__name__}: {exc}"
-    report["walk"] = None if walk is None else walk.to_json()
+    report["walk"] = None if walk is None else walk.summary()
     if args.plot:
         try:
             report["plots"] = plot(bag, args.plot)

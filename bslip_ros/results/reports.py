@@ -110,6 +110,13 @@ class BagReport(Record):
     lateral_deviation_world_y: tuple[float, ...] = value(
         "CoM distance from the world x axis (its world y; left positive) at each stride "
         "pose", "m", kind="floats")
+    walk: Mapping | None = value(
+        "who walked and what went wrong: {who_walked (metadata.yaml custom_data "
+        "bslip.who_walked/1), failure {t, text}, holds [{t, text}], refusals {count, "
+        "distinct [{t, text}]}} (null: not readable; bslip_ros/bags/walk_log.py)",
+        kind="mapping", default=None)
+    walk_log_error: str = value("why the walk log could not be read (empty: it was)",
+                                kind="str")
 
 
 @dataclass(frozen=True)
