@@ -212,6 +212,8 @@ class ControllerNode(Node):
         self.failed = self.finished = True
 
     def _after_set(self, params: list[Parameter]) -> None:
+        if not hasattr(self, "_info"):  # still building (a publisher's qos_overrides declared)
+            return
         values = walker_values(self)
         self.walker_params = walker_from_values(values)
         self.controller.configure(self.walker_params, values)
