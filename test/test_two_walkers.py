@@ -83,8 +83,9 @@ def test_two_namespaced_walkers_keep_to_themselves(launch, ros_node, tmp_path):
         published = json.loads(re.search(r"published per topic: (\{.*\})",
                                          proc.stderr_path.read_text()).group(1))
         assert counts[f"{ns}/clock"] == published[f"{ns}/clock"], (counts, published)
-        (record,) = [m for _, m in bag[WALKER_INFO_TOPIC][1]]  # this walker's settings
-        assert json.loads(record.data)["parameters"]["dbeta_deg"] == dbeta, record.data
+        records = [m for _, m in bag[WALKER_INFO_TOPIC][1]]  # (re-announced with walk info)
+        assert records and all(json.loads(r.data)["parameters"]["dbeta_deg"] == dbeta
+                               for r in records), records  # this walker's settings
         if "/diagnostics" in bag:
             ids = {s.hardware_id for _, m in bag["/diagnostics"][1] for s in m.status}
             assert ids <= {ns}, f"{ns}'s bag recorded another walker's diagnostics: {ids}"
