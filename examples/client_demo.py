@@ -38,7 +38,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"find_periodic_solution: {sol.outcome.value}: {sol.reason}")
             return 1
         print(f"periodic solution: x_c = {np.array2string(sol.x_c, precision=6)}, "
-              f"radius {sol.radius:.4g} m, max |eigenvalue| {sol.max_abs_eigenvalue:.4f}")
+              f"radius {sol.radius:.4g} m, max |eigenvalue| {sol.max_abs_eig:.4f}")
         deadline = time.monotonic() + 30.0
         radius = client.walking_radius()
         while radius.outcome is Outcome.FAILED and time.monotonic() < deadline:
