@@ -29,7 +29,6 @@ def bag_info(rec: BagRecorder, drained: int, loss: LossCounter | None = None) ->
     messages lost between the simulator and the bag, :mod:`bslip_ros.bags.loss`)."""
     stats = rec.stats
     return {
-        "loss": (loss or LossCounter()).report(),
         "bag": str(rec.path),
         "counts": rec.counts,
         "messages": sum(rec.counts.values()),
@@ -39,6 +38,7 @@ def bag_info(rec: BagRecorder, drained: int, loss: LossCounter | None = None) ->
         },
         "chunks": rec.chunks_written,
         "drained_at_stop": drained,
+        "loss": (loss or LossCounter()).report(),  # last: the bag and its counts lead
     }
 
 
