@@ -168,11 +168,11 @@ FILE_CASES: dict[str, tuple[str | bytes | None, tuple[str, ...]]] = {
     "unknown-config": (_yaml(config="Z"), ("config = 'Z'", "A, B, C")),
     "unknown-policy": (_yaml(policy="zigzag"), ("policy = 'zigzag'", "bo, wo")),
     "energy-too-low": (_yaml(energy=100.0), ("energy = 100 J", "too low to walk")),
-    "alpha-90": (_yaml(alpha1_deg=90.0), ("alpha1 = 90 deg", "(0, 90) deg")),
-    "k-zero": (_yaml(k2=0.0), ("k2 = 0 N/m", "> 0 N/m")),
-    "k-negative": (_yaml(k1=-5.0), ("k1 = -5 N/m", "> 0 N/m")),
-    "l0-zero": (_yaml(l01=0.0), ("l01 = 0 m", "> 0 m")),
-    "alpha-zero": (_yaml(alpha2_deg=0.0), ("alpha2 = 0 deg", "(0, 90) deg")),
+    "alpha-90": (_yaml(alpha1_deg=90.0), ("alpha1_deg = 90.0", "[1, 89] deg")),
+    "k-zero": (_yaml(k2=0.0), ("k2 = 0.0", "[1000, 200000] N/m")),
+    "k-negative": (_yaml(k1=-5.0), ("k1 = -5.0", "[1000, 200000] N/m")),
+    "l0-zero": (_yaml(l01=0.0), ("l01 = 0.0", "[0.1, 3] m")),
+    "alpha-zero": (_yaml(alpha2_deg=0.0), ("alpha2_deg = 0.0", "[1, 89] deg")),
     "psi0-range": (_yaml(psi0_deg=1000.0), ("psi0_deg", "[-360, 360]")),
     # node settings
     "sim-placement": (_yaml(leg_placement="teleport"), ("leg_placement", "bo, wo, external")),
@@ -185,7 +185,7 @@ FILE_CASES: dict[str, tuple[str | bytes | None, tuple[str, ...]]] = {
     "ana-bag-name": (_yaml(bag_name="../escape"), ("bag_name", "no '/', no '..'")),
     "ana-output-dir": (_yaml(output_dir="{afile}"), ("output_dir", "afile")),
     "ana-topics": (_yaml(topics='["odom", "x:nope_msgs/msg/Nothing"]'),
-                   ("topics entry", "unknown message type")),
+                   ("topics entry", "not a message type of the installed")),
     # unknown parameters (issue 12) and files that are no params file (issue 14)
     "typo-wildcard": (_yaml(dbeta_dge=2.0), ("unknown parameter 'dbeta_dge'", "/** block",
                                              "did you mean 'dbeta_deg'")),
@@ -296,14 +296,14 @@ def test_bringup_refuses_bad_options():
 # ------------------------------------------------------------------------------------------
 #: walker parameters, the same on every node: (name, bad value, fragments of the reason)
 WALKER_UPDATES: list[tuple[str, object, tuple[str, ...]]] = [
-    ("k1", 0.0, ("k1", "> 0 N/m")),
-    ("k1", -5.0, ("k1", "> 0 N/m")),
+    ("k1", 0.0, ("k1", "[1000, 200000] N/m")),
+    ("k1", -5.0, ("k1", "[1000, 200000] N/m")),
     ("k2", math.inf, ("k2", "finite number")),
-    ("l01", 0.0, ("l01", "> 0 m")),
-    ("l02", -0.5, ("l02", "> 0 m")),
-    ("alpha1_deg", 0.0, ("alpha1", "(0, 90) deg")),
-    ("alpha2_deg", 90.0, ("alpha2", "(0, 90) deg")),
-    ("alpha1_deg", 120.0, ("alpha1", "(0, 90) deg")),
+    ("l01", 0.0, ("l01", "[0.1, 3] m")),
+    ("l02", -0.5, ("l02", "[0.1, 3] m")),
+    ("alpha1_deg", 0.0, ("alpha1_deg", "[1, 89] deg")),
+    ("alpha2_deg", 90.0, ("alpha2_deg", "[1, 89] deg")),
+    ("alpha1_deg", 120.0, ("alpha1_deg", "[1, 89] deg")),
     ("energy", math.nan, ("energy", "[1, 100000]")),
     ("energy", math.inf, ("energy", "[1, 100000]")),
     ("energy", "lots", ("energy", "[1, 100000]")),
@@ -439,10 +439,16 @@ def test_unanswerable_service_requests_say_why(running_nodes, ros_node):
     def trigger(node: str, service: str) -> Trigger.Response:
         return call(ros_node, Trigger, f"/{node}/{service}", Trigger.Request(), timeout=60.0)
 
-    # a valid walker without a periodic gait (continuation fails): refused by the simulator
-    # (start = periodic needs one), accepted by the analyzer, whose service then says why
+    # a valid walker without a periodic gait (continuation fails): the simulator accepts it
+    # (the gait check runs outside the on-set callback) and sets it back once the check
+    # fails (test_parameter_updates.py has the report); the analyzer's service says why
+    before = get_parameters(ros_node, SIM, "energy")[0].double_value
     (r,) = set_parameters(ros_node, SIM, energy=900.0)
-    assert not r.successful and "no periodic gait" in r.reason, r.reason
+    assert r.successful, r.reason
+    deadline = time.monotonic() + 60.0
+    while get_parameters(ros_node, SIM, "energy")[0].double_value != before:
+        assert time.monotonic() < deadline, "the gaitless energy was never set back"
+        time.sleep(0.2)
     (r,) = set_parameters(ros_node, ANA, energy=900.0)
     assert r.successful, r.reason
     answer = trigger(ANA, "find_periodic_solution")

@@ -301,7 +301,8 @@ def test_colcon_test_runs_the_core_tests(workspace):
 
 def test_colcon_build_installs_each_executable_once(install):
     names = sorted(p.name for p in (install / "lib" / "bslip_ros").iterdir())
-    assert names == ["analyzer", "bringup", "bslip", "controller", "heartbeat", "simulator"], \
+    assert names == ["analyzer", "bringup", "bslip", "controller", "fleet", "heartbeat",
+                     "simulator"], \
         names
 
 

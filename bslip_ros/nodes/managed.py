@@ -35,15 +35,21 @@ from rclpy.node import Node
 from bslip_ros.nodes.recorder_node import RecorderNode
 from bslip_ros.nodes.runner import CONFIG_ERRORS, StartupError
 from bslip_ros.nodes.simulator import SimulatorNode
-from bslip_ros.parameters.ros_args import param_value
+from bslip_ros.parameters.ros_args import RosArgsError, param_value
 
 SUCCESS = TransitionCallbackReturn.SUCCESS
 FAILURE = TransitionCallbackReturn.FAILURE
 
 
 def managed_requested(argv: Sequence[str], node: str) -> bool:
-    """Whether ``argv`` sets ``managed: true`` for our node ``node`` (params file or -p)."""
-    return param_value(argv, node, "managed", False) is True
+    """Whether ``argv`` sets ``managed: true`` for our node ``node`` (params file or -p).
+
+    Read before the start-up check: an unreadable or invalid params file counts as
+    unmanaged here, and the check (``run_nodes``) then refuses it with exit status 2."""
+    try:
+        return param_value(argv, node, "managed", False) is True
+    except (RosArgsError, OSError, ValueError):
+        return False
 
 
 class _Entities:
