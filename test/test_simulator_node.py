@@ -456,6 +456,12 @@ def test_without_lockstep_the_latest_placement_is_used(launch, ros_node):
     # machine (with odom alone, CI once started before the probe matched the other topics:
     # "probe still behind" for ever)
     ros_node.node.create_subscription(ClockMsg, "/clock", lambda _m: None, 10)
+    from bslip_ros import interfaces as io
+    from bslip_ros.nodes.simulator_publish import MESSAGE_CLASSES
+
+    for topic, kind in io.SIMULATOR_TOPICS.items():  # those the probe does not read
+        if ros_node.node.resolve_topic_name(topic) not in probe.received:
+            ros_node.node.create_subscription(MESSAGE_CLASSES[kind], topic, lambda _m: None, 10)
     sim = launch(_sim("walker.yaml", lockstep=False, real_time_factor=1.0, max_strides=3,
                       shutdown_on_done=True, wait_for_subscribers=1, wait_for_all_topics=True,
                       command_timeout=5.0), "sim")
