@@ -26,11 +26,8 @@ and the messages published. Schema ``bslip_fleet_report`` version 1: ``{"schema"
 from __future__ import annotations
 
 import argparse
-import atexit
 import json
-import os
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -38,7 +35,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from bslip_ros.nodes.runner import run_nodes
+from bslip_ros.nodes.runner import generated_params_file, run_nodes
 from bslip_ros.nodes.simulator import MIN_TICK, SimulatorNode
 from bslip_ros.parameters.ros_args import namespaced_node_params
 
@@ -183,14 +180,7 @@ def _walker_rules(ros_args: list[str]) -> list[str]:
     fleet has its own), as the executables do for a namespaced node."""
     fake_ns = ["--ros-args", "-r", "__ns:=/fleet"]  # (only to ask for the move)
     args, text = namespaced_node_params([*ros_args, *fake_ns], ["bslip_simulator"])
-    args = args[:-len(fake_ns)]
-    if text:
-        fd, path = tempfile.mkstemp(prefix="bslip_fleet_params_", suffix=".yaml")
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-        atexit.register(lambda: os.path.exists(path) and os.unlink(path))
-        args += ["--ros-args", "--params-file", path]
-    return args
+    return args[:-len(fake_ns)] + generated_params_file(text, "bslip_fleet_params_")
 
 
 if __name__ == "__main__":

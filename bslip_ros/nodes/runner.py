@@ -111,13 +111,19 @@ def ros_init_args(prog: str, argv: Sequence[str]) -> list[str]:
     ``-p <our node>:name:=value`` still reaches that node in a namespace (moved into a params
     file, :func:`~bslip_ros.parameters.ros_args.namespaced_node_params`; removed at exit)."""
     args, text = namespaced_node_params(argv, EXECUTABLES[prog])
-    if text:
-        fd, path = tempfile.mkstemp(prefix="bslip_node_params_", suffix=".yaml")
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-        atexit.register(lambda: os.path.exists(path) and os.unlink(path))
-        args += ["--ros-args", "--params-file", path]
-    return with_walker_clock(args)
+    return with_walker_clock(args + generated_params_file(text))
+
+
+def generated_params_file(text: str, prefix: str = "bslip_node_params_") -> list[str]:
+    """``["--ros-args", "--params-file", <path>]`` of a temporary params file holding
+    ``text`` (removed at exit); ``[]`` when ``text`` is empty."""
+    if not text:
+        return []
+    fd, path = tempfile.mkstemp(prefix=prefix, suffix=".yaml")
+    with os.fdopen(fd, "w") as fh:
+        fh.write(text)
+    atexit.register(lambda: os.path.exists(path) and os.unlink(path))
+    return ["--ros-args", "--params-file", path]
 
 
 def make_executor(kind: str = EXECUTOR) -> Executor:
